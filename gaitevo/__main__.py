@@ -1,0 +1,5 @@
+import sys
+
+from gaitevo.cli import main
+
+sys.exit(main())

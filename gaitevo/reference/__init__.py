@@ -1,0 +1,8 @@
+"""Stage 2: kinematics -> fixed-length robot reference arrays (a JAX pytree)."""
+
+from gaitevo.reference.arrays import (Reference, ReferenceArrays, load_reference, save_reference,
+                                      sha256_file)
+from gaitevo.reference.build import ReferenceOptions, build_reference, reference_from_cycle
+
+__all__ = ["Reference", "ReferenceArrays", "load_reference", "save_reference", "sha256_file",
+           "ReferenceOptions", "build_reference", "reference_from_cycle"]

@@ -1,0 +1,220 @@
+r"""Build looped, fixed-length reference arrays for a robot.
+
+Pipeline: kinematics -> anatomical channels -> joint map -> one gait cycle
+(stride found by autocorrelation, starting at a left heel strike, made
+periodic by removing the start/end mismatch linearly over the cycle) ->
+time-scaled and looped to the episode length at the control rate -> clipped
+to the robot's joint limits.
+
+Time scaling keeps the Froude number :math:`v^2/(g L)` of the human gait:
+with leg lengths :math:`L_r` (robot) and :math:`L_h` (human), robot time is
+:math:`\tau = s\,t` with :math:`s = \sqrt{L_r/L_h}/\text{speed}`, stride
+lengths scale by :math:`L_r/L_h` and speeds by :math:`(L_r/L_h)/s`.
+
+An optional ramp-in (``ramp_in_s``) blends from a symmetric stance pose
+(:func:`stance_pose`, both feet flat) into the full gait with a smoothstep, so an
+episode can start at rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from gaitevo.mocap.kinematics import Kinematics
+from gaitevo.reference.arrays import Reference, ReferenceArrays, sha256_file
+from gaitevo.reference.gait import foot_contacts, heel_strikes, stride_period
+from gaitevo.reference.retarget import apply_joint_map, human_channels
+from gaitevo.robot import RobotSpec
+
+CYCLE_SAMPLES = 240
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceOptions:
+    """How a clip becomes reference arrays.
+
+    Attributes:
+      control_hz: control rate, Hz (one reference row per control step).
+      duration_s: episode length the arrays cover, s (looped as needed).
+      time_scale: ``"froude"`` or robot seconds per human second.
+      speed: playback speed multiplier applied on top of ``time_scale``.
+      ramp_in_s: seconds of blend from the mean pose into the gait (0: none).
+      limit_margin_rad: targets are clipped this far inside the joint limits.
+      contact_height_m: foot-contact height threshold for the capture.
+    """
+
+    control_hz: float = 50.0
+    duration_s: float = 20.0
+    time_scale: str | float = "froude"
+    speed: float = 1.0
+    ramp_in_s: float = 1.0
+    limit_margin_rad: float = 0.02
+    contact_height_m: float = 0.025
+
+
+@dataclasses.dataclass(frozen=True)
+class GaitCycle:
+    """One human gait cycle sampled at ``N`` phases ``i / N`` (periodic).
+
+    Attributes:
+      q: ``float[N, J]`` robot-joint angles before clipping, radians.
+      contact: ``float[N, 2]`` foot contact (left, right).
+      root_vel: ``float[N, 3]`` human root velocity (forward, left, up), m/s.
+      stride_s: human stride duration, s.
+      leg_length_m: human hip-to-ankle length, m.
+    """
+
+    q: np.ndarray
+    contact: np.ndarray
+    root_vel: np.ndarray
+    stride_s: float
+    leg_length_m: float
+
+
+def _interp(t: np.ndarray, x: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Linear interpolation of ``x[T, ...]`` sampled at ``rate_hz`` at times ``t``."""
+    f = np.clip(t * rate_hz, 0, len(x) - 1)
+    i0 = np.floor(f).astype(int)
+    i1 = np.minimum(i0 + 1, len(x) - 1)
+    w = (f - i0).reshape((-1,) + (1,) * (x.ndim - 1))
+    return x[i0] * (1 - w) + x[i1] * w
+
+
+def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec,
+                          contact_height_m: float = 0.025) -> tuple[GaitCycle, dict]:
+    """Find one stride in a capture and sample it as a :class:`GaitCycle`."""
+    fs = kin.frame_rate_hz
+    ch = human_channels(kin)
+    q_raw, _, _ = apply_joint_map(ch, robot.joint_names, robot.joint_map,
+                                  np.full(robot.n_joints, -np.inf),
+                                  np.full(robot.n_joints, np.inf), 0.0)
+    contact = foot_contacts(kin, contact_height_m)
+    legs = np.stack([ch[f"{s}_{j}"] for s in "lr" for j in ("hip_pitch", "knee", "ankle_pitch")], 1)
+    period = stride_period(legs, fs)
+    n = kin.n_frames
+    strikes = [h for h in heel_strikes(contact[:, 0]) if h + period * fs < n - 1]
+    t0 = strikes[0] / fs if strikes else 0.0
+    phases = np.arange(CYCLE_SAMPLES) / CYCLE_SAMPLES
+    t = t0 + phases * period
+    q0, q1 = _interp(np.array([t0]), q_raw, fs)[0], _interp(np.array([t0 + period]), q_raw, fs)[0]
+    q = _interp(t, q_raw, fs) - phases[:, None] * (q1 - q0)[None]
+    c = _interp(t, contact.astype(float), fs)
+    # Root velocity in the walking frame of this stride.
+    root = kin.root_position()
+    vel = np.gradient(root, 1.0 / fs, axis=0)
+    p0, p1 = _interp(np.array([t0, t0 + period]), root, fs)
+    heading = (p1 - p0)[:2]
+    heading = heading / max(np.linalg.norm(heading), 1e-9)
+    left = np.array([-heading[1], heading[0]])
+    v = _interp(t, vel, fs)
+    rv = np.stack([v[:, :2] @ heading, v[:, :2] @ left, v[:, 2]], axis=1)
+    info = {"stride_s_human": period, "cycle_start_frame": int(round(t0 * fs)),
+            "heel_strikes_left": heel_strikes(contact[:, 0]),
+            "heel_strikes_right": heel_strikes(contact[:, 1]),
+            "stride_length_m_human": float(np.linalg.norm(p1 - p0)),
+            "source_frames": n, "source_hz": fs,
+            "root_travel_m_human": float(np.linalg.norm((root[-1] - root[0])[:2]))}
+    return GaitCycle(q=q, contact=c, root_vel=rv, stride_s=period,
+                     leg_length_m=kin.leg_length_m()), info
+
+
+def stance_pose(cycle: GaitCycle, robot: RobotSpec) -> np.ndarray:
+    """A symmetric standing pose taken from the cycle, ``float[J]``.
+
+    Leg joints (those mapped from ``l_hip*``, ``l_knee``, ``l_ankle*`` and the
+    right-side twins) take their mean over that leg's stance phase, so both
+    soles are as flat as in stance; other joints take their cycle mean.
+    """
+    q = cycle.q.mean(0)
+    for j, name in enumerate(robot.joint_names):
+        e = robot.joint_map.get(name)
+        ch = e.channel if e is not None else None
+        if ch and ch[:2] in ("l_", "r_") and ch[2:].startswith(("hip", "knee", "ankle")):
+            w = cycle.contact[:, 0 if ch[0] == "l" else 1]
+            if w.sum() > 0:
+                q[j] = float(np.sum(w * cycle.q[:, j]) / w.sum())
+    return q
+
+
+def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOptions,
+                         meta: dict | None = None) -> Reference:
+    """Loop a :class:`GaitCycle` into fixed-length robot reference arrays."""
+    ratio = robot.leg_length_m / cycle.leg_length_m
+    s = np.sqrt(ratio) if opts.time_scale == "froude" else float(opts.time_scale)
+    s = s / opts.speed
+    stride_r = cycle.stride_s * s
+    dt = 1.0 / opts.control_hz
+    T = int(round(opts.duration_s * opts.control_hz))
+    tau = np.arange(T) * dt
+    phase = np.mod(tau / stride_r, 1.0)
+    N = len(cycle.q)
+    f = phase * N
+    i0 = np.floor(f).astype(int) % N
+    i1 = (i0 + 1) % N
+    w = (f - np.floor(f))[:, None]
+
+    def at(x):
+        return x[i0] * (1 - w) + x[i1] * w
+
+    if opts.ramp_in_s > 0:
+        r = np.clip(tau / opts.ramp_in_s, 0.0, 1.0)
+        alpha = (r * r * (3 - 2 * r))[:, None]
+    else:
+        alpha = np.ones((T, 1))
+    q_start = stance_pose(cycle, robot)
+    q_h = q_start + alpha * (at(cycle.q) - q_start)
+    lo = robot.joint_lower + opts.limit_margin_rad
+    hi = robot.joint_upper - opts.limit_margin_rad
+    q = np.clip(q_h, lo, hi)
+    clipped = {n: float(np.mean((q_h[:, j] < lo[j]) | (q_h[:, j] > hi[j])))
+               for j, n in enumerate(robot.joint_names)}
+    dq = np.gradient(q, dt, axis=0)
+    root_vel = alpha * at(cycle.root_vel) * (ratio / s)
+    contact = np.where(alpha < 0.5, 1.0, (at(cycle.contact) > 0.5).astype(float))
+    arrays = ReferenceArrays(
+        q=q.astype(np.float32), dq=dq.astype(np.float32), phase=phase.astype(np.float32),
+        root_vel=root_vel.astype(np.float32), contact=contact.astype(np.float32),
+        mask=np.ones(T, np.float32), length=np.array(T, np.int32),
+        dt=np.array(dt, np.float32))
+    meta = dict(meta or {})
+    meta.update({
+        "robot": robot.name, "joint_names": list(robot.joint_names),
+        "control_hz": opts.control_hz, "duration_s": opts.duration_s,
+        "time_scale": s, "time_scale_mode": str(opts.time_scale), "speed": opts.speed,
+        "ramp_in_s": opts.ramp_in_s, "stride_s_human": cycle.stride_s,
+        "stride_s": stride_r, "leg_length_m_human": cycle.leg_length_m,
+        "leg_length_m_robot": robot.leg_length_m, "clipped_fraction": clipped,
+        "stride_length_m": float(np.mean(cycle.root_vel[:, 0]) * cycle.stride_s * ratio),
+        "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s),
+    })
+    ref = Reference(arrays=arrays, q_human=q_h.astype(np.float32), meta=meta)
+    meta["reference_distance_m"] = ref.distance_m()
+    return ref
+
+
+def _drop_tpose(kin: Kinematics, jump_m: float = 0.05) -> tuple[Kinematics, int]:
+    """Drop leading frames that jump (a T-pose before the take, as in CMU BVH)."""
+    n = 0
+    pts = np.concatenate([kin.start, kin.end], axis=1)
+    while n < min(5, kin.n_frames - 2):
+        if np.max(np.linalg.norm(pts[n + 1] - pts[n], axis=-1)) > jump_m:
+            n += 1
+        else:
+            break
+    return (kin.drop_frames(n) if n else kin), n
+
+
+def build_reference(paths: list[str | Path], robot: RobotSpec,
+                    opts: ReferenceOptions = ReferenceOptions(), bvh_unit="auto") -> Reference:
+    """Reference arrays from mocap files: ``[asf, amc]`` or ``[bvh]``."""
+    from gaitevo.mocap import load_kinematics
+    kin = load_kinematics(*paths, bvh_unit=bvh_unit)
+    kin, dropped = _drop_tpose(kin)
+    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m)
+    meta = {"source": [Path(p).name for p in paths],
+            "source_sha256": {Path(p).name: sha256_file(p) for p in paths},
+            "dropped_leading_frames": dropped, **info}
+    return reference_from_cycle(cycle, robot, opts, meta)

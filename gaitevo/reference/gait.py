@@ -1,0 +1,79 @@
+"""Gait events from kinematics: foot contacts, heel strikes and the stride period."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gaitevo.mocap.kinematics import Kinematics
+
+
+def debounce(flags: np.ndarray, min_run: int) -> np.ndarray:
+    """Remove on/off runs shorter than ``min_run`` frames from ``bool[T]`` (per column)."""
+    x = np.array(flags, dtype=bool, copy=True)
+    if x.ndim == 2:
+        return np.stack([debounce(x[:, k], min_run) for k in range(x.shape[1])], axis=1)
+    for _ in range(3):
+        edges = np.flatnonzero(np.diff(x.astype(int))) + 1
+        bounds = np.concatenate([[0], edges, [len(x)]])
+        changed = False
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            if b - a < min_run and a > 0 and b < len(x):
+                x[a:b] = ~x[a]
+                changed = True
+        if not changed:
+            break
+    return x
+
+
+def foot_contacts(kin: Kinematics, height_m: float = 0.025, min_run_s: float = 0.15) -> np.ndarray:
+    """Foot-ground contact per frame from ankle and toe heights.
+
+    A foot is on the ground when its ankle (heel strike, flat foot) or its toe
+    (push-off) is within ``height_m`` of that point's own floor level, the 5th
+    percentile of its height over the clip (capture floors are not at z = 0).
+
+    Returns:
+      ``bool[T, 2]`` (left, right).
+    """
+    pts = kin.foot_points()[..., 2]  # [T, 2 feet, 2 points]
+    floor = np.percentile(pts, 5, axis=0)
+    raw = np.any(pts - floor < height_m, axis=-1)
+    return debounce(raw, max(1, int(round(min_run_s * kin.frame_rate_hz))))
+
+
+def heel_strikes(contact: np.ndarray) -> list[int]:
+    """Frames where ``contact[T]`` switches from off to on."""
+    c = np.asarray(contact, dtype=bool)
+    return [int(i) for i in np.flatnonzero(~c[:-1] & c[1:]) + 1]
+
+
+def stride_period(signals: np.ndarray, rate_hz: float, min_s: float = 0.6,
+                  max_s: float = 2.0) -> float:
+    """Stride period by autocorrelation of joint-angle signals.
+
+    Args:
+      signals: ``float[T, K]`` joint angles at ``rate_hz``.
+      min_s, max_s: search window for the period (human strides are about 1 s).
+
+    Returns:
+      The period in seconds, refined by parabolic interpolation of the peak.
+    """
+    x = np.asarray(signals, dtype=np.float64)
+    x = (x - x.mean(0)) / np.maximum(x.std(0), 1e-9)
+    T = len(x)
+    lo = max(1, int(min_s * rate_hz))
+    hi = min(T - int(0.2 * T) if T > 10 else T - 1, int(max_s * rate_hz))
+    if hi <= lo + 2:
+        raise ValueError(f"clip of {T / rate_hz:.2f} s is too short to find a stride "
+                         f"of {min_s}-{max_s} s")
+    lags = np.arange(lo, hi + 1)
+    # Mean normalised correlation of the overlapping parts, over all signals.
+    r = np.array([np.mean(np.sum(x[:-k] * x[k:], axis=0) / (T - k)) for k in lags])
+    i = int(np.argmax(r))
+    if 0 < i < len(r) - 1:
+        a, b, c = r[i - 1], r[i], r[i + 1]
+        denom = a - 2 * b + c
+        shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
+    else:
+        shift = 0.0
+    return float((lags[i] + shift) / rate_hz)

@@ -1,0 +1,90 @@
+"""The built-in reference: a normative adult gait cycle from published curves.
+
+Sagittal hip, knee and ankle angles follow the shape of the normative adult
+curves of Winter (*Biomechanics and Motor Control of Human Movement*, 4th ed.,
+2009, ch. 4 and appendix) and Perry & Burnfield (*Gait Analysis*, 2nd ed.,
+2010): heel strike at 0 %, toe-off at 60 % of the stride. The curves here are
+periodic cubic splines through keypoints read off those curves (degrees,
+flexion/dorsiflexion positive), so they are approximations of the means, not
+the data themselves. Frontal hip motion, arm swing (opposite to the same-side
+leg) and elbow flexion are small, typical values. The right side is the left
+shifted by half a cycle. Stride 1.1 s, leg 0.88 m, speed 1.3 m/s: an average
+adult at a comfortable pace.
+
+This needs no external file, so ``gaitevo run configs/default.yaml`` works on
+a fresh machine; its arrays are committed as ``mocap_data/normative_qrio.npz``
+and rebuilt by ``gaitevo mocap normative``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from gaitevo.reference.build import CYCLE_SAMPLES, GaitCycle, ReferenceOptions, reference_from_cycle
+from gaitevo.robot.joint_map import apply_joint_map
+from gaitevo.robot import RobotSpec
+
+STRIDE_S = 1.1
+LEG_LENGTH_M = 0.88
+SPEED_MPS = 1.3
+TOE_OFF = 0.60
+
+# (percent of stride, degrees)
+HIP_FLEXION = [(0, 30), (10, 28), (30, 10), (50, -8), (58, -6), (70, 14), (85, 32), (95, 31)]
+KNEE_FLEXION = [(0, 3), (15, 18), (30, 9), (40, 5), (50, 9), (62, 40), (73, 62), (85, 35),
+                (95, 5)]
+ANKLE_DORSIFLEXION = [(0, 0), (8, -6), (20, 4), (45, 10), (55, 2), (62, -16), (70, -8), (80, 0),
+                      (92, 0)]
+HIP_ADDUCTION = [(0, 0), (15, 6), (45, 3), (60, -3), (80, -4), (92, -1)]
+ARM_SWING_GAIN = 0.4  # shoulder extension per degree of same-side hip flexion
+ELBOW_FLEXION_DEG = 20.0
+SHOULDER_ABDUCTION_DEG = 5.0
+
+
+def _periodic(points, phases):
+    x = np.array([p for p, _ in points], dtype=float) / 100.0
+    y = np.deg2rad(np.array([v for _, v in points], dtype=float))
+    spline = CubicSpline(np.append(x, 1.0 + x[0]), np.append(y, y[0]), bc_type="periodic")
+    return spline(np.mod(phases - x[0], 1.0) + x[0])
+
+
+def normative_channels(phases: np.ndarray) -> dict[str, np.ndarray]:
+    """Anatomical channels (robot convention) at stride ``phases`` in ``[0, 1)``."""
+    out = {}
+    for side, shift in (("l", 0.0), ("r", 0.5)):
+        ph = np.mod(phases - shift, 1.0)
+        hip = _periodic(HIP_FLEXION, ph)
+        sign = 1.0 if side == "l" else -1.0
+        out[f"{side}_hip_yaw"] = np.zeros_like(ph)
+        out[f"{side}_hip_roll"] = -sign * _periodic(HIP_ADDUCTION, ph)
+        out[f"{side}_hip_pitch"] = -hip
+        out[f"{side}_knee"] = _periodic(KNEE_FLEXION, ph)
+        out[f"{side}_ankle_pitch"] = -_periodic(ANKLE_DORSIFLEXION, ph)
+        out[f"{side}_ankle_roll"] = -out[f"{side}_hip_roll"]  # keep the sole level
+        out[f"{side}_shoulder_pitch"] = ARM_SWING_GAIN * (hip - hip.mean())
+        out[f"{side}_shoulder_roll"] = sign * np.deg2rad(SHOULDER_ABDUCTION_DEG) * np.ones_like(ph)
+        out[f"{side}_elbow"] = -np.deg2rad(ELBOW_FLEXION_DEG) * np.ones_like(ph)
+    for k in ("waist_yaw", "waist_pitch", "waist_roll", "neck_yaw", "neck_pitch"):
+        out[k] = np.zeros_like(phases)
+    return out
+
+
+def normative_cycle(robot: RobotSpec) -> GaitCycle:
+    phases = np.arange(CYCLE_SAMPLES) / CYCLE_SAMPLES
+    ch = normative_channels(phases)
+    q, _, _ = apply_joint_map(ch, robot.joint_names, robot.joint_map,
+                              np.full(robot.n_joints, -np.inf), np.full(robot.n_joints, np.inf), 0)
+    left = (phases < TOE_OFF).astype(float)
+    right = (np.mod(phases - 0.5, 1.0) < TOE_OFF).astype(float)
+    fwd = SPEED_MPS * (1.0 + 0.08 * np.cos(4 * np.pi * phases))
+    vel = np.stack([fwd, 0.05 * np.sin(2 * np.pi * phases), 0.1 * np.sin(4 * np.pi * phases)], 1)
+    return GaitCycle(q=q, contact=np.stack([left, right], 1), root_vel=vel, stride_s=STRIDE_S,
+                     leg_length_m=LEG_LENGTH_M)
+
+
+def normative_reference(robot: RobotSpec, opts: ReferenceOptions = ReferenceOptions()):
+    """The built-in default :class:`~gaitevo.reference.arrays.Reference`."""
+    meta = {"source": ["builtin:normative"], "source_sha256": {},
+            "description": "normative adult gait (Winter 2009 / Perry 2010 curve shapes)"}
+    return reference_from_cycle(normative_cycle(robot), robot, opts, meta)

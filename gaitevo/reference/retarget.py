@@ -1,0 +1,110 @@
+r"""Human segment kinematics -> robot joint angles.
+
+Two steps, so that any robot with a joint map can be used:
+
+1. :func:`human_channels` turns a :class:`~gaitevo.mocap.Kinematics` into
+   *anatomical channels* in the robot-world convention (X forward, Y left,
+   Z up; a positive pitch rotates about +Y, so a thigh swung forward has a
+   negative hip pitch). The serial chains assumed are those of a typical small
+   humanoid: hip yaw-roll-pitch :math:`R_z R_x R_y`, knee pitch, ankle
+   pitch-roll :math:`R_y R_x`, waist yaw-pitch, neck yaw-pitch, shoulder
+   pitch-roll :math:`R_y R_x`, elbow pitch. Pitch and roll come from segment
+   *directions* (thigh, shank, foot, upper arm, forearm), so the rest pose of
+   the capture (CMU's 20-degree-abducted legs, T-pose arms) does not leak in;
+   yaw and the trunk come from rest-relative segment rotations.
+2. :func:`gaitevo.robot.joint_map.apply_joint_map` maps channels onto the robot's joints with each
+   entry's ``sign``, ``scale`` and ``offset``, and clips to the joint limits,
+   reporting the clipped fraction per joint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from gaitevo.mocap.kinematics import Kinematics
+from gaitevo.mocap.rotations import axis_rotation, matrix_to_euler
+from gaitevo.robot.joint_map import CHANNELS, JointMapEntry, apply_joint_map  # noqa: F401
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _in(frame: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``frame^T @ v`` batched: world vector ``v[T,3]`` in ``frame[T,3,3]``."""
+    return np.einsum("tji,tj->ti", frame, v)
+
+
+def _rest_pose(kin: Kinematics) -> Kinematics | None:
+    """The capture's all-zero-channel pose as a one-frame Kinematics."""
+    if kin.rest_start is None:
+        return None
+    B = len(kin.names)
+    return dataclasses.replace(kin, start=kin.rest_start[None], end=kin.rest_end[None],
+                               rot=np.broadcast_to(np.eye(3), (1, B, 3, 3)).copy(),
+                               rest_start=None, rest_end=None)
+
+
+def human_channels(kin: Kinematics) -> dict[str, np.ndarray]:
+    """Anatomical joint angles per frame.
+
+    The ankle angles are measured from the capture's rest pose (where CMU's
+    foot is rolled and pitched with its 20-degree-abducted leg), so a foot
+    held as at rest maps to a robot foot parallel to its shank's normal plane.
+
+    Returns:
+      ``{channel: float[T]}`` radians, for every name in :data:`CHANNELS`.
+    """
+    seg = kin.seg
+    Fp = kin.rot[:, seg("pelvis")]
+    out: dict[str, np.ndarray] = {}
+    for side in ("l", "r"):
+        th, sh, ft = seg(f"{side}_thigh"), seg(f"{side}_shank"), seg(f"{side}_foot")
+        # Hip: yaw from the thigh's rotation, pitch/roll from its direction.
+        rel = np.einsum("tji,tjk->tik", Fp, kin.rot[:, th])
+        yaw = matrix_to_euler(rel, "ZXY")[:, 0]
+        d = _in(Fp, _unit(kin.end[:, th] - kin.start[:, th]))
+        d = np.einsum("tij,tj->ti", axis_rotation("Z", -yaw), d)
+        pitch = np.arcsin(np.clip(-d[:, 0], -1, 1))
+        roll = np.arctan2(d[:, 1], -d[:, 2])
+        F_thigh = Fp @ axis_rotation("Z", yaw) @ axis_rotation("X", roll) @ axis_rotation("Y", pitch)
+        # Knee: shank direction in the robot thigh frame.
+        s = _in(F_thigh, _unit(kin.end[:, sh] - kin.start[:, sh]))
+        knee = np.arctan2(-s[:, 0], -s[:, 2])
+        F_shank = F_thigh @ axis_rotation("Y", knee)
+        # Ankle: foot direction (pitch) and lateral axis (roll) in the shank frame.
+        f = _in(F_shank, _unit(kin.end[:, ft] - kin.start[:, ft]))
+        foot_pitch = np.arctan2(-f[:, 2], f[:, 0])
+        lat = _in(F_shank, kin.rot[:, ft][:, :, 1])
+        lat = np.einsum("tij,tj->ti", axis_rotation("Y", -foot_pitch), lat)
+        out[f"{side}_hip_yaw"] = yaw
+        out[f"{side}_hip_roll"] = roll
+        out[f"{side}_hip_pitch"] = pitch
+        out[f"{side}_knee"] = knee
+        out[f"{side}_ankle_pitch"] = foot_pitch
+        out[f"{side}_ankle_roll"] = np.arctan2(lat[:, 2], lat[:, 1])
+    Ft = kin.rot[:, seg("torso")]
+    waist = matrix_to_euler(np.einsum("tji,tjk->tik", Fp, Ft), "ZYX")
+    out["waist_yaw"], out["waist_pitch"], out["waist_roll"] = waist[:, 0], waist[:, 1], waist[:, 2]
+    neck = matrix_to_euler(np.einsum("tji,tjk->tik", Ft, kin.rot[:, seg("head")]), "ZYX")
+    out["neck_yaw"], out["neck_pitch"] = neck[:, 0], neck[:, 1]
+    for side in ("l", "r"):
+        ua, fa = seg(f"{side}_upperarm"), seg(f"{side}_forearm")
+        a = _in(Ft, _unit(kin.end[:, ua] - kin.start[:, ua]))
+        roll = np.arcsin(np.clip(a[:, 1], -1, 1))
+        pitch = np.arctan2(-a[:, 0], -a[:, 2])
+        F_ua = Ft @ axis_rotation("Y", pitch) @ axis_rotation("X", roll)
+        e = _in(F_ua, _unit(kin.end[:, fa] - kin.start[:, fa]))
+        out[f"{side}_shoulder_pitch"] = pitch
+        out[f"{side}_shoulder_roll"] = roll
+        out[f"{side}_elbow"] = np.arctan2(-e[:, 0], -e[:, 2])
+    rest = _rest_pose(kin)
+    if rest is not None:
+        at_rest = human_channels(rest)
+        for side in ("l", "r"):
+            for j in ("ankle_pitch", "ankle_roll"):
+                out[f"{side}_{j}"] = out[f"{side}_{j}"] - at_rest[f"{side}_{j}"][0]
+    return out
+
+

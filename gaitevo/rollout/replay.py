@@ -1,0 +1,70 @@
+"""Open-loop playback of a reference on native MuJoCo, with optional video."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from gaitevo.reference.arrays import Reference
+from gaitevo.robot import RobotSpec, load_model
+from gaitevo.rollout.layout import ModelLayout, initial_qpos
+from gaitevo.rollout.logic import FallConfig, fallen_np
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayResult:
+    fell: bool
+    fall_time_s: float | None  # None when it never fell
+    duration_s: float
+    distance_m: float  # forward (x) root travel until the fall or the end
+    reference_distance_m: float
+    frames: list | None  # RGB frames when rendering
+
+
+def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
+           fall: FallConfig = FallConfig(), render: bool = False, width: int = 480,
+           height: int = 360, fps: int = 30, continue_after_fall_s: float = 1.0) -> ReplayResult:
+    """Play ``ref`` open loop (targets = reference) and report when it falls."""
+    model = load_model(spec, solver="newton")
+    layout = ModelLayout.build(spec, model)
+    data = mujoco.MjData(model)
+    data.qpos[:] = initial_qpos(model, layout, ref.arrays.q[0])
+    mujoco.mj_forward(model, data)
+    dt = ref.control_dt
+    substeps = max(1, int(round(dt / model.opt.timestep)))
+    n = ref.n_steps if duration_s is None else min(ref.n_steps, int(round(duration_s / dt)))
+    z0 = data.xpos[layout.torso_body, 2]
+    frames = [] if render else None
+    renderer = None
+    if render:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+        every = max(1, int(round(1.0 / (fps * dt))))
+    fall_t = None
+    x0 = data.qpos[0]
+    x_fall = None
+    extra = int(round(continue_after_fall_s / dt))
+    for t in range(n):
+        data.ctrl[:] = ref.arrays.q[t]
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
+        if fall_t is None:
+            up_z = data.xmat[layout.torso_body].reshape(3, 3)[2, 2]
+            if fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
+                         np.all(np.isfinite(data.qpos)), fall):
+                fall_t = (t + 1) * dt
+                x_fall = data.qpos[0]
+        if render and t % every == 0:
+            renderer.update_scene(data, camera="track")
+            frames.append(renderer.render().copy())
+        if fall_t is not None and (not render or t * dt > fall_t + continue_after_fall_s
+                                   or extra <= 0):
+            break
+    if renderer is not None:
+        renderer.close()
+    x_end = x_fall if x_fall is not None else data.qpos[0]
+    return ReplayResult(fell=fall_t is not None, fall_time_s=fall_t,
+                        duration_s=fall_t if fall_t is not None else n * dt,
+                        distance_m=float(x_end - x0),
+                        reference_distance_m=ref.distance_m(n), frames=frames)

@@ -1,0 +1,86 @@
+"""Figures: joint curves, Pareto fronts, hypervolume curves (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_joint_curves(path: str | os.PathLike, t_s: np.ndarray, joint_names, curves: dict,
+                      title: str = "", max_seconds: float | None = 3.0) -> Path:
+    """One panel per joint; ``curves`` maps a label to ``float[T, J]`` radians."""
+    plt = _plt()
+    n = len(joint_names)
+    cols = 4
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.2 * rows), sharex=True,
+                             squeeze=False)
+    sel = slice(None) if max_seconds is None else t_s <= max_seconds
+    for j, name in enumerate(joint_names):
+        ax = axes[j // cols][j % cols]
+        for label, q in curves.items():
+            ax.plot(t_s[sel], np.degrees(np.asarray(q)[sel, j]), label=label, lw=1.2)
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    axes[0][0].legend(fontsize=7)
+    fig.supxlabel("time (s)")
+    fig.supylabel("angle (deg)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_front(path, F: np.ndarray, labels=("duration", "modification"), all_points=None,
+               title: str = "") -> Path:
+    """Scatter of a two-objective front (first two columns), optionally over all points."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 4))
+    if all_points is not None and len(all_points):
+        ax.scatter(all_points[:, 0], all_points[:, 1], s=6, c="0.75", label="population")
+    order = np.argsort(F[:, 0])
+    ax.plot(F[order, 0], F[order, 1], "o-", ms=4, c="C3", label="Pareto front")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_curve(path, x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for label, y in ys.items():
+        ax.plot(x, y, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    if len(ys) > 1:
+        ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
