@@ -12,30 +12,56 @@ def debounce(flags: np.ndarray, min_run: int) -> np.ndarray:
     x = np.array(flags, dtype=bool, copy=True)
     if x.ndim == 2:
         return np.stack([debounce(x[:, k], min_run) for k in range(x.shape[1])], axis=1)
-    for _ in range(3):
-        edges = np.flatnonzero(np.diff(x.astype(int))) + 1
+    while True:
+        edges = np.flatnonzero(np.diff(x.astype(np.int8))) + 1
         bounds = np.concatenate([[0], edges, [len(x)]])
-        changed = False
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            if b - a < min_run and a > 0 and b < len(x):
-                x[a:b] = ~x[a]
-                changed = True
-        if not changed:
+        runs = [(b - a, a, b) for a, b in zip(bounds[:-1], bounds[1:])
+                if a > 0 and b < len(x)]  # interior runs only
+        short = [r for r in runs if r[0] < min_run]
+        if not short:
             break
+        _, a, b = min(short)
+        x[a:b] = ~x[a]  # merge the shortest run into its neighbours
     return x
+
+
+def ground_height(kin: Kinematics, window_s: float = 0.6) -> np.ndarray:
+    """Floor height under the subject per frame, ``float[T]``.
+
+    The lowest foot point in each ``window_s`` window (one per step) is a floor
+    sample; a line fitted to them over the root's forward travel gives the floor,
+    which absorbs a tilted capture volume.
+    """
+    low = kin.foot_points()[..., 2].min(axis=(1, 2))
+    root = kin.root_position()[:, :2]
+    travel = root - root[0]
+    d = travel[-1] / max(np.linalg.norm(travel[-1]), 1e-9)
+    x = travel @ d
+    w = max(2, int(window_s * kin.frame_rate_hz))
+    xs, zs = [], []
+    for a in range(0, len(low), w):
+        i = a + int(np.argmin(low[a:a + w]))
+        xs.append(x[i])
+        zs.append(low[i])
+    if len(xs) < 2 or np.ptp(xs) < 0.2:
+        return np.full(len(low), np.min(low))
+    slope, icpt = np.polyfit(xs, zs, 1)
+    return slope * x + icpt
 
 
 def foot_contacts(kin: Kinematics, height_m: float = 0.025, min_run_s: float = 0.15) -> np.ndarray:
     """Foot-ground contact per frame from ankle and toe heights.
 
     A foot is on the ground when its ankle (heel strike, flat foot) or its toe
-    (push-off) is within ``height_m`` of that point's own floor level, the 5th
-    percentile of its height over the clip (capture floors are not at z = 0).
+    (push-off) is within ``height_m`` of that point's own floor level: its 5th
+    percentile height above :func:`ground_height` (capture floors are neither
+    at z = 0 nor always level).
 
     Returns:
       ``bool[T, 2]`` (left, right).
     """
     pts = kin.foot_points()[..., 2]  # [T, 2 feet, 2 points]
+    pts = pts - ground_height(kin)[:, None, None]
     floor = np.percentile(pts, 5, axis=0)
     raw = np.any(pts - floor < height_m, axis=-1)
     return debounce(raw, max(1, int(round(min_run_s * kin.frame_rate_hz))))
