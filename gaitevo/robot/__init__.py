@@ -147,6 +147,8 @@ def load_model(spec: RobotSpec, solver: str = "auto", iterations: int | None = N
         model.opt.ls_iterations = ls_iterations
     if timestep_s is not None:
         model.opt.timestep = timestep_s
+    # A blow-up must show as NaN (and so as a fall), not as a silent reset.
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     return model
 
 

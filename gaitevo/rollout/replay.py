@@ -25,9 +25,10 @@ class ReplayResult:
 
 def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
            fall: FallConfig = FallConfig(), render: bool = False, width: int = 480,
-           height: int = 360, fps: int = 30, continue_after_fall_s: float = 1.0) -> ReplayResult:
+           height: int = 360, fps: int = 30, continue_after_fall_s: float = 1.0,
+           solver: str = "newton") -> ReplayResult:
     """Play ``ref`` open loop (targets = reference) and report when it falls."""
-    model = load_model(spec, solver="newton")
+    model = load_model(spec, solver=solver)
     layout = ModelLayout.build(spec, model)
     data = mujoco.MjData(model)
     data.qpos[:] = initial_qpos(model, layout, ref.arrays.q[0])

@@ -1,0 +1,106 @@
+r"""The controller: a small MLP over one flat weight vector.
+
+.. math::
+   h_0 = o,\quad h_{i+1} = \sigma(W_i h_i + b_i),\quad
+   \delta = \Delta_{\max} \tanh(W_L h_L + b_L)
+
+``o`` is the normalised observation (:mod:`gaitevo.policy.observation`),
+``\delta`` the bounded corrections (radians) added to the reference targets
+of the corrected joints. The flat layout is, layer by layer, ``W`` (row-major
+``[in, out]``) then ``b``. The output layer starts at zero, so the initial
+controller makes no correction and replays the reference exactly.
+
+``apply`` takes an array namespace (``numpy`` or ``jax.numpy``) so the MJX
+and native backends run the very same function.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+#: Hips and ankles in pitch (sagittal balance: the largest disturbances in
+#: walking) plus hip roll (frontal balance by shifting the pelvis and placing
+#: the swing foot; at the hip it moves the whole body, at the ankle only the
+#: centre of pressure within a 6.5 cm wide sole).
+DEFAULT_JOINTS = ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch",
+                  "r_hip_roll", "r_hip_pitch", "r_ankle_pitch")
+
+ACTIVATIONS = ("tanh", "relu", "elu", "sigmoid")
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyConfig:
+    """Controller shape.
+
+    Attributes:
+      hidden: hidden layer widths (``()`` for a linear controller).
+      activation: one of :data:`ACTIVATIONS`.
+      max_delta_rad: bound of each correction, radians.
+      joints: corrected robot joints (default :data:`DEFAULT_JOINTS`).
+      joint_errors: also observe (target - measured) of the corrected joints.
+    """
+
+    hidden: tuple[int, ...] = (16,)
+    activation: str = "tanh"
+    max_delta_rad: float = 0.3
+    joints: tuple[str, ...] = DEFAULT_JOINTS
+    joint_errors: bool = False
+
+
+def layer_sizes(cfg: PolicyConfig, n_obs: int) -> list[int]:
+    return [n_obs, *cfg.hidden, len(cfg.joints)]
+
+
+def n_params(cfg: PolicyConfig, n_obs: int) -> int:
+    """Length of the flat weight vector."""
+    s = layer_sizes(cfg, n_obs)
+    return int(sum(a * b + b for a, b in zip(s[:-1], s[1:])))
+
+
+def init_params(cfg: PolicyConfig, n_obs: int, rng: np.random.Generator | None = None,
+                scale: float = 1.0) -> np.ndarray:
+    """Glorot-scaled hidden layers and a zero output layer ("no correction")."""
+    rng = rng or np.random.default_rng(0)
+    s = layer_sizes(cfg, n_obs)
+    out = []
+    for i, (a, b) in enumerate(zip(s[:-1], s[1:])):
+        last = i == len(s) - 2
+        w = np.zeros((a, b)) if last else rng.normal(0, scale * np.sqrt(2.0 / (a + b)), (a, b))
+        out += [w.ravel(), np.zeros(b)]
+    return np.concatenate(out).astype(np.float32)
+
+
+def _act(xp, name, x):
+    if name == "tanh":
+        return xp.tanh(x)
+    if name == "relu":
+        return xp.maximum(x, 0)
+    if name == "elu":
+        return xp.where(x > 0, x, xp.exp(xp.minimum(x, 0)) - 1)
+    if name == "sigmoid":
+        return 1 / (1 + xp.exp(-x))
+    raise ValueError(f"unknown activation {name!r}")
+
+
+def apply(xp, cfg: PolicyConfig, params, obs):
+    """Corrections ``float[..., n_joints]`` (radians) for ``obs[..., n_obs]``.
+
+    ``params`` is ``float[n_params]`` or batched ``float[B, n_params]`` with
+    ``obs[B, n_obs]``. Non-finite weights give zero correction, never NaN.
+    """
+    n_obs = obs.shape[-1]
+    s = layer_sizes(cfg, n_obs)
+    batched = params.ndim == 2
+    h = obs
+    k = 0
+    for i, (a, b) in enumerate(zip(s[:-1], s[1:])):
+        w = params[..., k:k + a * b].reshape(((params.shape[0],) if batched else ()) + (a, b))
+        k += a * b
+        bias = params[..., k:k + b]
+        k += b
+        z = (xp.einsum("bi,bij->bj", h, w) if batched else h @ w) + bias
+        h = _act(xp, cfg.activation, z) if i < len(s) - 2 else z
+    delta = cfg.max_delta_rad * xp.tanh(h)
+    return xp.where(xp.isfinite(delta), delta, 0.0)

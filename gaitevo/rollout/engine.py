@@ -1,0 +1,120 @@
+"""Population evaluation: ``evaluate(params[pop, n_params], key) -> F[pop, k], diagnostics``.
+
+:func:`make_evaluator` picks a backend:
+
+* ``"mjx"``: the episode of :mod:`gaitevo.rollout.mjx_backend`, vmapped over
+  the population and jitted once per population size, with the population
+  sharded over every local device (``NamedSharding`` over a ``("pop",)`` mesh;
+  the population is padded to a multiple of the device count). Per-individual
+  keys are ``split(key, pop)``, so sharding never changes a number.
+* ``"native"``: :class:`gaitevo.rollout.native_backend.NativeRunner`.
+* ``"auto"``: mjx where JAX sees a GPU, native otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from gaitevo.objectives import EpisodeStats, check_names, objective_matrix, objective_values
+from gaitevo.rollout.problem import Problem
+
+
+def pick_backend(backend: str) -> str:
+    if backend == "auto":
+        return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
+    if backend not in ("mjx", "native"):
+        from gaitevo.errors import ConfigError
+        raise ConfigError(f"backend must be auto, mjx or native, got {backend!r}")
+    return backend
+
+
+def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
+    """Human-unit figures per individual."""
+    return {
+        "duration_s": stats.alive_steps * pb.dt,
+        "fell": stats.fell,
+        "distance_m": stats.distance_m,
+        "mean_correction_rad": stats.abs_correction_sum / xp.maximum(stats.alive_steps, 1),
+        "energy_j": stats.energy_j,
+    }
+
+
+@dataclasses.dataclass
+class Evaluator:
+    """Callable population evaluator; see the module docstring."""
+
+    problem: Problem
+    objectives: tuple[str, ...]
+    backend: str
+    _fn: object = None
+    _native: object = None
+    last_wall_s: float = 0.0
+    last_physics_steps: int = 0
+
+    @property
+    def n_params(self) -> int:
+        return self.problem.n_params
+
+    def stats(self, params, key) -> EpisodeStats:
+        pop = params.shape[0]
+        t0 = time.perf_counter()
+        if self.backend == "mjx":
+            out = self._mjx_stats(params, key)
+        else:
+            if self._native is None or self._native.nsim < pop:
+                from gaitevo.rollout.native_backend import NativeRunner
+                self._native = NativeRunner(self.problem, pop)
+            seed = int(jax.random.randint(key, (), 0, 2**31 - 1))
+            out = self._native.run(np.asarray(params), seed=seed)
+        self.last_wall_s = time.perf_counter() - t0
+        self.last_physics_steps = int(pop * self.problem.n_steps * self.problem.substeps)
+        return out
+
+    def _mjx_stats(self, params, key):
+        if self._fn is None:
+            from gaitevo.rollout.mjx_backend import make_episode
+            self._fn = jax.vmap(make_episode(self.problem))
+            self._jit = {}
+        pop = params.shape[0]
+        devices = jax.devices()
+        nd = len(devices)
+        padded = -(-pop // nd) * nd
+        keys = jax.random.split(key, pop)
+        params = jnp.asarray(params, jnp.float32)
+        if padded != pop:
+            params = jnp.concatenate([params, jnp.zeros((padded - pop, params.shape[1]),
+                                                        params.dtype)])
+            keys = jnp.concatenate([keys, keys[: padded - pop]])
+        if padded not in self._jit:
+            from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+            mesh = Mesh(np.array(devices), ("pop",))
+            sh = NamedSharding(mesh, P("pop"))
+            self._jit[padded] = (jax.jit(self._fn, in_shardings=(sh, sh), out_shardings=sh), sh)
+        fn, sh = self._jit[padded]
+        out = fn(jax.device_put(params, sh), jax.device_put(keys, sh))
+        out = jax.tree_util.tree_map(lambda x: np.asarray(x)[:pop], out)
+        return EpisodeStats(*out)
+
+    def __call__(self, params, key):
+        """``F[pop, k]`` (minimisation form, finite) and diagnostics (numpy)."""
+        st = self.stats(params, key)
+        F = objective_matrix(np, st, self.problem.context, self.objectives)
+        diag = diagnostics(np, st, self.problem)
+        diag.update({f"obj_{k}": v for k, v in
+                     objective_values(np, st, self.problem.context, self.objectives).items()})
+        return np.asarray(F, np.float32), diag
+
+    @property
+    def steps_per_s(self) -> float:
+        return self.last_physics_steps / max(self.last_wall_s, 1e-9)
+
+
+def make_evaluator(problem: Problem, objectives=("duration", "modification"),
+                   backend: str = "auto") -> Evaluator:
+    return Evaluator(problem=problem, objectives=check_names(objectives),
+                     backend=pick_backend(backend))

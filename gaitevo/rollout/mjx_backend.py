@@ -1,0 +1,116 @@
+"""The MJX backend: one episode as a pure function, vmapped over the population.
+
+``episode(params, key) -> EpisodeStats`` is a ``lax.scan`` over control steps;
+each step reads the reference at step ``t``, adds the controller's bounded
+corrections, takes ``substeps`` ``mjx.step`` calls and updates the statistics.
+A fallen individual's state is frozen (every later step is discarded), and a
+step whose state is not finite is never accepted, so NaN cannot spread.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from gaitevo.objectives import EpisodeStats
+from gaitevo.policy import apply as policy_apply
+from gaitevo.policy import observe
+from gaitevo.rollout.logic import fallen, push_force, stats_update
+from gaitevo.rollout.problem import Problem
+
+
+def make_episode(problem: Problem):
+    """``episode(params[n_params], key) -> EpisodeStats`` (scalars), jit/vmap-able."""
+    pb = problem
+    cfg = pb.episode
+    L = pb.layout
+    mx = mjx.put_model(pb.model)
+    ref = pb.reference.as_jax()
+    q_ref, phase = ref.q[: pb.n_steps], ref.phase[: pb.n_steps]
+    cj = jnp.asarray(pb.corrected)
+    qj, vj = jnp.asarray(L.qpos_joint), jnp.asarray(L.qvel_joint)
+    lo, hi = jnp.asarray(pb.ctrl_lo), jnp.asarray(pb.ctrl_hi)
+    qpos0 = jnp.asarray(pb.qpos0, dtype=jnp.float32)
+    n_push = int(pb.n_steps * pb.dt / cfg.push_every_s) + 2
+    dt = pb.dt
+    torso = L.torso_body
+
+    def episode(params, key):
+        k_init, k_dr, k_push, k_obs = jax.random.split(key, 4)
+        model = mx
+        if cfg.randomised:
+            kf, km = jax.random.split(k_dr)
+            f = jax.random.uniform(kf, (), minval=cfg.friction_range[0],
+                                   maxval=cfg.friction_range[1])
+            m = jax.random.uniform(km, (), minval=cfg.mass_range[0], maxval=cfg.mass_range[1])
+            model = mx.replace(geom_friction=mx.geom_friction.at[:, 0].multiply(f),
+                               body_mass=mx.body_mass * m, body_inertia=mx.body_inertia * m)
+        qpos = qpos0
+        if cfg.init_noise_rad > 0:
+            qpos = qpos.at[qj].add(cfg.init_noise_rad * jax.random.normal(k_init, qj.shape))
+        d = mjx.make_data(model).replace(qpos=qpos, ctrl=q_ref[0])
+        d = mjx.forward(model, d)
+        z0 = d.xpos[torso, 2]
+        x0 = d.qpos[0]
+        push_dir = jax.random.uniform(k_push, (n_push,), maxval=2 * jnp.pi)
+        zero = jnp.zeros((), jnp.float32)
+
+        def step(carry, t):
+            d, alive, alive_steps, st = carry
+            err = (q_ref[t] - d.qpos[qj])[cj] if pb.policy.joint_errors else None
+            obs = observe(jnp, d.sensordata[L.quat], d.sensordata[L.gyro],
+                          d.sensordata[L.touch], L.weight_n, phase[t], err)
+            if cfg.sensor_noise > 0:
+                obs = obs + cfg.sensor_noise * jax.random.normal(jax.random.fold_in(k_obs, t),
+                                                                 obs.shape)
+            delta = policy_apply(jnp, pb.policy, params, obs)
+            ctrl = jnp.clip(q_ref[t].at[cj].add(delta), lo, hi)
+            d1 = d.replace(ctrl=ctrl)
+            if cfg.push_n > 0:
+                fxy = push_force(jnp, t * dt, push_dir, cfg)
+                d1 = d1.replace(xfrc_applied=d1.xfrc_applied.at[torso, :2].set(fxy))
+            d1 = jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(model, dd), d1)
+            finite = jnp.all(jnp.isfinite(d1.qpos)) & jnp.all(jnp.isfinite(d1.qvel))
+            fell = fallen(jnp, d1.xpos[torso, 2], z0, d1.xmat[torso, 2, 2], finite, cfg.fall)
+            st = stats_update(jnp, st, alive, delta, q_ref[t], d1.qpos[qj], d1.actuator_force,
+                              d1.qvel[vj], dt)
+            keep = alive & finite
+            d = jax.tree_util.tree_map(lambda n, o: jnp.where(keep, n, o), d1, d)
+            alive_next = alive & ~fell
+            return (d, alive_next, alive_steps + alive_next, st), None
+
+        init = (d, jnp.array(True), jnp.zeros((), jnp.int32), (zero, zero, zero))
+        (d, alive, alive_steps, st), _ = jax.lax.scan(step, init, jnp.arange(pb.n_steps))
+        dist = d.qpos[0] - x0
+        return EpisodeStats(alive_steps=alive_steps.astype(jnp.float32),
+                            fell=(~alive).astype(jnp.float32),
+                            distance_m=jnp.where(jnp.isfinite(dist), dist, 0.0),
+                            abs_correction_sum=st[0], energy_j=st[1], sq_tracking_sum=st[2])
+
+    return episode
+
+
+def bare_step_batch(problem: Problem):
+    """``run(qpos[B, nq], n_steps) -> qpos`` : bare ``mjx.step`` with the reference
+    as open-loop targets and no controller, for the overhead benchmark."""
+    pb = problem
+    mx = mjx.put_model(pb.model)
+    q_ref = pb.reference.as_jax().q[: pb.n_steps]
+
+    def one(qpos):
+        d = mjx.forward(mx, mjx.make_data(mx).replace(qpos=qpos))
+
+        def step(d, t):
+            d = d.replace(ctrl=q_ref[t])
+            return jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(mx, dd), d), None
+
+        d, _ = jax.lax.scan(step, d, jnp.arange(pb.n_steps))
+        return d.qpos
+
+    return jax.vmap(one)
+
+
+def qpos0_batch(problem: Problem, n: int) -> np.ndarray:
+    return np.broadcast_to(problem.qpos0.astype(np.float32), (n, problem.model.nq)).copy()

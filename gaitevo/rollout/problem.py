@@ -1,0 +1,77 @@
+"""What both backends simulate: robot, model, reference and episode, resolved once."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from gaitevo.objectives import EpisodeContext
+from gaitevo.policy import PolicyConfig, n_obs, n_params
+from gaitevo.reference.arrays import Reference
+from gaitevo.robot import RobotSpec, load_model
+from gaitevo.rollout.layout import ModelLayout, initial_qpos
+from gaitevo.rollout.logic import EpisodeConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """Static description of one evaluation problem (no per-individual state).
+
+    Attributes:
+      n_steps: control steps per episode. substeps: physics steps per control step.
+      corrected: ``int[K]`` joint indices the controller corrects.
+      qpos0: ``float[nq]`` start state (reference's first pose, feet on the floor).
+      ctrl_lo, ctrl_hi: ``float[J]`` actuator control ranges, rad.
+    """
+
+    spec: RobotSpec
+    model: mujoco.MjModel
+    layout: ModelLayout
+    reference: Reference
+    episode: EpisodeConfig
+    policy: PolicyConfig
+    n_steps: int
+    substeps: int
+    corrected: np.ndarray
+    qpos0: np.ndarray
+    ctrl_lo: np.ndarray
+    ctrl_hi: np.ndarray
+    n_obs: int
+    n_params: int
+    context: EpisodeContext
+
+    @property
+    def dt(self) -> float:
+        return self.reference.control_dt
+
+
+def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
+                 policy: PolicyConfig = PolicyConfig(), solver: str = "auto",
+                 iterations: int | None = None, ls_iterations: int | None = None) -> Problem:
+    from gaitevo.errors import ConfigError
+    if tuple(reference.joint_names) != spec.joint_names:
+        raise ConfigError(f"reference was made for joints of {reference.meta.get('robot')!r}, "
+                          f"not robot {spec.name!r}")
+    model = load_model(spec, solver=solver, iterations=iterations, ls_iterations=ls_iterations)
+    layout = ModelLayout.build(spec, model)
+    dt = reference.control_dt
+    substeps = int(round(dt / model.opt.timestep))
+    if substeps < 1 or abs(substeps * model.opt.timestep - dt) > 1e-6:
+        raise ConfigError(f"control period {dt} s is not a multiple of the physics timestep "
+                          f"{model.opt.timestep} s")
+    n_steps = int(round(episode.duration_s / dt))
+    if not 1 <= n_steps <= reference.n_steps:
+        raise ConfigError(f"episode.duration_s={episode.duration_s} is outside the reference's "
+                          f"{reference.n_steps * dt:g} s")
+    corrected = spec.joint_index(policy.joints)
+    k = n_obs(len(corrected), policy.joint_errors)
+    ctx = EpisodeContext(n_steps=n_steps, dt_s=dt,
+                         reference_distance_m=reference.distance_m(n_steps))
+    return Problem(spec=spec, model=model, layout=layout, reference=reference, episode=episode,
+                   policy=policy, n_steps=n_steps, substeps=substeps, corrected=corrected,
+                   qpos0=initial_qpos(model, layout, reference.arrays.q[0]),
+                   ctrl_lo=model.actuator_ctrlrange[:, 0].copy(),
+                   ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
+                   n_params=n_params(policy, k), context=ctx)
