@@ -63,7 +63,8 @@ class Objective:
 
 
 def _alive(xp, s):
-    return xp.maximum(s.alive_steps, 1)
+    """Steps the controller acted in: the ones survived plus the falling one."""
+    return xp.maximum(s.alive_steps + s.fell, 1)
 
 
 REGISTRY: dict[str, Objective] = {o.name: o for o in [

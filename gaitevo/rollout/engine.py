@@ -4,9 +4,12 @@
 
 * ``"mjx"``: the episode of :mod:`gaitevo.rollout.mjx_backend`, vmapped over
   the population and jitted once per population size, with the population
-  sharded over every local device (``NamedSharding`` over a ``("pop",)`` mesh;
-  the population is padded to a multiple of the device count). Per-individual
-  keys are ``split(key, pop)``, so sharding never changes a number.
+  sharded over every local device (``shard_map`` over a ``("pop",)`` mesh; the
+  population is padded to a multiple of the device count). Per-individual
+  keys are ``split(key, pop)``. XLA's float results can depend on the batch
+  shape, and contact dynamics amplify that; with ``microbatch`` set, every
+  device runs the same fixed-size chunks, so 1 and N devices give identical
+  numbers.
 * ``"native"``: :class:`gaitevo.rollout.native_backend.NativeRunner`.
 * ``"auto"``: mjx where JAX sees a GPU, native otherwise.
 """
@@ -39,7 +42,8 @@ def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
         "duration_s": stats.alive_steps * pb.dt,
         "fell": stats.fell,
         "distance_m": stats.distance_m,
-        "mean_correction_rad": stats.abs_correction_sum / xp.maximum(stats.alive_steps, 1),
+        "mean_correction_rad": stats.abs_correction_sum / xp.maximum(stats.alive_steps
+                                                                     + stats.fell, 1),
         "energy_j": stats.energy_j,
     }
 
@@ -53,6 +57,8 @@ class Evaluator:
     backend: str
     _fn: object = None
     _native: object = None
+    microbatch: int | None = None
+    n_devices: int | None = None  # None: all local devices
     last_wall_s: float = 0.0
     last_physics_steps: int = 0
 
@@ -81,20 +87,33 @@ class Evaluator:
             self._fn = jax.vmap(make_episode(self.problem))
             self._jit = {}
         pop = params.shape[0]
-        devices = jax.devices()
+        devices = jax.devices()[: self.n_devices] if self.n_devices else jax.devices()
         nd = len(devices)
-        padded = -(-pop // nd) * nd
+        unit = nd * (self.microbatch or 1)
+        padded = -(-pop // unit) * unit
         keys = jax.random.split(key, pop)
         params = jnp.asarray(params, jnp.float32)
         if padded != pop:
             params = jnp.concatenate([params, jnp.zeros((padded - pop, params.shape[1]),
                                                         params.dtype)])
-            keys = jnp.concatenate([keys, keys[: padded - pop]])
+            keys = jnp.concatenate([keys, jnp.resize(keys, (padded - pop,) + keys.shape[1:])])
         if padded not in self._jit:
             from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
             mesh = Mesh(np.array(devices), ("pop",))
             sh = NamedSharding(mesh, P("pop"))
-            self._jit[padded] = (jax.jit(self._fn, in_shardings=(sh, sh), out_shardings=sh), sh)
+            local = self._fn
+            mb = self.microbatch
+            if mb:
+                # Fixed-size chunks per device, so the numbers do not depend on
+                # how many devices share the population.
+                def local(p, k, _f=self._fn):
+                    chunks = jax.lax.map(lambda a: _f(*a), (p.reshape(-1, mb, p.shape[-1]),
+                                                            k.reshape((-1, mb) + k.shape[1:])))
+                    return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]),
+                                                  chunks)
+            sm = jax.shard_map(local, mesh=mesh, in_specs=(P("pop"), P("pop")),
+                               out_specs=P("pop"), check_vma=False)
+            self._jit[padded] = (jax.jit(sm, in_shardings=(sh, sh), out_shardings=sh), sh)
         fn, sh = self._jit[padded]
         out = fn(jax.device_put(params, sh), jax.device_put(keys, sh))
         out = jax.tree_util.tree_map(lambda x: np.asarray(x)[:pop], out)
@@ -115,6 +134,9 @@ class Evaluator:
 
 
 def make_evaluator(problem: Problem, objectives=("duration", "modification"),
-                   backend: str = "auto") -> Evaluator:
+                   backend: str = "auto", microbatch: int | None = None) -> Evaluator:
+    """``microbatch``: evaluate each device's share in chunks of this many
+    individuals (``lax.map`` over ``vmap``), which makes results independent of
+    the device count; ``None`` vmaps the whole share at once (fastest)."""
     return Evaluator(problem=problem, objectives=check_names(objectives),
-                     backend=pick_backend(backend))
+                     backend=pick_backend(backend), microbatch=microbatch)

@@ -54,7 +54,7 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
             up_z = data.xmat[layout.torso_body].reshape(3, 3)[2, 2]
             if fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
                          np.all(np.isfinite(data.qpos)), fall):
-                fall_t = (t + 1) * dt
+                fall_t = t * dt  # steps completed without falling, as in the episode
                 x_fall = data.qpos[0]
         if render and t % every == 0:
             renderer.update_scene(data, camera="track")

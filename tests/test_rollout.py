@@ -1,0 +1,168 @@
+"""The population rollout on real MJX and native MuJoCo physics."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from gaitevo.policy import PolicyConfig, init_params
+from gaitevo.reference.normative import normative_reference
+from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
+from gaitevo.rollout.replay import replay
+
+pytestmark = pytest.mark.timeout(600)  # MJX on CPU can freeze (NOTES-stack.md): fail, not hang
+
+
+@pytest.fixture(scope="module")
+def ref(robot):
+    return normative_reference(robot)
+
+
+@pytest.fixture(scope="module")
+def problem(robot, ref):
+    return make_problem(robot, ref, EpisodeConfig(duration_s=1.2))
+
+
+def population(pb, n, sigma, seed=0):
+    rng = np.random.default_rng(seed)
+    base = init_params(pb.policy, pb.n_obs, rng)
+    P = base + sigma * rng.normal(size=(n, pb.n_params)).astype(np.float32)
+    P[0] = base  # the "no correction" controller
+    return P.astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def adversarial(problem):
+    P = population(problem, 8, 0.5)
+    P[1] = 1e6
+    P[2] = np.nan
+    P[3, ::2] = -1e6
+    P[4] = np.inf
+    return P
+
+
+@pytest.fixture(scope="module")
+def mjx_eval(problem):
+    return make_evaluator(problem, ("duration", "modification", "progress"), backend="mjx")
+
+
+@pytest.fixture(scope="module")
+def native_eval(problem):
+    return make_evaluator(problem, ("duration", "modification", "progress"), backend="native")
+
+
+def test_zero_correction_replays_reference_exactly(robot, ref, problem, native_eval):
+    """Targets equal the reference: same fall, same distance as the open-loop replay."""
+    F, d = native_eval(population(problem, 1, 0.0), jax.random.key(0))
+    assert d["mean_correction_rad"][0] == 0.0
+    r = replay(ref, robot, duration_s=problem.n_steps * problem.dt, solver="cg")
+    assert r.fell and d["fell"][0] == 1.0
+    assert d["duration_s"][0] == pytest.approx(r.fall_time_s, abs=1e-9)
+    assert d["distance_m"][0] == pytest.approx(r.distance_m, abs=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["native", "mjx"])
+def test_adversarial_weights_give_finite_objectives(backend, adversarial, mjx_eval, native_eval):
+    ev = mjx_eval if backend == "mjx" else native_eval
+    F, d = ev(adversarial, jax.random.key(1))
+    assert F.shape == (8, 3) and np.all(np.isfinite(F))
+    for v in d.values():
+        assert np.all(np.isfinite(v))
+    # NaN/inf weights correct nothing (the NaN guard) and so replay the reference.
+    np.testing.assert_allclose(F[2], F[0], atol=1e-6)
+    # Duration is a fraction in [0, 1]; modification within the bound.
+    assert np.all((-F[:, 0] >= 0) & (-F[:, 0] <= 1))
+    assert np.all(F[:, 1] <= PolicyConfig().max_delta_rad + 1e-6)
+
+
+def test_mjx_deterministic_and_agrees_with_native(problem, mjx_eval, native_eval):
+    P = population(problem, 4, 0.02, seed=3)
+    F1, d1 = mjx_eval(P, jax.random.key(5))
+    F2, d2 = mjx_eval(P, jax.random.key(5))
+    np.testing.assert_array_equal(F1, F2)
+    Fn, dn = native_eval(P, jax.random.key(5))
+    Fn2, _ = native_eval(P, jax.random.key(5))
+    np.testing.assert_array_equal(Fn, Fn2)
+    # Agreement (float32 MJX vs float64 MuJoCo, same model, solver and steps; a
+    # fall is chaotic, so float rounding moves it): time to fall within 6
+    # control steps (0.12 s), distance within 4 cm, objectives within 0.1.
+    assert np.max(np.abs(d1["duration_s"] - dn["duration_s"])) <= 6 * problem.dt + 1e-6
+    assert np.max(np.abs(d1["distance_m"] - dn["distance_m"])) < 0.04
+    np.testing.assert_allclose(F1, Fn, atol=0.1)
+    # ... and most individuals fall on the same step.
+    assert np.mean(np.abs(d1["duration_s"] - dn["duration_s"]) < 1e-6) >= 0.5
+
+
+@pytest.mark.parametrize("backend", ["native", "mjx"])
+def test_fallen_individuals_are_frozen(robot, ref, backend):
+    """Stats of an individual that fell stop changing: a longer episode gives the same."""
+    out = []
+    for dur in (1.0, 1.4):
+        pb = make_problem(robot, ref, EpisodeConfig(duration_s=dur))
+        ev = make_evaluator(pb, ("duration", "modification"), backend=backend)
+        st = ev.stats(population(pb, 2, 0.0), jax.random.key(0))
+        out.append(st)
+    a, b = out
+    assert a.fell[0] == 1 and a.alive_steps[0] * 0.02 < 1.0
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+SHARD_SCRIPT = r"""
+import json, sys, jax, numpy as np
+from gaitevo.robot import load_robot
+from gaitevo.reference.normative import normative_reference
+from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
+from gaitevo.policy import init_params
+r = load_robot(); pb = make_problem(r, normative_reference(r), EpisodeConfig(duration_s=0.3))
+rng = np.random.default_rng(0)
+P = (init_params(pb.policy, pb.n_obs, rng) + 0.3 * rng.normal(size=(6, pb.n_params))).astype(np.float32)
+ev = make_evaluator(pb, ("duration", "modification"), backend="mjx", microbatch=2)
+F, d = ev(P, jax.random.key(7))
+print(json.dumps({"devices": len(jax.devices()), "F": F.tolist(), "x": d["distance_m"].tolist()}))
+"""
+
+
+def _run_sharded(n):
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}",
+               JAX_PLATFORMS="cpu")
+    r = subprocess.run([sys.executable, "-c", SHARD_SCRIPT], capture_output=True, text=True,
+                       env=env, timeout=500)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_sharded_matches_unsharded():
+    """Pop 6 on 4 fake devices (padded to 8, chunks of 2) against 1 device.
+
+    Known limit (docs/BENCHMARKS.md): on XLA:CPU the 4-device program is not
+    bit-identical to the 1-device one (a 1-device mesh inside the same
+    4-device process is), and contact dynamics amplify the rounding; so this
+    asserts the MJX-vs-native tolerance: fall time within 6 steps, the
+    non-falling individuals' objectives within 0.03.
+    """
+    one, four = _run_sharded(1), _run_sharded(4)
+    assert one["devices"] == 1 and four["devices"] == 4
+    F1, F4 = np.array(one["F"]), np.array(four["F"])
+    assert F4.shape == F1.shape == (6, 2)
+    assert np.max(np.abs(F4[:, 0] - F1[:, 0])) <= 6 / 15 + 1e-6
+    both = (F1[:, 0] == -1) & (F4[:, 0] == -1)
+    assert both.sum() >= 3
+    np.testing.assert_allclose(F4[both, 1], F1[both, 1], atol=0.03)
+
+
+def test_domain_randomisation_changes_physics(robot, ref):
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, friction_range=(0.3, 1.5),
+                                                mass_range=(0.8, 1.2), init_noise_rad=0.02))
+    ev = make_evaluator(pb, ("duration", "modification"), backend="native")
+    P = population(pb, 4, 0.0)
+    a = ev.stats(P, jax.random.key(0))
+    b = ev.stats(P, jax.random.key(0))
+    c = ev.stats(P, jax.random.key(1))
+    np.testing.assert_array_equal(a.distance_m, b.distance_m)  # same key, same episode
+    assert np.unique(a.distance_m).size > 1  # identical controllers, different worlds
+    assert not np.array_equal(a.distance_m, c.distance_m)
