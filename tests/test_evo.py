@@ -1,0 +1,138 @@
+"""NSGA-II pieces against moocore, hand-computed truncation, and ZDT/DTLZ convergence."""
+
+import jax
+import jax.numpy as jnp
+import moocore
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gaitevo.evo import (NSGA2, NSGA2Config, crowding_distance, hypervolume, non_dominated_rank,
+                         rank_general, survive)
+
+jax.config.update("jax_enable_x64", True)
+
+values = st.sampled_from([0.0, 1.0, 2.0, 3.0, 0.5, np.inf, -np.inf, 1e9])
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(2, 3), st.lists(st.lists(values, min_size=3, max_size=3), min_size=1,
+                                   max_size=40))
+def test_ranks_equal_moocore(m, rows):
+    F = np.array(rows)[:, :m]
+    if np.isinf(F).any():
+        # moocore rejects infinities; map them to large finite stand-ins of the same order.
+        ref_F = np.where(F == np.inf, 1e12, np.where(F == -np.inf, -1e12, F))
+    else:
+        ref_F = F
+    expected = np.asarray(moocore.pareto_rank(ref_F))
+    expected = expected - expected.min()
+    np.testing.assert_array_equal(np.asarray(non_dominated_rank(F)), expected)
+    np.testing.assert_array_equal(np.asarray(rank_general(jnp.asarray(F), block=8)), expected)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(2, 3), st.lists(st.lists(st.floats(0, 1, allow_nan=False), min_size=3,
+                                            max_size=3), min_size=1, max_size=30))
+def test_hypervolume_equals_moocore(m, rows):
+    F = np.array(rows)[:, :m]
+    ref = np.full(m, 1.2)
+    assert float(hypervolume(F, ref)) == pytest.approx(moocore.hypervolume(F, ref=ref), abs=1e-9)
+
+
+def test_crowding_hand_computed():
+    # One front on a line; boundaries infinite, inner points by normalised gaps.
+    F = np.array([[0.0, 4.0], [1.0, 3.0], [3.0, 1.0], [4.0, 0.0]])
+    d = np.asarray(crowding_distance(F, np.zeros(4, np.int32)))
+    assert np.isinf(d[0]) and np.isinf(d[3])
+    assert d[1] == pytest.approx((3 - 0) / 4 + (4 - 1) / 4)
+    assert d[2] == pytest.approx((4 - 1) / 4 + (3 - 0) / 4)
+    # Fronts of one or two points are infinite; a second front is independent.
+    F2 = np.array([[0.0, 1.0], [1.0, 0.0], [2.0, 2.0]])
+    d2 = np.asarray(crowding_distance(F2, np.asarray(non_dominated_rank(F2))))
+    assert np.all(np.isinf(d2))
+
+
+def test_truncation_keeps_most_spread_out():
+    """Last front truncated by crowding *values*: the crowded middle points go.
+
+    Front 1 (rank 0): x = 0, 0.1, 0.2, 5, 10 on f2 = 10 - f1. Keep 3 of 5:
+    boundaries (inf) and x = 5 (gap 10 - 0.2 = 9.8) stay; 0.1 and 0.2 (gaps
+    0.2 and 4.9 normalised) compete, 0.2 wins. An argsort-as-distance bug keeps
+    the wrong ones.
+    """
+    x = np.array([0.1, 10.0, 0.2, 5.0, 0.0])
+    F = np.stack([x, 10 - x], 1)
+    X = np.arange(5.0)[:, None]
+    Xs, Fs, r, cd = survive(jnp.asarray(X), jnp.asarray(F), 3)
+    kept = sorted(np.asarray(Fs[:, 0]).tolist())
+    assert kept == [0.0, 5.0, 10.0]
+    Xs, Fs, r, cd = survive(jnp.asarray(X), jnp.asarray(F), 4)
+    assert sorted(np.asarray(Fs[:, 0]).tolist()) == [0.0, 0.2, 5.0, 10.0]
+
+
+def zdt(name, X):
+    f1 = X[:, 0]
+    g = 1 + 9 * jnp.mean(X[:, 1:], axis=1)
+    if name == "zdt1":
+        f2 = g * (1 - jnp.sqrt(f1 / g))
+    elif name == "zdt2":
+        f2 = g * (1 - (f1 / g) ** 2)
+    else:
+        f2 = g * (1 - jnp.sqrt(f1 / g) - f1 / g * jnp.sin(10 * jnp.pi * f1))
+    return jnp.stack([f1, f2], 1)
+
+
+def true_front(name, n=2000):
+    f1 = np.linspace(0, 1, n)
+    if name == "zdt1":
+        F = np.stack([f1, 1 - np.sqrt(f1)], 1)
+    elif name == "zdt2":
+        F = np.stack([f1, 1 - f1 ** 2], 1)
+    else:
+        F = np.stack([f1, 1 - np.sqrt(f1) - f1 * np.sin(10 * np.pi * f1)], 1)
+        r = np.asarray(non_dominated_rank(F))
+        F = F[r == 0]
+    return F
+
+
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("name", ["zdt1", "zdt2", "zdt3"])
+def test_zdt_convergence(name):
+    D, N, G = 10, 100, 400
+    algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=0.0, hi=1.0))
+    key = jax.random.key(0)
+    X0 = jax.random.uniform(key, (N, D))
+    state = algo.init(X0, zdt(name, X0))
+    run = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: zdt(name, X), G))
+    key1 = jax.random.key(1)
+    compiled = run.lower(key1, state).compile()
+    # The whole run of G generations is one program: no transfer inside it.
+    with jax.transfer_guard("disallow"):
+        state = compiled(key1, state)
+        jax.block_until_ready(state)
+    ref = np.array([1.1, 1.1])
+    hv = float(hypervolume(state.F, ref))
+    hv_true = moocore.hypervolume(true_front(name), ref=ref)
+    assert hv >= 0.99 * hv_true, (hv, hv_true)
+
+
+@pytest.mark.timeout(600)
+def test_dtlz2_convergence():
+    D, N, G = 7, 100, 150
+
+    def dtlz2(X):
+        g = jnp.sum((X[:, 2:] - 0.5) ** 2, axis=1)
+        a, b = X[:, 0] * jnp.pi / 2, X[:, 1] * jnp.pi / 2
+        return jnp.stack([(1 + g) * jnp.cos(a) * jnp.cos(b), (1 + g) * jnp.cos(a) * jnp.sin(b),
+                          (1 + g) * jnp.sin(a)], 1)
+
+    algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=0.0, hi=1.0))
+    X0 = jax.random.uniform(jax.random.key(2), (N, D))
+    state = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: dtlz2(X), G))(
+        jax.random.key(3), algo.init(X0, dtlz2(X0)))
+    ref = np.array([1.1, 1.1, 1.1])
+    hv = float(hypervolume(state.F, ref))
+    hv_true = 1.1 ** 3 - np.pi / 6  # cube minus the unit sphere's octant
+    assert hv >= 0.97 * hv_true, (hv, hv_true)
