@@ -78,7 +78,11 @@ class Evaluator:
             seed = int(jax.random.randint(key, (), 0, 2**31 - 1))
             out = self._native.run(np.asarray(params), seed=seed)
         self.last_wall_s = time.perf_counter() - t0
-        self.last_physics_steps = int(pop * self.problem.n_steps * self.problem.substeps)
+        if self.backend == "mjx":  # every individual is stepped to the end (frozen or not)
+            self.last_physics_steps = int(pop * self.problem.n_steps * self.problem.substeps)
+        else:  # fallen individuals are no longer stepped
+            self.last_physics_steps = int(np.sum(out.alive_steps + out.fell)
+                                          * self.problem.substeps)
         return out
 
     def _mjx_stats(self, params, key):

@@ -1,0 +1,1 @@
+"""Stage 6: running experiments (evolution loop; configs, checkpoints, export to come)."""

@@ -1,0 +1,81 @@
+"""Physics steps/s of the whole engine vs population size, per backend, and the
+bare-stepping baseline (no controller) for the overhead ratio.
+
+    python scripts/bench_rollout.py --backend native --pops 64 256 --seconds 2
+    python scripts/bench_rollout.py --backend mjx --pops 4096 16384 32768   # GPU
+
+Steps are physics steps actually simulated (pop x control steps x substeps for
+MJX; native stops stepping the fallen, so the episode here uses a standing
+reference to keep every individual alive). Prints a table, writes JSON.
+"""
+
+import argparse
+import json
+import platform
+import time
+
+import jax
+import numpy as np
+
+from gaitevo.policy import init_params
+from gaitevo.reference.build import ReferenceOptions
+from gaitevo.reference.normative import normative_reference
+from gaitevo.robot import load_robot
+from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--backend", default="native", choices=["native", "mjx"])
+    ap.add_argument("--pops", type=int, nargs="+", default=[64, 256])
+    ap.add_argument("--seconds", type=float, default=2.0, help="episode length (s)")
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--json", default="bench_rollout.json")
+    a = ap.parse_args()
+    robot = load_robot()
+    # A very long ramp-in holds the stance pose: nobody falls, so every
+    # individual is simulated for the whole episode in both backends.
+    ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds))
+    rows = []
+    for pop in a.pops:
+        rng = np.random.default_rng(0)
+        P = (init_params(pb.policy, pb.n_obs, rng)
+             + 0.01 * rng.normal(size=(pop, pb.n_params))).astype(np.float32)
+        ev = make_evaluator(pb, backend=a.backend)
+        t = time.perf_counter()
+        ev(P, jax.random.key(0))  # compile / warm up
+        first = time.perf_counter() - t
+        ev(P, jax.random.key(1))
+        engine = ev.steps_per_s
+        steps = pop * pb.n_steps * pb.substeps
+        if a.backend == "native":
+            from gaitevo.rollout.native_backend import NativeRunner
+            nr = NativeRunner(pb, pop, a.threads or None)
+            t = time.perf_counter()
+            nr.bare(pb.n_steps)
+            bare = steps / (time.perf_counter() - t)
+        else:
+            from gaitevo.rollout.mjx_backend import bare_step_batch, qpos0_batch
+            fn = jax.jit(bare_step_batch(pb))
+            q = jax.numpy.asarray(qpos0_batch(pb, pop))
+            jax.block_until_ready(fn(q))
+            t = time.perf_counter()
+            jax.block_until_ready(fn(q))
+            bare = steps / (time.perf_counter() - t)
+        rows.append({"backend": a.backend, "pop": pop, "engine_steps_per_s": engine,
+                     "bare_steps_per_s": bare, "ratio": engine / bare, "first_call_s": first})
+    dev = jax.devices()[0]
+    meta = {"device": getattr(dev, "device_kind", dev.platform), "platform": platform.processor(),
+            "cpus": len(__import__("os").sched_getaffinity(0)), "jax": jax.__version__,
+            "episode_s": a.seconds, "substeps": pb.substeps, "solver": int(pb.model.opt.solver)}
+    print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s}")
+    for r in rows:
+        print(f"{r['backend']:8s} {r['pop']:7d} {r['engine_steps_per_s']:15,.0f} "
+              f"{r['bare_steps_per_s']:13,.0f} {r['ratio']:6.2f}")
+    with open(a.json, "w") as f:
+        json.dump({"meta": meta, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
