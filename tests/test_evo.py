@@ -11,7 +11,13 @@ from hypothesis import strategies as st
 from gaitevo.evo import (NSGA2, NSGA2Config, crowding_distance, hypervolume, non_dominated_rank,
                          rank_general, survive)
 
-jax.config.update("jax_enable_x64", True)
+
+
+@pytest.fixture(autouse=True)
+def x64():
+    """Exact comparisons with moocore need float64 (only inside these tests)."""
+    with jax.enable_x64(True):
+        yield
 
 values = st.sampled_from([0.0, 1.0, 2.0, 3.0, 0.5, np.inf, -np.inf, 1e9])
 
@@ -138,3 +144,45 @@ def test_dtlz2_convergence():
     # 100 points cannot cover a continuous 3-D front as 2-D ones do; this is a
     # floor against regressions (issue 4 asks 1 %; see the closing note).
     assert hv >= 0.85 * hv_true, (hv, hv_true)
+
+
+def _two_sphere(X):
+    a, b = jnp.full(X.shape[1], 0.5), jnp.full(X.shape[1], -0.5)
+    return jnp.stack([jnp.sum((X - a) ** 2, 1), jnp.sum((X - b) ** 2, 1)], 1)
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", ["cmaes", "openes", "snes", "random", "nsga2"])
+def test_every_algorithm_same_contract(name):
+    """init / ask / tell / run(scan) for every algorithm; the weighted-sum
+    optimum of two spheres is their midpoint (0), F = (D/4, D/4)."""
+    from gaitevo.evo.baselines import Baseline, BaselineConfig
+    D, N = 8, 32
+    if name == "nsga2":
+        algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=-3.0, hi=3.0))
+    else:
+        algo = Baseline(BaselineConfig(name=name, pop_size=N, n_dims=D, weights=(0.5, 0.5),
+                                       sigma=0.5, lo=-3.0, hi=3.0, learning_rate=0.1))
+    X0 = jax.random.uniform(jax.random.key(0), (N, D), minval=-2, maxval=2)
+    state = algo.init(X0, _two_sphere(X0))
+    G = 300
+    state = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: _two_sphere(X), G))(
+        jax.random.key(1), state)
+    assert int(state.generation) == G
+    F = np.asarray(state.F)
+    best = F.sum(1).min()
+    assert np.all(np.isfinite(F))
+    if name == "cmaes":
+        # CMA-ES converges to the known optimum of the weighted sum (its mean;
+        # the archive keeps a spread-out front, not only the weighted optimum).
+        mean = np.asarray(state.es.mean)
+        np.testing.assert_allclose(mean, 0.0, atol=1e-3)
+        assert float(_two_sphere(jnp.asarray(mean)[None]).sum()) == pytest.approx(D / 2, abs=1e-5)
+        assert best == pytest.approx(D / 2, abs=0.01)
+    elif name in ("openes", "snes"):
+        mean = jnp.asarray(state.es.mean)[None]
+        assert float(_two_sphere(mean).sum()) < D / 2 + 0.2
+    elif name == "random":
+        assert best < _two_sphere(X0).sum(1).min()  # the archive only improves
+    else:
+        assert best < D / 2 + 0.5

@@ -4,7 +4,7 @@ State is a pytree (:class:`NSGA2State`), so a whole run is one ``lax.scan``::
 
     algo = NSGA2(NSGA2Config(pop_size=64, n_dims=30, lo=0.0, hi=1.0))
     state = algo.init(key, X0, F0)          # X0[N, D], F0[N, M]
-    X = algo.ask(key, state)               # offspring[N, D]
+    X, state = algo.ask(key, state)        # offspring[N, D]
     state = algo.tell(state, X, F)         # (mu + lambda) survival
 
 Survival sorts the 2N parents and offspring by (rank ascending, crowding
@@ -78,6 +78,7 @@ class NSGA2:
         return NSGA2State(X, F, rank, crowding_distance(F, rank), jnp.int32(0))
 
     def ask(self, key, state: NSGA2State):
+        """``(offspring[N, D], state)``: tournament, SBX, mutation."""
         c = self.cfg
         N = c.pop_size
         kt, kx, km = jax.random.split(key, 3)
@@ -86,11 +87,13 @@ class NSGA2:
         c1, c2 = sbx_crossover(kx, p[: N // 2], p[N // 2:], c.lo, c.hi, c.eta_c, c.p_crossover)
         kids = jnp.concatenate([c1, c2])
         if c.mutation == "gaussian":
-            return gaussian_mutation(km, kids, c.lo, c.hi, c.sigma,
+            kids = gaussian_mutation(km, kids, c.lo, c.hi, c.sigma,
                                      1.0 if c.p_mutation is None else c.p_mutation)
-        return polynomial_mutation(km, kids, c.lo, c.hi, c.eta_m, c.p_mutation)
+        else:
+            kids = polynomial_mutation(km, kids, c.lo, c.hi, c.eta_m, c.p_mutation)
+        return kids, state
 
-    def tell(self, state: NSGA2State, X, F) -> NSGA2State:
+    def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = jnp.where(jnp.isnan(F), jnp.inf, F)
         Xa = jnp.concatenate([state.X, X])
         Fa = jnp.concatenate([state.F, F])
@@ -102,13 +105,8 @@ class NSGA2:
 
         ``evaluate(X[N, D], key) -> F[N, M]`` must be a JAX function.
         """
-        def gen(s, k):
-            ka, ke = jax.random.split(k)
-            X = self.ask(ka, s)
-            return self.tell(s, X, evaluate(X, ke)), None
-
-        state, _ = jax.lax.scan(gen, state, jax.random.split(key, generations))
-        return state
+        from gaitevo.evo.baselines import _run
+        return _run(self, key, state, evaluate, generations)
 
 
 def pareto_front(state: NSGA2State):

@@ -10,9 +10,9 @@ Two paths:
   ``while_loop``; each peel counts, for every point, its dominators among the
   unranked points in row blocks of ``block`` points, so memory is
   ``O(block * N)`` rather than ``O(N^2)``.
-* :func:`rank_2d` (two objectives): points sorted by ``(f1, f2)``; a point's
-  front is the first front whose members seen so far all have a larger ``f2``
-  (binary search over per-front minima), an ``O(N log N)`` scan.
+* :func:`rank_2d` (two objectives): one sort by ``(f1, f2)``, then each front
+  is peeled by a single parallel prefix-minimum scan (``O(N)`` work, ``O(log N)``
+  depth per front), which suits GPUs far better than a sequential sweep.
 """
 
 from __future__ import annotations
@@ -66,29 +66,44 @@ def rank_general(F, block: int = 1024):
     return rank
 
 
+def _lexmin(a, b):
+    """Elementwise lexicographic minimum of ``(f2, f1)`` pairs."""
+    take_b = (b[0] < a[0]) | ((b[0] == a[0]) & (b[1] < a[1]))
+    return jnp.where(take_b, b[0], a[0]), jnp.where(take_b, b[1], a[1])
+
+
 @jax.jit
 def rank_2d(F):
-    """Front index per point for two objectives, ``int32[N]``."""
+    """Front index per point for two objectives, ``int32[N]``.
+
+    Sort by ``(f1, f2)`` once; then each front is peeled with one parallel
+    prefix scan: among the unranked points, point ``i`` is dominated iff some
+    earlier point ``j`` has ``(f2_j, f1_j) <_lex (f2_i, f1_i)`` (an earlier
+    point has ``f1_j <= f1_i``; equal ``f2`` dominates only with a smaller
+    ``f1``; identical points never dominate each other). ``O(N log N)`` for
+    the sort plus ``O(N)`` parallel work per front.
+    """
     F = _clean(jnp.asarray(F))
     N = F.shape[0]
     order = jnp.lexsort((F[:, 1], F[:, 0]))
-    Fs = F[order]
+    f1, f2 = F[order, 0], F[order, 1]
+    inf = jnp.full((1,), jnp.inf, F.dtype)
 
-    def step(carry, i):
-        mins, used, prev_rank = carry  # mins[k]: smallest f2 of front k so far
-        f1, f2 = Fs[i, 0], Fs[i, 1]
-        j = jnp.maximum(i - 1, 0)
-        same = (i > 0) & (Fs[j, 0] == f1) & (Fs[j, 1] == f2)
-        # First used front k with mins[k] > f2 (no member dominates the point),
-        # else a new front.
-        k = jnp.minimum(jnp.searchsorted(mins, f2, side="right"), used).astype(jnp.int32)
-        k = jnp.where(same, prev_rank, k)
-        mins = mins.at[k].min(f2)
-        return (mins, jnp.maximum(used, k + 1), k), k
+    def body(c):
+        remaining, rank, k = c
+        a2 = jnp.where(remaining, f2, jnp.inf)
+        a1 = jnp.where(remaining, f1, jnp.inf)
+        m2, m1 = jax.lax.associative_scan(_lexmin, (a2, a1))
+        # Exclusive prefix: the best earlier point.
+        p2 = jnp.concatenate([inf, m2[:-1]])
+        p1 = jnp.concatenate([inf, m1[:-1]])
+        dominated = (p2 < f2) | ((p2 == f2) & (p1 < f1))
+        front = remaining & ~dominated
+        return remaining & ~front, jnp.where(front, k, rank), k + 1
 
-    init = (jnp.full(N + 1, jnp.inf, F.dtype), jnp.int32(0), jnp.int32(0))
-    _, ranks_sorted = jax.lax.scan(step, init, jnp.arange(N))
-    return jnp.zeros(N, jnp.int32).at[order].set(ranks_sorted.astype(jnp.int32))
+    init = (jnp.ones(N, bool), jnp.full(N, N, jnp.int32), jnp.int32(0))
+    _, rank_sorted, _ = jax.lax.while_loop(lambda c: jnp.any(c[0]), body, init)
+    return jnp.zeros(N, jnp.int32).at[order].set(rank_sorted)
 
 
 def non_dominated_rank(F, block: int = 1024):

@@ -96,7 +96,7 @@ class Evaluator:
         unit = nd * (self.microbatch or 1)
         padded = -(-pop // unit) * unit
         keys = jax.random.split(key, pop)
-        params = jnp.asarray(params, jnp.float32)
+        params = jnp.asarray(params)
         if padded != pop:
             params = jnp.concatenate([params, jnp.zeros((padded - pop, params.shape[1]),
                                                         params.dtype)])

@@ -32,7 +32,7 @@ def make_episode(problem: Problem):
     cj = jnp.asarray(pb.corrected)
     qj, vj = jnp.asarray(L.qpos_joint), jnp.asarray(L.qvel_joint)
     lo, hi = jnp.asarray(pb.ctrl_lo), jnp.asarray(pb.ctrl_hi)
-    qpos0 = jnp.asarray(pb.qpos0, dtype=jnp.float32)
+    qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
     n_push = int(pb.n_steps * pb.dt / cfg.push_every_s) + 2
     dt = pb.dt
     torso = L.torso_body
@@ -55,7 +55,7 @@ def make_episode(problem: Problem):
         z0 = d.xpos[torso, 2]
         x0 = d.qpos[0]
         push_dir = jax.random.uniform(k_push, (n_push,), maxval=2 * jnp.pi)
-        zero = jnp.zeros((), jnp.float32)
+        zero = jnp.zeros(())
 
         def step(carry, t):
             d, alive, alive_steps, st = carry
@@ -84,8 +84,8 @@ def make_episode(problem: Problem):
         init = (d, jnp.array(True), jnp.zeros((), jnp.int32), (zero, zero, zero))
         (d, alive, alive_steps, st), _ = jax.lax.scan(step, init, jnp.arange(pb.n_steps))
         dist = d.qpos[0] - x0
-        return EpisodeStats(alive_steps=alive_steps.astype(jnp.float32),
-                            fell=(~alive).astype(jnp.float32),
+        return EpisodeStats(alive_steps=alive_steps.astype(zero.dtype),
+                            fell=(~alive).astype(zero.dtype),
                             distance_m=jnp.where(jnp.isfinite(dist), dist, 0.0),
                             abs_correction_sum=st[0], energy_j=st[1], sq_tracking_sum=st[2])
 

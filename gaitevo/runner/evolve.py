@@ -42,7 +42,7 @@ def evolve(robot, reference, pop_size=32, generations=10, duration_s=4.0, seed=0
     t0 = time.perf_counter()
     for g in range(1, generations + 1):
         key, ka, ke = jax.random.split(key, 3)
-        Xo = ask(ka, state)
+        Xo, state = ask(ka, state)
         Fo, _ = ev(np.asarray(Xo), ke)
         state = tell(state, Xo, jnp.asarray(Fo))
         Fp = np.asarray(state.F)

@@ -1,0 +1,101 @@
+"""NSGA-II survival time (rank + crowding + select N of 2N) vs 2N, JAX on the
+default device against moocore + numpy on the CPU, same arrays.
+
+    python scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --json bench_nsga2.json
+
+Objectives: two (or --objectives 3), uniform random in [0, 1] (many fronts:
+about 2 sqrt(2N) for two objectives). Times are medians of --repeats runs
+after a warm-up (compile).
+"""
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from gaitevo.evo import crowding_distance, non_dominated_rank, survive
+
+
+def crowding_np(F, rank):
+    N, M = F.shape
+    d = np.zeros(N)
+    for m in range(M):
+        order = np.lexsort((F[:, m], rank))
+        r, f = rank[order], F[order, m]
+        first = np.r_[True, r[1:] != r[:-1]]
+        last = np.r_[r[1:] != r[:-1], True]
+        lo = np.full(N, np.inf)
+        hi = np.full(N, -np.inf)
+        np.minimum.at(lo, r, f)
+        np.maximum.at(hi, r, f)
+        span = (hi - lo)[r]
+        gap = np.zeros(N)
+        inner = ~(first | last)
+        gap[inner] = (f[2:][inner[1:-1]] - f[:-2][inner[1:-1]]) / np.where(span[inner] > 0,
+                                                                             span[inner], 1)
+        gap[first | last] = np.inf
+        d[order] += gap
+    return d
+
+
+def survive_moocore(F, n):
+    import moocore
+    rank = np.asarray(moocore.pareto_rank(F))  # 0 = first front
+    cd = crowding_np(F, rank)
+    return np.lexsort((-cd, rank))[:n]
+
+
+def timeit(fn, repeats):
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2048, 8192, 32768, 65536])
+    ap.add_argument("--objectives", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-moocore", action="store_true")
+    ap.add_argument("--json", default="bench_nsga2.json")
+    a = ap.parse_args()
+    rows = []
+    for n2 in a.sizes:
+        F = np.random.default_rng(0).random((n2, a.objectives)).astype(np.float32)
+        X = np.zeros((n2, 8), np.float32)
+        Fj, Xj = jnp.asarray(F), jnp.asarray(X)
+        surv = jax.jit(lambda X, F: survive(X, F, n2 // 2))
+        t_jax = timeit(lambda: jax.block_until_ready(surv(Xj, Fj)), a.repeats)
+        rank = np.asarray(non_dominated_rank(Fj))
+        t_moo = None if a.no_moocore else timeit(lambda: survive_moocore(F.astype(np.float64),
+                                                                         n2 // 2), a.repeats)
+        if t_moo is not None:  # same selection, same fronts
+            import moocore
+            assert np.array_equal(rank, np.asarray(moocore.pareto_rank(F.astype(np.float64))))
+        rows.append({"two_n": n2, "fronts": int(rank.max() + 1), "jax_ms": 1e3 * t_jax,
+                     "moocore_numpy_ms": None if t_moo is None else 1e3 * t_moo,
+                     "speedup": None if t_moo is None else t_moo / t_jax})
+    dev = jax.devices()[0]
+    meta = {"device": getattr(dev, "device_kind", dev.platform), "cpus": len(os.sched_getaffinity(0)),
+            "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives}
+    print(f"device: {meta['device']}, {meta['cpus']} CPUs")
+    print(f"{'2N':>7s} {'fronts':>7s} {'JAX ms':>9s} {'moocore+numpy ms':>17s} {'speedup':>8s}")
+    for r in rows:
+        moo = "-" if r["moocore_numpy_ms"] is None else f"{r['moocore_numpy_ms']:.1f}"
+        sp = "-" if r["speedup"] is None else f"{r['speedup']:.1f}x"
+        print(f"{r['two_n']:7d} {r['fronts']:7d} {r['jax_ms']:9.2f} {moo:>17s} {sp:>8s}")
+    with open(a.json, "w") as f:
+        json.dump({"meta": meta, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
