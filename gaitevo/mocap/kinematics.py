@@ -173,7 +173,8 @@ def amc_kinematics(motion: AmcMotion, names: dict[str, str] | None = None,
     names_t = tuple(order)
     return Kinematics(names=names_t, parents=parents, start=start, end=end, rot=rot,
                       frame_rate_hz=motion.frame_rate_hz,
-                      canonical=_canonical(names_t, names or NAMES_ASF_CMU, motion.source),
+                      canonical=_canonical(names_t, NAMES_ASF_CMU if names is None else names,
+                                           motion.source),
                       source=f"{sk.source} + {motion.source}",
                       rest_start=None if rest is None else rest.start[0],
                       rest_end=None if rest is None else rest.end[0])

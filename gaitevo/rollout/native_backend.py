@@ -59,8 +59,12 @@ class NativeRunner:
         inertia[:] = m.body_inertia[None] * s[:, None, None]
         b.set_const()
 
-    def run(self, params: np.ndarray, seed: int = 0) -> EpisodeStats:
-        """Simulate ``params[n, n_params]`` (``n <= nsim``) for one episode."""
+    def run(self, params: np.ndarray, seed: int = 0, on_step=None) -> EpisodeStats:
+        """Simulate ``params[n, n_params]`` (``n <= nsim``) for one episode.
+
+        ``on_step(t, runner, alive)``, if given, is called after every control
+        step (recording, rendering).
+        """
         pb, L, cfg = self.pb, self.pb.layout, self.pb.episode
         n = params.shape[0]
         params = np.asarray(params, dtype=np.float64)
@@ -114,6 +118,8 @@ class NativeRunner:
             x_last = np.where(alive & finite, qpos[:, 0], x_last)
             alive = alive & ~fell
             alive_steps += alive
+            if on_step is not None:
+                on_step(t, self, alive)
         dist = x_last - x0
         return EpisodeStats(alive_steps=alive_steps, fell=(~alive).astype(float),
                             distance_m=np.where(np.isfinite(dist), dist, 0.0),
