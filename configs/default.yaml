@@ -16,8 +16,8 @@ algorithm:
   name: nsga2
   sigma: 0.02
   p_mutation: 0.1
-population: 32
-generations: 20
+population: 64
+generations: 30
 seed: 0
 backend: auto
 checkpoint:

@@ -116,19 +116,6 @@ def cmd_replay(a) -> int:
     return 0
 
 
-def cmd_evolve(a) -> int:
-    from gaitevo.reference import load_reference
-    from gaitevo.robot import load_robot
-    from gaitevo.runner.evolve import evolve
-    ref = load_reference(a.reference or MOCAP_DATA / "normative_qrio.npz")
-    robot = load_robot(ref.meta.get("robot", "qrio"))
-    evolve(robot, ref, pop_size=a.pop, generations=a.generations, duration_s=a.duration,
-           seed=a.seed, backend=a.backend, out_dir=a.out)
-    if a.out:
-        print(f"wrote {a.out}/front.csv, front.npz, metrics.jsonl")
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gaitevo", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -165,16 +152,6 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--fps", type=int, default=30)
     rep.add_argument("--json", action="store_true", help="also print a JSON line")
     rep.set_defaults(func=cmd_replay)
-
-    evo = sub.add_parser("evolve", help="NSGA-II over ANN weights on a reference")
-    evo.add_argument("reference", nargs="?", help="reference .npz (default: built-in normative)")
-    evo.add_argument("--pop", type=int, default=32, help="population size (even)")
-    evo.add_argument("--generations", type=int, default=10)
-    evo.add_argument("--duration", type=float, default=4.0, help="episode length (s)")
-    evo.add_argument("--seed", type=int, default=0)
-    evo.add_argument("--backend", default="auto", choices=["auto", "mjx", "native"])
-    evo.add_argument("--out", help="write front.csv, front.npz, metrics.jsonl here")
-    evo.set_defaults(func=cmd_evolve)
 
     try:
         from gaitevo.runner.cli import add_run_commands

@@ -13,6 +13,7 @@ from __future__ import annotations
 import fcntl
 import os
 import sys
+import time
 from pathlib import Path
 
 import jax
@@ -71,6 +72,7 @@ class Checkpointer:
     def restore_latest(self, abstract_state):
         """``(generation, state, meta)`` of the newest readable step, or ``None``."""
         ocp = self.ocp
+        bad = []
         for step in reversed(self.steps()):
             try:
                 r = self.mgr.restore(step, args=ocp.args.Composite(
@@ -82,12 +84,28 @@ class Checkpointer:
                           if hasattr(x, "dtype") and np.issubdtype(np.asarray(x).dtype, np.floating)]
                 if any(np.isnan(x).any() for x in leaves):
                     raise ValueError("NaN in restored state")
+                self._set_aside(bad)
                 return step, state, r.meta
             except Exception as e:  # noqa: BLE001 - any unreadable step: try an older one
                 print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unreadable "
                       f"({type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}); "
                       "falling back to the previous one", file=sys.stderr)
+                bad.append(step)
+        self._set_aside(bad)
         return None
+
+    def _set_aside(self, steps) -> None:
+        """Move unreadable steps to ``checkpoints.corrupt/`` (kept, not deleted)."""
+        if not steps:
+            return
+        import shutil
+        aside = self.dir.parent / (self.dir.name + ".corrupt")
+        aside.mkdir(exist_ok=True)
+        for step in steps:
+            src = self.dir / str(step)
+            if src.exists():
+                shutil.move(str(src), str(aside / f"{step}-{int(time.time())}"))
+        self.mgr.reload()
 
     def close(self):
         self.mgr.close()

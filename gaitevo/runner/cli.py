@@ -21,6 +21,12 @@ def cmd_resume(a) -> int:
     return 0
 
 
+def cmd_sweep(a) -> int:
+    from gaitevo.runner.sweep import sweep
+    sweep(a.sweep, out=a.out)
+    return 0
+
+
 def add_run_commands(sub) -> None:
     p = sub.add_parser("run", help="run an experiment from a config file")
     p.add_argument("config", help="YAML config (configs/default.yaml)")
@@ -33,6 +39,10 @@ def add_run_commands(sub) -> None:
     r.add_argument("--generations", type=int, help="run up to this many generations in all")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_resume)
+    s = sub.add_parser("sweep", help="run a grid/zip of configs (resumable)")
+    s.add_argument("sweep", help="sweep YAML (configs/sweep_example.yaml)")
+    s.add_argument("--out", help="sweep directory (default output_dir/<sweep name>)")
+    s.set_defaults(func=cmd_sweep)
     try:
         from gaitevo.runner.export import add_export_commands
     except ImportError:

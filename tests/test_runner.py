@@ -1,0 +1,235 @@
+"""Runs users launch: configs, run/resume with checkpoints, kills, locks, export, evaluate."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from conftest import AMC, ASF, ROOT
+
+from gaitevo.cli import main
+
+pytestmark = pytest.mark.timeout(900)
+
+SMALL = ["--set", "population=8", "--set", "generations=6", "--set", "episode.duration_s=1.0",
+         "--set", "checkpoint.every=2", "--set", "backend=native", "--quiet"]
+
+
+def cli(*args, env=None, timeout=600):
+    e = dict(os.environ, **(env or {}))
+    return subprocess.run([sys.executable, "-m", "gaitevo", *args], capture_output=True,
+                          text=True, timeout=timeout, env=e, cwd=ROOT)
+
+
+def write_cfg(tmp_path, text):
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("episode:\n  duraton_s: 2\n", "unknown key 'episode.duraton_s' (did you mean 'episode.duration_s'?)"),
+    ("population: abc\n", "population: expected an integer, got 'abc'"),
+    ("population: 7\n", "population: must be even and >= 4"),
+    ("episode:\n  fall_tilt_rad: -1\n", "episode.fall_tilt_rad: must be in (0, pi)"),
+    ("controller:\n  hidden: 16\n", "controller.hidden: expected a list"),
+    ("objectives: [duration, speed]\n", "objectives: unknown objective 'speed'"),
+    ("algorithm:\n  name: pso\n", "algorithm.name: one of nsga2"),
+    ("populaton: 8\n", "unknown key 'populaton' (did you mean 'population'?)"),
+    ("reference:\n  files: [nope.asf, nope.amc]\n", "nope.asf: file not found"),
+    ("[1, 2]\n", "a config must be a mapping"),
+    ("a: [1, 2\n", "invalid YAML"),
+])
+def test_bad_config_one_line(tmp_path, capsys, text, needle):
+    cfg = write_cfg(tmp_path, text)
+    rc = main(["run", str(cfg), "--out", str(tmp_path / "run"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and needle in err, err
+    assert not (tmp_path / "run" / "checkpoints").exists()
+
+
+def test_set_override_errors(tmp_path, capsys):
+    cfg = ROOT / "configs" / "default.yaml"
+    assert main(["run", str(cfg), "--set", "episode.duration_s=abc", "--out", str(tmp_path)]) == 2
+    assert "episode.duration_s: expected a number, got 'abc'" in capsys.readouterr().err
+    assert main(["run", str(cfg), "--set", "episod.duration_s=1", "--out", str(tmp_path)]) == 2
+    assert "did you mean 'episode'" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "missing.yaml")]) == 2
+    assert "missing.yaml: file not found" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("full") / "run"
+    r = cli("run", "configs/default.yaml", "--out", str(out), *SMALL)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out
+
+
+def front(run_dir):
+    with np.load(Path(run_dir) / "front.npz") as z:
+        return z["X"], z["F"]
+
+
+def test_run_directory_layout(full_run):
+    for f in ("config.yaml", "reference.npz", "metrics.jsonl", "metrics.csv", "front.npz"):
+        assert (full_run / f).exists(), f
+    cfg = yaml.safe_load((full_run / "config.yaml").read_text())
+    assert cfg["population"] == 8 and cfg["episode"]["duration_s"] == 1.0
+    rows = [json.loads(l) for l in (full_run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["generation"] for r in rows] == list(range(7))
+    for r in rows:
+        assert {"hypervolume", "best_duration_s", "front_size", "steps_per_s", "wall_s"} <= set(r)
+    hv = [r["hypervolume"] for r in rows]
+    assert all(b >= a - 1e-9 for a, b in zip(hv, hv[1:]))
+    steps = sorted(int(p.name) for p in (full_run / "checkpoints").iterdir() if p.name.isdigit())
+    assert steps == [4, 6]  # every 2, max_to_keep 2
+
+
+def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
+    out = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out",
+                          str(out), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while not (out / "checkpoints" / "2").exists():
+        assert p.poll() is None and time.time() - t0 < 300
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert not (out / "front.npz").exists()
+    r = cli("resume", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr[-2000:]
+    for a, b in zip(front(out), front(full_run)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_resume_after_sigkill_during_checkpoint_write(tmp_path, full_run):
+    out = tmp_path / "run"
+    r = cli("run", "configs/default.yaml", "--out", str(out), *SMALL,
+            env={"GAITEVO_TEST_KILL_IN_SAVE": "4"})
+    assert r.returncode == -signal.SIGKILL
+    r = cli("resume", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr[-2000:]
+    for a, b in zip(front(out), front(full_run)):
+        np.testing.assert_array_equal(a, b)
+    rows = [json.loads(l) for l in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [r["generation"] for r in rows] == list(range(7))
+
+
+def test_corrupt_newest_checkpoint_falls_back(tmp_path, full_run):
+    import shutil
+    out = tmp_path / "run"
+    shutil.copytree(full_run, out)
+    newest = out / "checkpoints" / "6"
+    for f in newest.rglob("*"):
+        if f.is_file() and f.stat().st_size > 0:
+            f.write_bytes(b"\x00garbage")
+    r = cli("resume", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "checkpoint 6" in r.stderr and "falling back" in r.stderr
+    for a, b in zip(front(out), front(full_run)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_second_process_refuses(tmp_path, full_run):
+    from gaitevo.runner.checkpoint import RunLock
+    with RunLock(full_run):
+        r = cli("resume", str(full_run), "--quiet")
+    assert r.returncode == 2
+    assert "in use by another gaitevo process" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_run_refuses_to_overwrite(full_run, capsys):
+    before = (full_run / "front.npz").read_bytes()
+    assert main(["run", "configs/default.yaml", "--out", str(full_run), "--quiet"]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    assert (full_run / "front.npz").read_bytes() == before
+
+
+def test_python_api(tmp_path):
+    import gaitevo
+    res = gaitevo.run({"population": 8, "generations": 2, "episode": {"duration_s": 0.5},
+                       "backend": "native"}, out=tmp_path / "api", progress=False)
+    assert res.generation == 2 and res.F.shape[1] == 2 and len(res.X) == len(res.F)
+
+
+def test_export_and_evaluate(full_run):
+    import pandas as pd
+
+    from gaitevo.mocap import amc_kinematics, read_amc, read_asf
+    r = cli("export", str(full_run))
+    assert r.returncode == 0, r.stderr[-2000:]
+    ex = full_run / "export"
+    df = pd.read_csv(ex / "front.csv")
+    X, F = front(full_run)
+    assert len(df) == len(F)
+    assert {"duration", "modification", "duration_s", "fell", "distance_m",
+            "mean_correction_rad"} <= set(df.columns)
+    np.testing.assert_allclose(df["duration"], -F[:, 0], atol=1e-6)  # same as in the run
+    js = json.loads((ex / "front.json").read_text())
+    assert len(js["solutions"]) == len(F)
+    amcs = sorted(ex.glob("solution_*.amc"))
+    assert amcs and (ex / "robot.asf").exists()
+    sk = read_asf(ex / "robot.asf")
+    mo = read_amc(amcs[0], sk)
+    k = int(amcs[0].stem.split("_")[1])
+    joints = pd.read_csv(ex / f"joints_{k}.csv")
+    assert mo.n_frames == len(joints)
+    # The AMC holds the achieved angles.
+    np.testing.assert_allclose(mo.channels["l_knee"][:, 0], joints["achieved_l_knee"], atol=1e-5)
+    kin = amc_kinematics(mo, names={})
+    assert np.all(np.isfinite(kin.end))
+    for f in ("front.png", "hypervolume.png", f"joints_{k}.png", f"video_{k}.mp4"):
+        assert (ex / f).stat().st_size > 1000, f
+    r = cli("evaluate", str(full_run), "--solution", str(k), "--native", "--json")
+    assert r.returncode == 0, r.stderr[-2000:]
+    res = json.loads(r.stdout)
+    for key in ("duration_s", "fell", "distance_m", "reference_distance_m", "mean_correction_rad"):
+        assert key in res
+    row = df[df["solution"] == k].iloc[0]
+    assert res["duration_s"] == pytest.approx(row["duration_s"])
+    assert res["distance_m"] == pytest.approx(row["distance_m"])
+    r = cli("evaluate", str(full_run), "--solution", "99", "--native")
+    assert r.returncode == 2 and "the front has" in r.stderr
+
+
+def test_amc_export_matches_mujoco_kinematics(tmp_path):
+    """ASF+AMC written for the robot, re-read by our parser: FK = MuJoCo's bodies."""
+    import mujoco
+
+    from gaitevo.mocap import amc_kinematics, read_amc, read_asf
+    from gaitevo.robot import load_model, load_robot
+    from gaitevo.runner.amc_export import write_amc, write_asf
+    m = load_model(load_robot())
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    Q = np.tile(m.qpos0, (3, 1))
+    Q[:, :3] = rng.normal(size=(3, 3))
+    quat = rng.normal(size=(3, 4))
+    Q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    Q[:, 7:] = rng.uniform(-0.4, 0.4, (3, m.nq - 7))
+    write_asf(tmp_path / "r.asf", m)
+    write_amc(tmp_path / "r.amc", m, Q)
+    kin = amc_kinematics(read_amc(tmp_path / "r.amc", read_asf(tmp_path / "r.asf")), names={})
+    from gaitevo.mocap.kinematics import P_CMU_TO_ROBOT  # noqa: F401  (Z-up already applied)
+    for t in range(3):
+        d.qpos[:] = Q[t]
+        mujoco.mj_kinematics(m, d)
+        for joint, body in [("l_ankle_roll", "l_foot"), ("r_elbow", "r_forearm"),
+                            ("neck_pitch", "head")]:
+            np.testing.assert_allclose(kin.end[t, kin.names.index(joint)],
+                                       d.xpos[m.body(body).id], atol=2e-5)
+
+
+def test_cmu_config_validates():
+    from gaitevo.runner.config import load_config
+    cfg = load_config(ROOT / "configs" / "qrio_cmu35.yaml")
+    assert Path(cfg.reference.files[0]).resolve() == ASF.resolve()
+    assert Path(cfg.reference.files[1]).resolve() == AMC.resolve()

@@ -1,0 +1,50 @@
+"""Sweeps: grid x zip, shared batched programs, resume, summary."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def test_sweep_groups_resume_and_summary(tmp_path):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(f"""
+base: {ROOT / 'configs' / 'default.yaml'}
+set: {{generations: 4, episode.duration_s: 1.0, backend: native, checkpoint.every: 2}}
+grid:
+  population: [8, 12]
+zip:
+  seed: [0, 1]
+""")
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.count("group of 2 run(s)") == 2  # population splits shapes; seeds share
+    rows = list(csv.DictReader(open(out / "summary.csv")))
+    assert len(rows) == 4 and {int(x["group_size"]) for x in rows} == {2}
+    assert all(int(x["generations"]) == 4 for x in rows)
+    # A member of a shared program gives what a run of its own gives.
+    member = out / "population=8,seed=1"
+    solo = tmp_path / "solo"
+    r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out",
+                         str(solo), "--quiet", "--set", "generations=4", "--set",
+                         "episode.duration_s=1.0", "--set", "backend=native", "--set",
+                         "population=8", "--set", "seed=1", "--set", "checkpoint.every=2"],
+                        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r2.returncode == 0, r2.stderr[-2000:]
+    with np.load(member / "front.npz") as a, np.load(solo / "front.npz") as b:
+        np.testing.assert_array_equal(a["F"], b["F"])
+        np.testing.assert_array_equal(a["X"], b["X"])
+    # Run again: finished runs are skipped, the summary is the same.
+    before = (member / "front.npz").read_bytes()
+    r3 = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out", str(out)],
+                        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r3.returncode == 0
+    assert (member / "front.npz").read_bytes() == before
+    assert list(csv.DictReader(open(out / "summary.csv"))) == rows
