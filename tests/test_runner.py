@@ -233,3 +233,21 @@ def test_cmu_config_validates():
     cfg = load_config(ROOT / "configs" / "qrio_cmu35.yaml")
     assert Path(cfg.reference.files[0]).resolve() == ASF.resolve()
     assert Path(cfg.reference.files[1]).resolve() == AMC.resolve()
+
+
+def test_mjx_backend_runs_chunks_on_device(tmp_path):
+    """backend: mjx runs a chunk of generations as one jitted scan; resume is exact."""
+    common = ["--set", "population=4", "--set", "episode.duration_s=0.2", "--set",
+              "backend=mjx", "--set", "checkpoint.every=2", "--quiet"]
+    full = tmp_path / "full"
+    r = cli("run", "configs/default.yaml", "--out", str(full), "--set", "generations=4", *common)
+    assert r.returncode == 0, r.stderr[-3000:]
+    part = tmp_path / "part"
+    r = cli("run", "configs/default.yaml", "--out", str(part), "--set", "generations=2", *common)
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = cli("resume", str(part), "--generations", "4", "--quiet")
+    assert r.returncode == 0, r.stderr[-3000:]
+    for a, b in zip(front(part), front(full)):
+        np.testing.assert_array_equal(a, b)
+    rows = [json.loads(l) for l in (full / "metrics.jsonl").read_text().splitlines()]
+    assert [r["generation"] for r in rows] == [0, 1, 2, 3, 4]
