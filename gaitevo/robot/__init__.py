@@ -13,9 +13,8 @@ import functools
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from gaitevo.errors import ConfigError, InputFormatError
+from gaitevo.errors import ConfigError, InputFormatError, read_yaml_mapping
 from gaitevo.robot.joint_map import CHANNELS, JointMapEntry
 
 ASSETS = Path(__file__).parent / "assets"
@@ -67,14 +66,7 @@ def resolve_robot_path(robot: str | Path) -> Path:
 @functools.lru_cache(maxsize=16)
 def _load_spec(path: Path) -> RobotSpec:
     import mujoco
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        raise InputFormatError(f"invalid YAML: {getattr(e, 'problem', e)}", path,
-                               None if mark is None else mark.line + 1) from None
-    if not isinstance(raw, dict):
-        raise InputFormatError("robot file must be a mapping", path)
+    raw = read_yaml_mapping(path, InputFormatError, "robot file")
     need = ("name", "mjcf", "root_body", "torso_body", "imu", "feet", "foot_touch",
             "leg_length_m", "joint_map")
     for k in need:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from gaitevo.errors import ConfigError
+from gaitevo.errors import ConfigError, read_yaml_mapping
 from gaitevo.policy.mlp import ACTIVATIONS, DEFAULT_JOINTS
 
 ALGORITHMS = ("nsga2", "cmaes", "openes", "snes", "random")
@@ -270,16 +270,7 @@ def config_from_dict(raw: dict, where: str | None = None, overrides=()) -> Confi
 def load_config(path: str | os.PathLike, overrides=()) -> Config:
     """Read, override, validate and resolve (reference paths made absolute)."""
     path = Path(path)
-    if not path.exists():
-        raise ConfigError("file not found", path)
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        raise ConfigError(f"invalid YAML: {getattr(e, 'problem', e)}", path,
-                          None if mark is None else mark.line + 1) from None
-    if not isinstance(raw, dict):
-        raise ConfigError("a config must be a mapping of keys", path)
+    raw = read_yaml_mapping(path, ConfigError, "config")
     cfg = config_from_dict(raw, str(path), overrides)
     files = tuple(str((path.parent / f).resolve()) if not Path(f).is_absolute() else f
                   for f in cfg.reference.files)

@@ -47,6 +47,15 @@ def plot_joint_curves(path: str | os.PathLike, t_s: np.ndarray, joint_names, cur
     return path
 
 
+def _finish(plt, fig, ax, path, title):
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_front(path, F: np.ndarray, labels=("duration", "modification"), all_points=None,
                title: str = "") -> Path:
     """Scatter of a two-objective front (first two columns), optionally over all points."""
@@ -60,12 +69,7 @@ def plot_front(path, F: np.ndarray, labels=("duration", "modification"), all_poi
     ax.set_ylabel(labels[1])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, ax, path, title)
 
 
 def plot_curve(path, x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> Path:
@@ -78,9 +82,4 @@ def plot_curve(path, x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> 
     ax.grid(alpha=0.3)
     if len(ys) > 1:
         ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, ax, path, title)
