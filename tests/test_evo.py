@@ -47,6 +47,46 @@ def test_hypervolume_equals_moocore(m, rows):
     assert float(hypervolume(F, ref)) == pytest.approx(moocore.hypervolume(F, ref=ref), abs=1e-9)
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.integers(2, 3), st.integers(1, 40), st.integers(0, 2**31 - 1))
+def test_crowding_equals_pymoo(m, n, seed):
+    """On distinct points: ours = M x pymoo's per-front crowding (pymoo averages);
+    pymoo gives a one-point front 0 where Deb's rule (ours) gives inf."""
+    from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
+    F = np.random.default_rng(seed).random((n, m))
+    rank = np.asarray(non_dominated_rank(F))
+    ours = np.asarray(crowding_distance(F, rank))
+    for k in range(rank.max() + 1):
+        idx = np.flatnonzero(rank == k)
+        ref = calc_crowding_distance(F[idx]) if len(idx) > 1 else np.array([np.inf])
+        np.testing.assert_array_equal(np.isinf(ours[idx]), np.isinf(ref))
+        fin = ~np.isinf(ref)
+        np.testing.assert_allclose(ours[idx][fin] / m, ref[fin], rtol=1e-9, atol=1e-12)
+
+
+def test_crowding_ties_and_duplicates_are_symmetric():
+    F = np.array([[0.0, 4.0], [1.0, 3.0], [2.0, 2.0], [2.0, 2.0], [3.0, 1.0], [4.0, 0.0]])
+    d = np.asarray(crowding_distance(F, np.zeros(6, np.int32)))
+    # One copy of the duplicate keeps its unique point's crowding (gaps 3-1 in
+    # both objectives), the other gets 0.
+    assert sorted([d[2], d[3]]) == pytest.approx([0.0, 2 * (3 - 1) / 4])
+    # Ties in one objective between distinct points: (0,1,2) and (0,2,1) tie
+    # in f1 and both sit between f1 = 0's boundary copy and 1; swapping the
+    # rows swaps their distances (no dependence on input order).
+    T = np.array([[0.0, 3.0, 3.0], [0.0, 1.0, 2.0], [0.0, 2.0, 1.0], [1.0, 0.0, 3.0],
+                  [2.0, 3.0, 0.0], [3.0, 0.5, 0.5]])
+    rT = np.asarray(non_dominated_rank(T))
+    t = np.asarray(crowding_distance(T, rT))
+    perm = np.array([0, 2, 1, 3, 4, 5])
+    tp = np.asarray(crowding_distance(T[perm], rT[perm]))
+    np.testing.assert_array_equal(tp, t[perm])
+    assert np.isinf(d[0]) and np.isinf(d[5])
+    # +-inf objectives: finite neighbours still get finite distances.
+    G = np.array([[-np.inf, 5.0], [1.0, 3.0], [2.0, 2.0], [3.0, -np.inf]])
+    g = np.asarray(crowding_distance(G, np.asarray(non_dominated_rank(G))))
+    assert np.all(np.isfinite(g[1:3])) and np.isinf(g[0]) and np.isinf(g[3])
+
+
 def test_crowding_hand_computed():
     # One front on a line; boundaries infinite, inner points by normalised gaps.
     F = np.array([[0.0, 4.0], [1.0, 3.0], [3.0, 1.0], [4.0, 0.0]])
