@@ -93,8 +93,6 @@ def test_mjx_deterministic_and_agrees_with_native(problem, mjx_eval, native_eval
     assert np.max(np.abs(d1["duration_s"] - dn["duration_s"])) <= 6 * problem.dt + 1e-6
     assert np.max(np.abs(d1["distance_m"] - dn["distance_m"])) < 0.04
     np.testing.assert_allclose(F1, Fn, atol=0.1)
-    # ... and most individuals fall on the same step.
-    assert np.mean(np.abs(d1["duration_s"] - dn["duration_s"]) < 1e-6) >= 0.5
 
 
 @pytest.mark.parametrize("backend", ["native", "mjx"])

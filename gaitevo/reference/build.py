@@ -122,20 +122,40 @@ def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec,
 
 
 def stance_pose(cycle: GaitCycle, robot: RobotSpec) -> np.ndarray:
-    """A symmetric standing pose taken from the cycle, ``float[J]``.
+    """A symmetric standing pose with both soles flat, taken from the cycle, ``float[J]``.
 
-    Leg joints (those mapped from ``l_hip*``, ``l_knee``, ``l_ankle*`` and the
-    right-side twins) take their mean over that leg's stance phase, so both
-    soles are as flat as in stance; other joints take their cycle mean.
+    In channel space (before each joint's sign/scale/offset): hip and knee
+    pitch take the mean over both legs' stance phases; ankle pitch is
+    ``-(hip + knee)`` so each sole is parallel to the (level) pelvis; hip yaw,
+    hip roll and ankle roll are 0; every other joint takes its cycle mean. (The
+    capture's own stance means are neither symmetric nor flat-footed, and a
+    robot started in them falls over backwards within a second.)
     """
     q = cycle.q.mean(0)
+    chan = {}
     for j, name in enumerate(robot.joint_names):
         e = robot.joint_map.get(name)
-        ch = e.channel if e is not None else None
-        if ch and ch[:2] in ("l_", "r_") and ch[2:].startswith(("hip", "knee", "ankle")):
-            w = cycle.contact[:, 0 if ch[0] == "l" else 1]
-            if w.sum() > 0:
-                q[j] = float(np.sum(w * cycle.q[:, j]) / w.sum())
+        if e is not None and e.channel:
+            chan[e.channel] = (j, e)
+
+    def channel_mean(c, side):
+        j, e = chan[c]
+        w = cycle.contact[:, 0 if side == "l" else 1]
+        w = w if w.sum() > 0 else np.ones_like(w)
+        return (np.sum(w * cycle.q[:, j]) / w.sum() - e.offset) / (e.sign * e.scale)
+
+    legs = [s for s in "lr" if all(f"{s}_{k}" in chan for k in ("hip_pitch", "knee",
+                                                                    "ankle_pitch"))]
+    if legs:
+        hip = np.mean([channel_mean(f"{s}_hip_pitch", s) for s in legs])
+        knee = np.mean([channel_mean(f"{s}_knee", s) for s in legs])
+        values = {"hip_pitch": hip, "knee": knee, "ankle_pitch": -(hip + knee),
+                  "hip_yaw": 0.0, "hip_roll": 0.0, "ankle_roll": 0.0}
+        for s in "lr":
+            for k, v in values.items():
+                if f"{s}_{k}" in chan:
+                    j, e = chan[f"{s}_{k}"]
+                    q[j] = e.sign * e.scale * v + e.offset
     return q
 
 
