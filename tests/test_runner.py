@@ -86,8 +86,12 @@ def test_run_directory_layout(full_run):
     assert [r["generation"] for r in rows] == list(range(7))
     for r in rows:
         assert {"hypervolume", "best_duration_s", "front_size", "steps_per_s", "wall_s"} <= set(r)
-    hv = [r["hypervolume"] for r in rows]
-    assert all(b >= a - 1e-9 for a, b in zip(hv, hv[1:]))
+    # Elitism keeps each objective's extreme (infinite crowding), so the best
+    # walking time never drops (hypervolume may: NSGA-II's truncation is not
+    # hypervolume-monotone).
+    best = [r["best_duration_s"] for r in rows]
+    assert all(b >= a - 1e-9 for a, b in zip(best, best[1:]))
+    assert rows[-1]["hypervolume"] > 0
     steps = sorted(int(p.name) for p in (full_run / "checkpoints").iterdir() if p.name.isdigit())
     assert steps == [4, 6]  # every 2, max_to_keep 2
 
