@@ -25,9 +25,13 @@ class ReplayResult:
 
 def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
            fall: FallConfig = FallConfig(), render: bool = False, width: int = 480,
-           height: int = 360, fps: int = 30, continue_after_fall_s: float = 1.0,
+           height: int = 360, fps: int = 30, continue_after_fall_s: float = 0.25,
            solver: str = "newton") -> ReplayResult:
-    """Play ``ref`` open loop (targets = reference) and report when it falls."""
+    """Play ``ref`` open loop (targets = reference) and report when it falls.
+
+    A video goes on ``continue_after_fall_s`` past the fall (only the feet collide
+    with the floor, so a fallen body would then sink through it).
+    """
     model = load_model(spec, solver=solver)
     layout = ModelLayout.build(spec, model)
     data = mujoco.MjData(model)
