@@ -164,3 +164,40 @@ def test_domain_randomisation_changes_physics(robot, ref):
     np.testing.assert_array_equal(a.distance_m, b.distance_m)  # same key, same episode
     assert np.unique(a.distance_m).size > 1  # identical controllers, different worlds
     assert not np.array_equal(a.distance_m, c.distance_m)
+
+
+DIST_SCRIPT = r"""
+import json, sys, jax
+pid, n, port = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+jax.config.update("jax_cpu_collectives_implementation", "gloo")
+jax.distributed.initialize(coordinator_address=f"127.0.0.1:{port}", num_processes=n,
+                           process_id=pid)
+exec(compile(open(sys.argv[4]).read(), "shard", "exec"))
+"""
+
+
+def test_two_processes_on_loopback(tmp_path):
+    """jax.distributed over two local processes: every process gets the whole,
+    identical result, within the 1-device tolerance of test_sharded_matches_unsharded."""
+    import socket
+    script = tmp_path / "shard.py"
+    script.write_text(SHARD_SCRIPT)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = str(s.getsockname()[1])
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    env.pop("XLA_FLAGS", None)
+    procs = [subprocess.Popen([sys.executable, "-c", DIST_SCRIPT, str(i), "2", port, str(script)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             for i in range(2)]
+    outs = [p.communicate(timeout=500) for p in procs]
+    for p, (o, e) in zip(procs, outs):
+        assert p.returncode == 0, e[-2000:]
+    res = [json.loads(o.strip().splitlines()[-1]) for o, _ in outs]
+    assert res[0]["devices"] == res[1]["devices"] == 2
+    assert res[0]["F"] == res[1]["F"] and res[0]["x"] == res[1]["x"]
+    one = _run_sharded(1)
+    F1, F2 = np.array(one["F"]), np.array(res[0]["F"])
+    assert np.max(np.abs(F2[:, 0] - F1[:, 0])) <= 6 / 15 + 1e-6
+    both = (F1[:, 0] == -1) & (F2[:, 0] == -1)
+    np.testing.assert_allclose(F2[both, 1], F1[both, 1], atol=0.03)

@@ -27,6 +27,18 @@ from gaitevo.objectives import EpisodeStats, check_names, objective_matrix, obje
 from gaitevo.rollout.problem import Problem
 
 
+def _global(x, sharding):
+    """``x`` (the same value in every process) laid out by ``sharding``."""
+    if jax.process_count() == 1:
+        return jax.device_put(x, sharding)
+    if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key):
+        data = np.asarray(jax.random.key_data(x))
+        arr = jax.make_array_from_callback(data.shape, sharding, lambda i: data[i])
+        return jax.random.wrap_key_data(arr)
+    x = np.asarray(x)
+    return jax.make_array_from_callback(x.shape, sharding, lambda i: x[i])
+
+
 def pick_backend(backend: str) -> str:
     if backend == "auto":
         return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
@@ -119,7 +131,10 @@ class Evaluator:
                                out_specs=P("pop"), check_vma=False)
             self._jit[padded] = (jax.jit(sm, in_shardings=(sh, sh), out_shardings=sh), sh)
         fn, sh = self._jit[padded]
-        out = fn(jax.device_put(params, sh), jax.device_put(keys, sh))
+        out = fn(_global(params, sh), _global(keys, sh))
+        if jax.process_count() > 1:  # several processes: each gets the whole result
+            from jax.experimental import multihost_utils
+            out = multihost_utils.process_allgather(out, tiled=True)
         out = jax.tree_util.tree_map(lambda x: np.asarray(x)[:pop], out)
         return EpisodeStats(*out)
 

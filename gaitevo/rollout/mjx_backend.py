@@ -26,7 +26,9 @@ def make_episode(problem: Problem):
     pb = problem
     cfg = pb.episode
     L = pb.layout
-    mx = mjx.put_model(pb.model)
+    # On this process's own device: with several processes, jax.devices()[0]
+    # may belong to another one, and a jitted function cannot close over it.
+    mx = mjx.put_model(pb.model, device=jax.local_devices()[0])
     ref = pb.reference.as_jax()
     q_ref, phase = ref.q[: pb.n_steps], ref.phase[: pb.n_steps]
     cj = jnp.asarray(pb.corrected)
