@@ -2,7 +2,8 @@
 # One GPU call's worth of work (device tool), from the repository root there:
 #   carry: [".whl", "mocap_data/35_01_qrio.npz"]
 #   .whl: the wheels the GPU machine lacks (mujoco, mujoco-mjx 3.17.0, evosax, trimesh,
-#   glfw, pyopengl, dotmap, moocore, pyyaml, websockets; pip download as device/README.md says).
+#   glfw, pyopengl, dotmap, moocore + cffi + pycparser, pyyaml, websockets; pip download as
+#   device/README.md says; without cffi moocore does not load there).
 #   mocap_data/35_01_qrio.npz: `gaitevo mocap import ../shared/mocap/cmu/35.asf
 #   ../shared/mocap/cmu/35_01.amc`, made here (../shared does not travel; never committed).
 # Usage there: bash scripts/gpu_session.sh [bench|cmu|all]; results land in $OUT.
