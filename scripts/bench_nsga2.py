@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitevo.evo import crowding_distance, non_dominated_rank, survive
+from gaitevo.evo import non_dominated_rank, survive
 
 
 def crowding_np(F, rank):

@@ -72,7 +72,9 @@ class NSGA2:
             raise ValueError("pop_size must be even")
         self.cfg = cfg
 
-    def init(self, X, F) -> NSGA2State:
+    def init(self, X, F, key=None) -> NSGA2State:
+        """State from an evaluated first population (``key`` unused; the
+        baselines' ``init`` takes one)."""
         X, F = jnp.asarray(X), jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
         rank = non_dominated_rank(F)
         return NSGA2State(X, F, rank, crowding_distance(F, rank), jnp.int32(0))

@@ -132,9 +132,27 @@ class Runner:
         X = initial_population(self.cfg, self.pb)
         _, ke, kt = self.gen_keys(0)
         F, diag = self.ev(X, ke)
-        state = self.algo.init(jnp.asarray(X), jnp.asarray(F), kt) if isinstance(
-            self.algo, Baseline) else self.algo.init(jnp.asarray(X), jnp.asarray(F))
+        state = self.algo.init(jnp.asarray(X), jnp.asarray(F), kt)
         return state, self._row(0, state, diag["duration_s"].max(), self.ev.steps_per_s, 0.0)
+
+    def start(self, ckpt: Checkpointer, restore: bool, log=print):
+        """``(generation, state, history)``: the newest readable checkpoint when
+        ``restore``, else generation 0 evaluated and checkpointed."""
+        if restore:
+            got = ckpt.restore_latest(jax.eval_shape(self._abstract_state))
+            if got is not None:
+                g, state, meta = got
+                return g, state, meta["history"][: g + 1]
+            log(f"gaitevo: warning: {self.run_dir}: no readable checkpoint, starting over")
+        state, row = self.initial_state()
+        ckpt.save(0, state, {"generation": 0, "history": [row]})
+        return 0, state, [row]
+
+    def _abstract_state(self):
+        """A state of the right shapes (for orbax's restore), without simulating."""
+        X = jnp.zeros((self.cfg.population, self.pb.n_params), jnp.float32)
+        F = jnp.zeros((self.cfg.population, len(self.cfg.objectives)), jnp.float32)
+        return self.algo.init(X, F)
 
     def _row(self, g, state, best_offspring_duration_s, steps_per_s, wall_s):
         F = np.asarray(state.F)
@@ -237,19 +255,7 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
         ckpt = Checkpointer(ckpt_dir, cfg.checkpoint.max_to_keep)
         try:
             t_start = time.perf_counter()
-            restored = None
-            if resume:
-                state0, _ = jax.eval_shape(lambda: _abstract_state(runner)), None
-                restored = ckpt.restore_latest(state0)
-                if restored is None:
-                    log(f"gaitevo: warning: {run_dir}: no readable checkpoint, starting over")
-            if restored is None:
-                state, row = runner.initial_state()
-                history, g = [row], 0
-                ckpt.save(0, state, {"generation": 0, "history": history})
-            else:
-                g, state, meta = restored
-                history = meta["history"][: g + 1]
+            g, state, history = runner.start(ckpt, restore=resume, log=log)
             _write_metrics(run_dir, history)
             bar = _progress(total, g, progress)
             every = cfg.checkpoint.every
@@ -270,14 +276,6 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
         finally:
             ckpt.close()
     return RunResult(config=cfg, run_dir=run_dir, X=X, F=F, history=history, generation=g)
-
-
-def _abstract_state(runner: Runner):
-    """A state of the right shapes (for orbax's restore), without simulating."""
-    pb, cfg = runner.pb, runner.cfg
-    X = jnp.zeros((cfg.population, pb.n_params), jnp.float32)
-    F = jnp.zeros((cfg.population, len(cfg.objectives)), jnp.float32)
-    return runner.algo.init(X, F)
 
 
 def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:

@@ -27,7 +27,6 @@ import json
 import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import yaml
@@ -147,15 +146,10 @@ def run_group(members, root: Path, progress=print):
                 ck = stack.enter_context(_closing(Checkpointer(d / "checkpoints",
                                                                cfg.checkpoint.max_to_keep)))
                 ckpts.append(ck)
-                from gaitevo.runner.run import _abstract_state
-                got = ck.restore_latest(jax.eval_shape(lambda rn=rn: _abstract_state(rn)))
-                if got is None:
-                    st, row0 = rn.initial_state()
-                    ck.save(0, st, {"generation": 0, "history": [row0]})
-                    states.append(st), hist.append([row0]), gens.append(0)
-                else:
-                    g, st, meta = got
-                    states.append(st), hist.append(meta["history"][: g + 1]), gens.append(g)
+                g, st, h = rn.start(ck, restore=True, log=progress)
+                states.append(st)
+                hist.append(h)
+                gens.append(g)
             g = min(gens)
             if len(set(gens)) > 1:
                 raise ConfigError(f"sweep members of one group stopped at different "
@@ -173,8 +167,8 @@ def run_group(members, root: Path, progress=print):
                     _write_metrics(rn.run_dir, hist[i])
                 progress(f"group of {len(todo)}: generation {g}/{total}, best duration "
                          + ", ".join(f"{h[-1]['best_duration_s']:.2f}" for h in hist) + " s")
-            for rn, st in zip(runners, states):
-                _write_metrics(rn.run_dir, hist[runners.index(rn)])
+            for rn, st, h in zip(runners, states, hist):
+                _write_metrics(rn.run_dir, h)
                 _write_front(rn.run_dir, st, rn.cfg)
     for lab, cfg in members:
         d = root / lab
