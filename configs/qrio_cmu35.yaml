@@ -1,26 +1,37 @@
 # CMU 35_01 (looped) on the QRIO-sized robot, sized for one GPU (backend mjx).
+# Why these settings (issue 6, docs/RESULTS.md): the stride is made
+# left-right symmetric (the capture's right leg is more adducted, so the robot
+# curved); the soles are kept level (the robot's foot is long for its ankle
+# height, and the human's toe-off pitch stubbed its toes into the floor, so it
+# walked backwards); joint excursions are halved (shorter, quicker steps at the
+# Froude-scaled cadence); and lagging 0.4 m behind the reference counts as a
+# fall, so standing still does not score as walking.
 name: qrio_cmu35
 robot: qrio
 reference:
   files: [../../shared/mocap/cmu/35.asf, ../../shared/mocap/cmu/35_01.amc]
   duration_s: 20.0
   speed: 1.0
+  amplitude: 0.5
+  symmetric: true
+  sole_tilt: 0.0
   ramp_in_s: 1.0
 controller:
   hidden: [16]
-  max_delta_rad: 0.3
+  max_delta_rad: 0.5
 episode:
   duration_s: 20.0
+  fall_max_lag_m: 0.4
 objectives: [duration, modification]
 algorithm:
   name: nsga2
   sigma: 0.02
   p_mutation: 0.1
 population: 4096
-generations: 60
+generations: 40
 seed: 0
 backend: auto
 checkpoint:
-  every: 10
+  every: 5
   max_to_keep: 2
 output_dir: runs

@@ -30,13 +30,22 @@ def main():
     ap.add_argument("--pops", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--seconds", type=float, default=2.0, help="episode length (s)")
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--solver", default="auto", choices=["auto", "newton", "cg"])
+    ap.add_argument("--iterations", type=int, default=None, help="solver iterations (default: MJCF)")
+    ap.add_argument("--ls-iterations", type=int, default=None)
+    ap.add_argument("--no-joint-limits", action="store_true",
+                    help="disable joint-limit constraints (targets stay clipped to the range)")
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
     robot = load_robot()
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
-    pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds))
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds), solver=a.solver,
+                      iterations=a.iterations, ls_iterations=a.ls_iterations)
+    if a.no_joint_limits:
+        import mujoco
+        pb.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_LIMIT
     rows = []
     for pop in a.pops:
         rng = np.random.default_rng(0)
@@ -68,7 +77,12 @@ def main():
     dev = jax.devices()[0]
     meta = {"device": getattr(dev, "device_kind", dev.platform), "platform": platform.processor(),
             "cpus": len(__import__("os").sched_getaffinity(0)), "jax": jax.__version__,
-            "episode_s": a.seconds, "substeps": pb.substeps, "solver": int(pb.model.opt.solver)}
+            "episode_s": a.seconds, "substeps": pb.substeps, "solver": int(pb.model.opt.solver),
+            "iterations": int(pb.model.opt.iterations),
+            "ls_iterations": int(pb.model.opt.ls_iterations),
+            "joint_limits": not a.no_joint_limits}
+    print(f"solver {meta['solver']} iterations {meta['iterations']} "
+          f"ls_iterations {meta['ls_iterations']} on {meta['device']}")
     print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s}")
     for r in rows:
         print(f"{r['backend']:8s} {r['pop']:7d} {r['engine_steps_per_s']:15,.0f} "

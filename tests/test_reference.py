@@ -90,3 +90,61 @@ def test_builtin_default_matches_committed(robot):
     fresh = normative_reference(robot)
     np.testing.assert_allclose(committed.arrays.q, fresh.arrays.q, atol=1e-6)
     assert committed.meta["source"] == ["builtin:normative"]
+
+
+def _sole_tilt_in_stance(ref, robot):
+    """Largest tilt (rad) of each robot sole over the frames the reference
+    says that foot is on the floor, after the ramp-in, pelvis held level."""
+    import mujoco
+    from gaitevo.robot import load_model
+    model = load_model(robot)
+    data = mujoco.MjData(model)
+    adr = [model.jnt_qposadr[model.joint(n).id] for n in robot.joint_names]
+    feet = [model.body(f"{s}_foot").id for s in "lr"]
+    A = ref.arrays
+    tilt = [[], []]
+    for t in range(100, 160):
+        data.qpos[:] = 0
+        data.qpos[3] = 1
+        data.qpos[adr] = A.q[t]
+        mujoco.mj_kinematics(model, data)
+        for k in range(2):
+            if A.contact[t, k] > 0.5:
+                tilt[k].append(np.arccos(np.clip(data.xmat[feet[k]].reshape(3, 3)[2, 2], -1, 1)))
+    return np.array([np.percentile(x, 30) for x in tilt]), np.array([np.max(x) for x in tilt])
+
+
+def test_soles_flat_in_stance(robot, ref35):
+    """The ankles put the robot's soles where the human's are: flat on the
+    floor through mid-stance (heel strike and toe-off tilt them, as in the
+    capture), always level with sole_tilt=0."""
+    low, worst = _sole_tilt_in_stance(ref35, robot)
+    assert np.all(low < 0.04) and np.all(worst > 0.3), (low, worst)
+    level = build_reference([ASF, AMC], robot, ReferenceOptions(sole_tilt=0.0))
+    _, worst0 = _sole_tilt_in_stance(level, robot)
+    assert np.all(worst0 < 0.08), worst0
+
+
+def test_symmetric_option_mirrors_the_stride(robot):
+    from gaitevo.reference.build import mirror_map
+    ref = build_reference([ASF, AMC], robot, ReferenceOptions(symmetric=True, ramp_in_s=0.0))
+    raw = build_reference([ASF, AMC], robot, ReferenceOptions(ramp_in_s=0.0))
+    partner, sign = mirror_map(robot)
+    j = {n: i for i, n in enumerate(robot.joint_names)}
+    assert partner[j["l_hip_roll"]] == j["r_hip_roll"] and sign[j["l_hip_roll"]] == -1
+    assert sign[j["l_knee"]] == 1 and partner[j["waist_yaw"]] == j["waist_yaw"]
+    # Right leg = mirrored left leg half a stride later (to the loop's sampling).
+    stride = ref.meta["stride_s"]
+    half = int(round(stride / 2 / ref.control_dt))
+    t = np.arange(100, 300)
+    dt_err = abs(half * ref.control_dt - stride / 2) / stride  # fraction of a cycle off
+    q = ref.arrays.q
+    for n in ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "hip_yaw"):
+        l, r = j[f"l_{n}"], j[f"r_{n}"]
+        dq = np.abs(np.gradient(q[:, l])).max()
+        assert np.abs(q[t, r] - sign[l] * q[t + half, l]).max() < 0.01 + dq * dt_err * 80
+    # The capture itself is not symmetric (its right leg is more adducted).
+    roll = raw.arrays.q[100:, [j["l_hip_roll"], j["r_hip_roll"]]].mean(0)
+    roll_s = q[100:, [j["l_hip_roll"], j["r_hip_roll"]]].mean(0)
+    assert abs(roll[0] + roll[1]) > 0.05
+    assert abs(roll_s[0] + roll_s[1]) < 0.01

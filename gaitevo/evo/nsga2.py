@@ -59,8 +59,12 @@ class NSGA2State(NamedTuple):
 
 
 def survive(X, F, n: int):
-    """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding)."""
-    rank = non_dominated_rank(F)
+    """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding).
+
+    Fronts are ranked only until ``n`` points are ranked (two objectives); the
+    returned ranks of the survivors are exact.
+    """
+    rank = non_dominated_rank(F, stop_count=n)
     crowd = crowding_distance(F, rank)
     order = jnp.lexsort((-crowd, rank))[:n]
     return X[order], F[order], rank[order], crowd[order]

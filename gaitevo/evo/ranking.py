@@ -11,8 +11,9 @@ Two paths:
   unranked points in row blocks of ``block`` points, so memory is
   ``O(block * N)`` rather than ``O(N^2)``.
 * :func:`rank_2d` (two objectives): one sort by ``(f1, f2)``, then each front
-  is peeled by a single parallel prefix-minimum scan (``O(N)`` work, ``O(log N)``
-  depth per front), which suits GPUs far better than a sequential sweep.
+  is peeled by a single prefix minimum and a gather (``O(N)`` work,
+  ``O(log N)`` depth per front), which suits GPUs far better than a
+  sequential sweep; survival can stop once enough points are ranked.
 """
 
 from __future__ import annotations
@@ -66,52 +67,75 @@ def rank_general(F, block: int = 1024):
     return rank
 
 
-def _lexmin(a, b):
-    """Elementwise lexicographic minimum of ``(f2, f1)`` pairs."""
-    take_b = (b[0] < a[0]) | ((b[0] == a[0]) & (b[1] < a[1]))
-    return jnp.where(take_b, b[0], a[0]), jnp.where(take_b, b[1], a[1])
+def _dense_rank(x):
+    """``int32[N]`` rank of each value of ``x`` among its distinct values (ties equal)."""
+    order = jnp.argsort(x)
+    xs = x[order]
+    new = jnp.concatenate([jnp.zeros(1, jnp.int32), (xs[1:] != xs[:-1]).astype(jnp.int32)])
+    return jnp.zeros(x.shape[0], jnp.int32).at[order].set(jnp.cumsum(new))
 
 
-@jax.jit
-def rank_2d(F):
-    """Front index per point for two objectives, ``int32[N]``.
+@functools.partial(jax.jit, static_argnames=("stop_count", "unroll"))
+def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
+    r"""Front index per point for two objectives, ``int32[N]``.
 
-    Sort by ``(f1, f2)`` once; then each front is peeled with one parallel
-    prefix scan: among the unranked points, point ``i`` is dominated iff some
-    earlier point ``j`` has ``(f2_j, f1_j) <_lex (f2_i, f1_i)`` (an earlier
-    point has ``f1_j <= f1_i``; equal ``f2`` dominates only with a smaller
-    ``f1``; identical points never dominate each other). ``O(N log N)`` for
-    the sort plus ``O(N)`` parallel work per front.
+    Sort by :math:`(f_1, f_2)` once. In that order, every dominator of point
+    :math:`i` comes before the first point :math:`g_i` of its group of
+    identical points, and an earlier, non-identical point :math:`j` dominates
+    :math:`i` iff :math:`f_{2,j} \le f_{2,i}`. So among the unranked points,
+    :math:`i` is dominated iff :math:`\min_{j < g_i} f_{2,j} \le f_{2,i}`:
+    each front is peeled with one prefix minimum (``lax.cummin``, over the
+    integer ranks of :math:`f_2`, so that ties and infinities compare exactly)
+    and one gather. ``unroll`` peels run per loop iteration (fewer loop
+    round trips on a GPU; a peel after the last front changes nothing).
+
+    Args:
+      stop_count: stop once at least this many points are ranked; the rest
+        get the next front index (enough for survival of ``stop_count``
+        points, whose ranks are exact). ``None``: rank every point.
     """
     F = _clean(jnp.asarray(F))
     N = F.shape[0]
     order = jnp.lexsort((F[:, 1], F[:, 0]))
     f1, f2 = F[order, 0], F[order, 1]
-    inf = jnp.full((1,), jnp.inf, F.dtype)
+    r2 = _dense_rank(f2)
+    ids = jnp.arange(N, dtype=jnp.int32)
+    same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
+    g = jax.lax.cummax(jnp.where(same, 0, ids))  # first index of each identical group
+    before = jnp.maximum(g - 1, 0)
+    has_before = g > 0
+    stop = N if stop_count is None else min(int(stop_count), N)
 
-    def body(c):
+    def peel(c):
         remaining, rank, k = c
-        a2 = jnp.where(remaining, f2, jnp.inf)
-        a1 = jnp.where(remaining, f1, jnp.inf)
-        m2, m1 = jax.lax.associative_scan(_lexmin, (a2, a1))
-        # Exclusive prefix: the best earlier point.
-        p2 = jnp.concatenate([inf, m2[:-1]])
-        p1 = jnp.concatenate([inf, m1[:-1]])
-        dominated = (p2 < f2) | ((p2 == f2) & (p1 < f1))
+        m = jax.lax.cummin(jnp.where(remaining, r2, N))
+        dominated = has_before & (m[before] <= r2)
         front = remaining & ~dominated
         return remaining & ~front, jnp.where(front, k, rank), k + 1
 
+    def body(c):
+        for _ in range(unroll):
+            c = peel(c)
+        return c
+
+    def cond(c):
+        return jnp.sum(~c[0]) < stop
+
     init = (jnp.ones(N, bool), jnp.full(N, N, jnp.int32), jnp.int32(0))
-    _, rank_sorted, _ = jax.lax.while_loop(lambda c: jnp.any(c[0]), body, init)
+    remaining, rank_sorted, k = jax.lax.while_loop(cond, body, init)
+    # Unranked points (stop_count reached) share the worst index used.
+    rank_sorted = jnp.where(remaining, jnp.minimum(rank_sorted, k), rank_sorted)
     return jnp.zeros(N, jnp.int32).at[order].set(rank_sorted)
 
 
-def non_dominated_rank(F, block: int = 1024):
+def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None):
     """Front index (0 = first front) of each row of ``F[N, M]`` (minimised).
 
     Uses :func:`rank_2d` for two objectives and :func:`rank_general` otherwise.
+    ``stop_count`` (two objectives): rank only the first fronts holding at
+    least that many points, exactly; the others share the next index.
     """
     F = jnp.asarray(F)
     if F.shape[1] == 2:
-        return rank_2d(F)
+        return rank_2d(F, stop_count=stop_count)
     return rank_general(F, block=min(block, F.shape[0]))

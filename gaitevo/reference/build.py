@@ -25,7 +25,7 @@ import numpy as np
 
 from gaitevo.mocap.kinematics import Kinematics
 from gaitevo.reference.arrays import Reference, ReferenceArrays, sha256_file
-from gaitevo.reference.gait import foot_contacts, heel_strikes, stride_period
+from gaitevo.reference.gait import flat_feet, foot_contacts, heel_strikes, stride_period
 from gaitevo.reference.retarget import apply_joint_map, human_channels
 from gaitevo.robot import RobotSpec
 
@@ -44,6 +44,12 @@ class ReferenceOptions:
       ramp_in_s: seconds of blend from the mean pose into the gait (0: none).
       limit_margin_rad: targets are clipped this far inside the joint limits.
       contact_height_m: foot-contact height threshold for the capture.
+      sole_tilt: scale of the human soles' tilt from level (heel strike,
+        toe-off) given to the robot's soles: 1 as captured, 0 always level.
+      symmetric: make the stride left-right symmetric (:func:`symmetrize`).
+      amplitude: scale of every joint's excursion from the stance pose (1: as
+        retargeted; less: shorter, lower steps, the expected root velocity
+        scaled alike).
     """
 
     control_hz: float = 50.0
@@ -53,6 +59,9 @@ class ReferenceOptions:
     ramp_in_s: float = 1.0
     limit_margin_rad: float = 0.02
     contact_height_m: float = 0.025
+    sole_tilt: float = 1.0
+    symmetric: bool = False
+    amplitude: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,11 +92,11 @@ def _interp(t: np.ndarray, x: np.ndarray, rate_hz: float) -> np.ndarray:
     return x[i0] * (1 - w) + x[i1] * w
 
 
-def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec,
-                          contact_height_m: float = 0.025) -> tuple[GaitCycle, dict]:
+def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec, contact_height_m: float = 0.025,
+                          sole_tilt: float = 1.0) -> tuple[GaitCycle, dict]:
     """Find one stride in a capture and sample it as a :class:`GaitCycle`."""
     fs = kin.frame_rate_hz
-    ch = human_channels(kin)
+    ch = human_channels(kin, flat_feet(kin, contact_height_m), sole_tilt)
     q_raw, _, _ = apply_joint_map(ch, robot.joint_names, robot.joint_map,
                                   np.full(robot.n_joints, -np.inf),
                                   np.full(robot.n_joints, np.inf), 0.0)
@@ -119,6 +128,53 @@ def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec,
             "root_travel_m_human": float(np.linalg.norm((root[-1] - root[0])[:2]))}
     return GaitCycle(q=q, contact=c, root_vel=rv, stride_s=period,
                      leg_length_m=kin.leg_length_m()), info
+
+
+def mirror_map(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Left-right mirror of the robot's joints: ``partner[J]`` (the ``l_``/``r_``
+    twin, or the joint itself) and ``sign[J]``.
+
+    Reflecting a pose through the sagittal plane :math:`P = \\mathrm{diag}(1, -1, 1)`
+    turns a rotation :math:`\\theta` about axis :math:`a` into :math:`-\\theta`
+    about :math:`P a`, so joint ``j`` at :math:`\\theta` becomes its partner
+    ``p`` at :math:`-(P a_j \\cdot a_p)\\,\\theta` (axes from the MJCF).
+    """
+    import mujoco
+    model = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
+    names = list(robot.joint_names)
+
+    def twin(n):
+        for a, b in (("l_", "r_"), ("r_", "l_")):
+            if n.startswith(a) and b + n[2:] in names:
+                return names.index(b + n[2:])
+        return names.index(n)
+
+    P = np.array([1.0, -1.0, 1.0])
+    axis = np.array([model.jnt_axis[model.joint(n).id] for n in names])
+    partner = np.array([twin(n) for n in names])
+    sign = -np.einsum("ji,ji->j", P * axis, axis[partner])
+    return partner, np.round(sign)
+
+
+def symmetrize(cycle: GaitCycle, robot: RobotSpec) -> GaitCycle:
+    r"""The symmetric gait nearest to ``cycle``: each joint becomes the mean of
+    itself and its mirrored partner half a cycle later,
+    :math:`q_j(\phi) \leftarrow \tfrac12\,(q_j(\phi) + s_j\, q_{p(j)}(\phi + \tfrac12))`
+    (:func:`mirror_map`); contacts and root velocity likewise (lateral velocity
+    mirrored). A capture's left-right asymmetries (a limp, feet crossing, a
+    constant turn) would otherwise make the robot curve or lean.
+    """
+    partner, sign = mirror_map(robot)
+    N = len(cycle.q)
+    half = N // 2
+
+    def later(x):
+        return np.roll(x, -half, axis=0)
+
+    q = 0.5 * (cycle.q + sign[None] * later(cycle.q[:, partner]))
+    c = 0.5 * (cycle.contact + later(cycle.contact[:, ::-1]))
+    v = 0.5 * (cycle.root_vel + np.array([1.0, -1.0, 1.0]) * later(cycle.root_vel))
+    return dataclasses.replace(cycle, q=q, contact=c, root_vel=v)
 
 
 def stance_pose(cycle: GaitCycle, robot: RobotSpec) -> np.ndarray:
@@ -185,7 +241,7 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
     else:
         alpha = np.ones((T, 1))
     q_start = stance_pose(cycle, robot)
-    q_h = q_start + alpha * (at(cycle.q) - q_start)
+    q_h = q_start + alpha * opts.amplitude * (at(cycle.q) - q_start)
     lo = robot.joint_lower + opts.limit_margin_rad
     hi = robot.joint_upper - opts.limit_margin_rad
     q = np.clip(q_h, lo, hi)
@@ -193,6 +249,7 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
                for j, n in enumerate(robot.joint_names)}
     dq = np.gradient(q, dt, axis=0)
     root_vel = alpha * at(cycle.root_vel) * (ratio / s)
+    root_vel[:, :2] *= opts.amplitude
     contact = np.where(alpha < 0.5, 1.0, (at(cycle.contact) > 0.5).astype(float))
     arrays = ReferenceArrays(
         q=q.astype(np.float32), dq=dq.astype(np.float32), phase=phase.astype(np.float32),
@@ -204,11 +261,13 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
         "robot": robot.name, "joint_names": list(robot.joint_names),
         "control_hz": opts.control_hz, "duration_s": opts.duration_s,
         "time_scale": s, "time_scale_mode": str(opts.time_scale), "speed": opts.speed,
-        "ramp_in_s": opts.ramp_in_s, "stride_s_human": cycle.stride_s,
+        "ramp_in_s": opts.ramp_in_s, "sole_tilt": opts.sole_tilt,
+        "symmetric": opts.symmetric, "amplitude": opts.amplitude, "stride_s_human": cycle.stride_s,
         "stride_s": stride_r, "leg_length_m_human": cycle.leg_length_m,
         "leg_length_m_robot": robot.leg_length_m, "clipped_fraction": clipped,
-        "stride_length_m": float(np.mean(cycle.root_vel[:, 0]) * cycle.stride_s * ratio),
-        "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s),
+        "stride_length_m": float(np.mean(cycle.root_vel[:, 0]) * cycle.stride_s * ratio
+                                 * opts.amplitude),
+        "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s * opts.amplitude),
     })
     ref = Reference(arrays=arrays, q_human=q_h.astype(np.float32), meta=meta)
     meta["reference_distance_m"] = ref.distance_m()
@@ -233,7 +292,9 @@ def build_reference(paths: list[str | Path], robot: RobotSpec,
     from gaitevo.mocap import load_kinematics
     kin = load_kinematics(*paths, bvh_unit=bvh_unit)
     kin, dropped = _drop_tpose(kin)
-    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m)
+    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m, opts.sole_tilt)
+    if opts.symmetric:
+        cycle = symmetrize(cycle, robot)
     meta = {"source": [Path(p).name for p in paths],
             "source_sha256": {Path(p).name: sha256_file(p) for p in paths},
             "dropped_leading_frames": dropped, **info}

@@ -67,6 +67,15 @@ def foot_contacts(kin: Kinematics, height_m: float = 0.025, min_run_s: float = 0
     return debounce(raw, max(1, int(round(min_run_s * kin.frame_rate_hz))))
 
 
+def flat_feet(kin: Kinematics, height_m: float = 0.025) -> np.ndarray:
+    """Frames where a foot is flat on the floor: ankle *and* toe within
+    ``height_m`` of their floor levels (see :func:`foot_contacts`), ``bool[T, 2]``."""
+    pts = kin.foot_points()[..., 2]
+    pts = pts - ground_height(kin)[:, None, None]
+    floor = np.percentile(pts, 5, axis=0)
+    return np.all(pts - floor < height_m, axis=-1)
+
+
 def heel_strikes(contact: np.ndarray) -> list[int]:
     """Frames where ``contact[T]`` switches from off to on."""
     c = np.asarray(contact, dtype=bool)

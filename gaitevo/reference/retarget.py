@@ -36,6 +36,15 @@ def _in(frame: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("tji,tj->ti", frame, v)
 
 
+def _heading(R: np.ndarray) -> np.ndarray:
+    """The yaw-only part of rotations ``R[T, 3, 3]`` (x axis projected on the floor)."""
+    x = R[:, :, 0].copy()
+    x[:, 2] = 0
+    x = _unit(x)
+    z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), x.shape)
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
 def _rest_pose(kin: Kinematics) -> Kinematics | None:
     """The capture's all-zero-channel pose as a one-frame Kinematics."""
     if kin.rest_start is None:
@@ -46,29 +55,84 @@ def _rest_pose(kin: Kinematics) -> Kinematics | None:
                                rest_start=None, rest_end=None)
 
 
-def human_channels(kin: Kinematics) -> dict[str, np.ndarray]:
+def sole_frames(kin: Kinematics, flat: np.ndarray, tilt: float = 1.0) -> dict[str, np.ndarray]:
+    r"""World rotation of each human sole, ``{side: float[T, 3, 3]}``.
+
+    A foot segment runs from the ankle to the toe base, so a flat foot points
+    some 20 degrees down and its frame is not the sole's. The sole frame is
+    the segment frame times a constant :math:`C` found from the frames where
+    that foot is flat on the floor (``flat[T, 2]``, left and right):
+    :math:`z_C` is the segment-local direction closest to world up over those
+    frames, :math:`x_C` the segment direction made orthogonal to it, so a
+    flat human foot has a level sole frame whose x axis points along the foot.
+
+    ``tilt`` scales each sole's tilt away from level (its rotation vector
+    relative to the level frame of the same heading): 1 keeps the human's heel
+    strikes and toe-offs, 0 keeps every sole level, as a flat-footed robot
+    gait does.
+    """
+    seg = kin.seg
+    out = {}
+    for k, side in enumerate("lr"):
+        ft = seg(f"{side}_foot")
+        R = kin.rot[:, ft]
+        w = flat[:, k].astype(bool)
+        if not w.any():
+            w = np.ones(len(R), bool)
+        up = _unit(np.einsum("tji,j->ti", R[w], np.array([0.0, 0.0, 1.0])).mean(0))
+        d = _unit(np.einsum("tji,tj->ti", R[w], _unit(kin.end[w, ft] - kin.start[w, ft])).mean(0))
+        x = _unit(d - (d @ up) * up)
+        C = np.stack([x, np.cross(up, x), up], axis=1)
+        S = R @ C
+        if tilt != 1.0:
+            from scipy.spatial.transform import Rotation
+            H = _heading(S)
+            D = Rotation.from_matrix(np.einsum("tji,tjk->tik", H, S)).as_rotvec()
+            S = H @ Rotation.from_rotvec(tilt * D).as_matrix()
+        out[side] = S
+    return out
+
+
+def human_channels(kin: Kinematics, flat: np.ndarray | None = None,
+                   sole_tilt: float = 1.0) -> dict[str, np.ndarray]:
     """Anatomical joint angles per frame.
 
-    The ankle angles are measured from the capture's rest pose (where CMU's
-    foot is rolled and pitched with its 20-degree-abducted leg), so a foot
-    held as at rest maps to a robot foot parallel to its shank's normal plane.
+    The ankle angles put the robot's sole where the human's is. With
+    ``flat[T, 2]`` (frames where each foot is flat on the floor) the human
+    sole frame comes from :func:`sole_frames`, so a foot flat on the floor
+    maps to a robot sole flat on the floor whatever the bone conventions of
+    the capture; without it, the angles are measured from the capture's rest
+    pose (where CMU's foot is rolled and pitched with its 20-degree-abducted
+    leg).
 
     Returns:
       ``{channel: float[T]}`` radians, for every name in :data:`CHANNELS`.
     """
     seg = kin.seg
     Fp = kin.rot[:, seg("pelvis")]
+    soles = sole_frames(kin, flat, sole_tilt) if flat is not None else None
+    # With soles, the legs hang from the pelvis's level heading frame, so the
+    # robot's pelvis stays level over flat soles (the capture's pelvic tilt
+    # and obliquity, often asymmetric, would otherwise lean the whole robot).
+    Fl = _heading(Fp) if soles is not None else Fp
     out: dict[str, np.ndarray] = {}
     for side in ("l", "r"):
         th, sh, ft = seg(f"{side}_thigh"), seg(f"{side}_shank"), seg(f"{side}_foot")
-        # Hip: yaw from the thigh's rotation, pitch/roll from its direction.
-        rel = np.einsum("tji,tjk->tik", Fp, kin.rot[:, th])
-        yaw = matrix_to_euler(rel, "ZXY")[:, 0]
-        d = _in(Fp, _unit(kin.end[:, th] - kin.start[:, th]))
+        # Hip: yaw from the thigh's rotation (or, with soles, the heading of
+        # the sole in the pelvis frame: the robot has no shank rotation, and a
+        # thigh twist that the capture measures poorly would turn its feet
+        # and so its walk), pitch/roll from the thigh's direction.
+        if soles is not None:
+            y = _in(Fl, soles[side][:, :, 1])  # the lateral axis: level through toe-offs
+            yaw = np.arctan2(-y[:, 0], y[:, 1])
+        else:
+            rel = np.einsum("tji,tjk->tik", Fp, kin.rot[:, th])
+            yaw = matrix_to_euler(rel, "ZXY")[:, 0]
+        d = _in(Fl, _unit(kin.end[:, th] - kin.start[:, th]))
         d = np.einsum("tij,tj->ti", axis_rotation("Z", -yaw), d)
         pitch = np.arcsin(np.clip(-d[:, 0], -1, 1))
         roll = np.arctan2(d[:, 1], -d[:, 2])
-        F_thigh = Fp @ axis_rotation("Z", yaw) @ axis_rotation("X", roll) @ axis_rotation("Y", pitch)
+        F_thigh = Fl @ axis_rotation("Z", yaw) @ axis_rotation("X", roll) @ axis_rotation("Y", pitch)
         # Knee: shank direction in the robot thigh frame.
         s = _in(F_thigh, _unit(kin.end[:, sh] - kin.start[:, sh]))
         knee = np.arctan2(-s[:, 0], -s[:, 2])
@@ -78,12 +142,19 @@ def human_channels(kin: Kinematics) -> dict[str, np.ndarray]:
         foot_pitch = np.arctan2(-f[:, 2], f[:, 0])
         lat = _in(F_shank, kin.rot[:, ft][:, :, 1])
         lat = np.einsum("tij,tj->ti", axis_rotation("Y", -foot_pitch), lat)
+        ankle_roll = np.arctan2(lat[:, 2], lat[:, 1])
+        if soles is not None:
+            # Sole in the shank frame, A = R_y(pitch) R_x(roll): a sole flat
+            # on the human's floor is flat on the robot's.
+            A = np.einsum("tji,tjk->tik", F_shank, soles[side])
+            foot_pitch = np.arctan2(-A[:, 2, 0], A[:, 0, 0])
+            ankle_roll = np.arctan2(-A[:, 1, 2], A[:, 1, 1])
         out[f"{side}_hip_yaw"] = yaw
         out[f"{side}_hip_roll"] = roll
         out[f"{side}_hip_pitch"] = pitch
         out[f"{side}_knee"] = knee
         out[f"{side}_ankle_pitch"] = foot_pitch
-        out[f"{side}_ankle_roll"] = np.arctan2(lat[:, 2], lat[:, 1])
+        out[f"{side}_ankle_roll"] = ankle_roll
     Ft = kin.rot[:, seg("torso")]
     waist = matrix_to_euler(np.einsum("tji,tjk->tik", Fp, Ft), "ZYX")
     out["waist_yaw"], out["waist_pitch"], out["waist_roll"] = waist[:, 0], waist[:, 1], waist[:, 2]
@@ -99,7 +170,7 @@ def human_channels(kin: Kinematics) -> dict[str, np.ndarray]:
         out[f"{side}_shoulder_pitch"] = pitch
         out[f"{side}_shoulder_roll"] = roll
         out[f"{side}_elbow"] = np.arctan2(-e[:, 0], -e[:, 2])
-    rest = _rest_pose(kin)
+    rest = _rest_pose(kin) if soles is None else None
     if rest is not None:
         at_rest = human_channels(rest)
         for side in ("l", "r"):

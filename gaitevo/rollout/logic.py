@@ -15,28 +15,38 @@ import numpy as np
 @dataclasses.dataclass(frozen=True)
 class FallConfig:
     """A fall: torso below ``height_frac`` of its start height, or its up axis
-    tilted more than ``tilt_rad`` from vertical, or a non-finite state.
+    tilted more than ``tilt_rad`` from vertical, or a non-finite state; and,
+    with ``max_lag_m``, falling behind: the root more than ``max_lag_m`` short
+    of the reference's expected forward travel at that time (a robot that
+    stands or shuffles is not walking the reference).
 
     Attributes:
       height_frac: fraction of the initial torso height (dimensionless).
       tilt_rad: maximum torso tilt, radians.
+      max_lag_m: largest allowed lag behind the reference, m (``inf``: none).
     """
 
     height_frac: float = 0.7
     tilt_rad: float = 0.8
+    max_lag_m: float = float("inf")
 
 
-def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig):
+def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig, lag_m=None):
     """Boolean fall test; works elementwise on batches.
 
     Args:
       torso_z: torso height now, m. torso_z0: at the start, m.
       up_z: z component of the torso's up axis (cos of its tilt).
       finite: whether the whole state is finite.
+      lag_m: reference forward travel so far minus the root's, m (only used
+        with a finite ``cfg.max_lag_m``).
     """
     low = torso_z < cfg.height_frac * torso_z0
     tilted = up_z < np.cos(cfg.tilt_rad)
-    return low | tilted | ~finite | ~xp.isfinite(torso_z) | ~xp.isfinite(up_z)
+    out = low | tilted | ~finite | ~xp.isfinite(torso_z) | ~xp.isfinite(up_z)
+    if lag_m is not None and np.isfinite(cfg.max_lag_m):
+        out = out | ~(lag_m <= cfg.max_lag_m)
+    return out
 
 
 def fallen_np(torso_z, torso_z0, up_z, finite, cfg: FallConfig) -> bool:

@@ -24,6 +24,8 @@ class Problem:
       corrected: ``int[K]`` joint indices the controller corrects.
       qpos0: ``float[nq]`` start state (reference's first pose, feet on the floor).
       ctrl_lo, ctrl_hi: ``float[J]`` actuator control ranges, rad.
+      ref_x: ``float[n_steps]`` the reference's expected forward root travel
+        after each control step, m.
     """
 
     spec: RobotSpec
@@ -41,6 +43,7 @@ class Problem:
     n_obs: int
     n_params: int
     context: EpisodeContext
+    ref_x: np.ndarray
 
     @property
     def dt(self) -> float:
@@ -74,4 +77,5 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    qpos0=initial_qpos(model, layout, reference.arrays.q[0]),
                    ctrl_lo=model.actuator_ctrlrange[:, 0].copy(),
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
-                   n_params=n_params(policy, k), context=ctx)
+                   n_params=n_params(policy, k), context=ctx,
+                   ref_x=np.cumsum(reference.arrays.root_vel[:n_steps, 0]) * dt)

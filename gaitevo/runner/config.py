@@ -38,6 +38,9 @@ class ReferenceCfg:
     time_scale: str = "froude"  # "froude" or a number: robot s per human s
     speed: float = 1.0
     ramp_in_s: float = 1.0
+    sole_tilt: float = 1.0  # 1: the human's heel strikes and toe-offs; 0: soles kept level
+    amplitude: float = 1.0  # scale of the joints' excursions from the stance pose
+    symmetric: bool = False  # mirror-average the stride (removes the capture's left-right asymmetry)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +57,7 @@ class EpisodeCfg:
     duration_s: float = 4.0
     fall_height_frac: float = 0.7
     fall_tilt_rad: float = 0.8
+    fall_max_lag_m: float | None = None  # also a fall: this far behind the reference (m)
     init_noise_rad: float = 0.0
     sensor_noise: float = 0.0
     friction_range: tuple[float, float] = (1.0, 1.0)
@@ -134,6 +138,7 @@ def validate(c: Config) -> Config:
     _check(r.duration_s > 0, "reference.duration_s", "must be > 0")
     _check(r.speed > 0, "reference.speed", "must be > 0")
     _check(r.ramp_in_s >= 0, "reference.ramp_in_s", "must be >= 0")
+    _check(0 <= r.sole_tilt <= 1, "reference.sole_tilt", "must be in [0, 1]")
     if r.time_scale != "froude":
         try:
             _check(float(r.time_scale) > 0, "reference.time_scale", "must be > 0")
@@ -151,6 +156,8 @@ def validate(c: Config) -> Config:
            f"must be <= reference.duration_s ({r.duration_s:g})")
     _check(0 < e.fall_height_frac < 1, "episode.fall_height_frac", "must be in (0, 1)")
     _check(0 < e.fall_tilt_rad < 3.2, "episode.fall_tilt_rad", "must be in (0, pi)")
+    _check(e.fall_max_lag_m is None or e.fall_max_lag_m > 0, "episode.fall_max_lag_m",
+           "must be > 0 (or null: no limit)")
     for name in ("friction_range", "mass_range"):
         lo, hi = getattr(e, name)
         _check(0 < lo <= hi, f"episode.{name}", "must be 0 < lo <= hi")

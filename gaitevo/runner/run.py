@@ -57,7 +57,9 @@ def make_reference(cfg: Config, robot):
     r = cfg.reference
     opts = ReferenceOptions(control_hz=r.control_hz, duration_s=r.duration_s,
                             time_scale=r.time_scale if r.time_scale == "froude"
-                            else float(r.time_scale), speed=r.speed, ramp_in_s=r.ramp_in_s)
+                            else float(r.time_scale), speed=r.speed, ramp_in_s=r.ramp_in_s,
+                            sole_tilt=r.sole_tilt, symmetric=r.symmetric,
+                            amplitude=r.amplitude)
     if not r.files:
         from gaitevo.reference.normative import normative_reference
         return normative_reference(robot, opts)
@@ -73,7 +75,9 @@ def make_problem_from(cfg: Config, ref):
     robot = load_robot(cfg.robot)
     e, c = cfg.episode, cfg.controller
     episode = EpisodeConfig(duration_s=e.duration_s,
-                            fall=FallConfig(height_frac=e.fall_height_frac, tilt_rad=e.fall_tilt_rad),
+                            fall=FallConfig(height_frac=e.fall_height_frac, tilt_rad=e.fall_tilt_rad,
+                                            max_lag_m=(float("inf") if e.fall_max_lag_m is None
+                                                       else e.fall_max_lag_m)),
                             init_noise_rad=e.init_noise_rad, sensor_noise=e.sensor_noise,
                             friction_range=e.friction_range, mass_range=e.mass_range,
                             push_n=e.push_n)
@@ -259,6 +263,7 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
             _write_metrics(run_dir, history)
             bar = _progress(total, g, progress)
             every = cfg.checkpoint.every
+            X = F = None
             while g < total:
                 n = min(every - g % every, total - g)
                 state, rows = runner.advance(state, g, n, t_start)
@@ -266,13 +271,15 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
                 history += rows
                 ckpt.save(g, state, {"generation": g, "history": history})
                 _write_metrics(run_dir, history)
+                X, F = _write_front(run_dir, state, cfg)  # a killed run keeps its last front
                 last = rows[-1]
                 bar.update(n)
                 bar.set_postfix_str(f"HV {last['hypervolume']:.4f} best "
                                     f"{last['best_duration_s']:.2f} s "
                                     f"{last['steps_per_s'] / 1e3:.0f}k steps/s")
             bar.close()
-            X, F = _write_front(run_dir, state, cfg)
+            if X is None:  # nothing left to run (a resumed, finished run)
+                X, F = _write_front(run_dir, state, cfg)
         finally:
             ckpt.close()
     return RunResult(config=cfg, run_dir=run_dir, X=X, F=F, history=history, generation=g)

@@ -120,12 +120,12 @@
                 <geom type="sphere" size="0.012" mass="0.05"/>
                 <body name="l_foot" pos="0 0 0">
                   <joint name="l_ankle_roll" class="ankle" axis="1 0 0" range="-0.5 0.5"/>
-                  <geom name="l_foot" type="box" pos="0.015 0.005 -0.03" size="0.055 0.0325 0.0075" mass="0.25" material="dark"/>
-                  <geom name="l_foot_c0" class="foot_contact" pos="0.062 0.03 -0.0295"/>
-                  <geom name="l_foot_c1" class="foot_contact" pos="0.062 -0.02 -0.0295"/>
-                  <geom name="l_foot_c2" class="foot_contact" pos="-0.032 0.03 -0.0295"/>
-                  <geom name="l_foot_c3" class="foot_contact" pos="-0.032 -0.02 -0.0295"/>
-                  <site name="l_foot_sole" pos="0.015 0.005 -0.0375" size="0.056 0.034 0.006" type="box"/>
+                  <geom name="l_foot" type="box" pos="0.02 0.005 -0.03" size="0.075 0.042 0.0075" mass="0.25" material="dark"/>
+                  <geom name="l_foot_c0" class="foot_contact" pos="0.088 0.040 -0.0295"/>
+                  <geom name="l_foot_c1" class="foot_contact" pos="0.088 -0.030 -0.0295"/>
+                  <geom name="l_foot_c2" class="foot_contact" pos="-0.048 0.040 -0.0295"/>
+                  <geom name="l_foot_c3" class="foot_contact" pos="-0.048 -0.030 -0.0295"/>
+                  <site name="l_foot_sole" pos="0.02 0.005 -0.0375" size="0.076 0.043 0.006" type="box"/>
                 </body>
               </body>
             </body>
@@ -149,12 +149,12 @@
                 <geom type="sphere" size="0.012" mass="0.05"/>
                 <body name="r_foot" pos="0 0 0">
                   <joint name="r_ankle_roll" class="ankle" axis="1 0 0" range="-0.5 0.5"/>
-                  <geom name="r_foot" type="box" pos="0.015 -0.005 -0.03" size="0.055 0.0325 0.0075" mass="0.25" material="dark"/>
-                  <geom name="r_foot_c0" class="foot_contact" pos="0.062 0.02 -0.0295"/>
-                  <geom name="r_foot_c1" class="foot_contact" pos="0.062 -0.03 -0.0295"/>
-                  <geom name="r_foot_c2" class="foot_contact" pos="-0.032 0.02 -0.0295"/>
-                  <geom name="r_foot_c3" class="foot_contact" pos="-0.032 -0.03 -0.0295"/>
-                  <site name="r_foot_sole" pos="0.015 -0.005 -0.0375" size="0.056 0.034 0.006" type="box"/>
+                  <geom name="r_foot" type="box" pos="0.02 -0.005 -0.03" size="0.075 0.042 0.0075" mass="0.25" material="dark"/>
+                  <geom name="r_foot_c0" class="foot_contact" pos="0.088 0.030 -0.0295"/>
+                  <geom name="r_foot_c1" class="foot_contact" pos="0.088 -0.040 -0.0295"/>
+                  <geom name="r_foot_c2" class="foot_contact" pos="-0.048 0.030 -0.0295"/>
+                  <geom name="r_foot_c3" class="foot_contact" pos="-0.048 -0.040 -0.0295"/>
+                  <site name="r_foot_sole" pos="0.02 -0.005 -0.0375" size="0.076 0.043 0.006" type="box"/>
                 </body>
               </body>
             </body>
