@@ -22,7 +22,8 @@ def _ref_options(a):
     from gaitevo.reference.build import ReferenceOptions
     ts = a.time_scale if a.time_scale == "froude" else float(a.time_scale)
     return ReferenceOptions(control_hz=a.control_hz, duration_s=a.duration, time_scale=ts,
-                            speed=a.speed, ramp_in_s=a.ramp_in)
+                            speed=a.speed, ramp_in_s=a.ramp_in, sole_tilt=a.sole_tilt,
+                            symmetric=a.symmetric, amplitude=a.amplitude)
 
 
 def _add_ref_options(p):
@@ -33,6 +34,11 @@ def _add_ref_options(p):
                    help="'froude' or robot seconds per human second")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed multiplier")
     p.add_argument("--ramp-in", type=float, default=1.0, help="blend-in from stance (s)")
+    p.add_argument("--sole-tilt", type=float, default=0.0,
+                   help="share of the human's sole tilt (heel strike, toe-off); 0: level soles")
+    p.add_argument("--symmetric", action="store_true", help="mirror-average the stride")
+    p.add_argument("--amplitude", type=float, default=1.0,
+                   help="scale of the joints' excursions from the stance pose")
 
 
 def cmd_mocap_import(a) -> int:

@@ -36,6 +36,16 @@ def test_ranks_equal_moocore(m, rows):
     expected = expected - expected.min()
     np.testing.assert_array_equal(np.asarray(non_dominated_rank(F)), expected)
     np.testing.assert_array_equal(np.asarray(rank_general(jnp.asarray(F), block=8)), expected)
+    if m == 2:
+        # Survival ranks only the first fronts holding stop_count points: those
+        # exactly, every other point one index K after them.
+        stop = max(1, len(F) // 2)
+        part = np.asarray(non_dominated_rank(F, stop_count=stop))
+        K = part.max()
+        exact = part < K
+        np.testing.assert_array_equal(part[exact], expected[exact])
+        assert np.all(expected[~exact] >= K)
+        assert exact.sum() >= stop or np.array_equal(part, expected)
 
 
 @settings(max_examples=80, deadline=None)

@@ -117,11 +117,11 @@ def _sole_tilt_in_stance(ref, robot):
 def test_soles_flat_in_stance(robot, ref35):
     """The ankles put the robot's soles where the human's are: flat on the
     floor through mid-stance (heel strike and toe-off tilt them, as in the
-    capture), always level with sole_tilt=0."""
-    low, worst = _sole_tilt_in_stance(ref35, robot)
+    capture), always level with sole_tilt=0 (the default)."""
+    human = build_reference([ASF, AMC], robot, ReferenceOptions(sole_tilt=1.0))
+    low, worst = _sole_tilt_in_stance(human, robot)
     assert np.all(low < 0.04) and np.all(worst > 0.3), (low, worst)
-    level = build_reference([ASF, AMC], robot, ReferenceOptions(sole_tilt=0.0))
-    _, worst0 = _sole_tilt_in_stance(level, robot)
+    _, worst0 = _sole_tilt_in_stance(ref35, robot)  # the default: sole_tilt=0
     assert np.all(worst0 < 0.08), worst0
 
 

@@ -79,7 +79,7 @@ def test_adversarial_weights_give_finite_objectives(backend, adversarial, mjx_ev
     assert np.all(F[:, 1] <= PolicyConfig().max_delta_rad + 1e-6)
 
 
-def test_mjx_deterministic_and_agrees_with_native(problem, mjx_eval, native_eval):
+def test_mjx_deterministic_and_agrees_with_native(robot, ref, problem, mjx_eval, native_eval):
     P = population(problem, 4, 0.02, seed=3)
     F1, d1 = mjx_eval(P, jax.random.key(5))
     F2, d2 = mjx_eval(P, jax.random.key(5))
@@ -87,12 +87,19 @@ def test_mjx_deterministic_and_agrees_with_native(problem, mjx_eval, native_eval
     Fn, dn = native_eval(P, jax.random.key(5))
     Fn2, _ = native_eval(P, jax.random.key(5))
     np.testing.assert_array_equal(Fn, Fn2)
-    # Agreement (float32 MJX vs float64 MuJoCo, same model, solver and steps; a
-    # fall is chaotic, so float rounding moves it): time to fall within 6
-    # control steps (0.12 s), distance within 4 cm, objectives within 0.1.
-    assert np.max(np.abs(d1["duration_s"] - dn["duration_s"])) <= 6 * problem.dt + 1e-6
-    assert np.max(np.abs(d1["distance_m"] - dn["distance_m"])) < 0.04
-    np.testing.assert_allclose(F1, Fn, atol=0.1)
+    # Agreement needs a converged solver: CG stopped after the model's 2
+    # iterations lands somewhere different in MJX and in MuJoCo's C (measured:
+    # falls 7 control steps and 9 cm apart). With 20 iterations (10 line
+    # search), float32 MJX and float64 MuJoCo fall within one control step of
+    # each other and travel within 5 mm.
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.2), solver="cg", iterations=20,
+                      ls_iterations=10)
+    Fm, dm = make_evaluator(pb, backend="mjx")(P, jax.random.key(5))
+    Fc, dc = make_evaluator(pb, backend="native")(P, jax.random.key(5))
+    assert dm["fell"].sum() >= 2  # the comparison includes falls
+    assert np.max(np.abs(dm["duration_s"] - dc["duration_s"])) <= pb.dt + 1e-6
+    assert np.max(np.abs(dm["distance_m"] - dc["distance_m"])) < 0.005
+    np.testing.assert_allclose(Fm, Fc, atol=0.02)
 
 
 @pytest.mark.parametrize("backend", ["native", "mjx"])
@@ -108,6 +115,25 @@ def test_fallen_individuals_are_frozen(robot, ref, backend):
     assert a.fell[0] == 1 and a.alive_steps[0] * 0.02 < 1.0
     for x, y in zip(a, b):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+@pytest.mark.parametrize("backend", ["native", "mjx"])
+def test_falling_behind_the_reference_is_a_fall(robot, ref, backend):
+    """With ``max_lag_m``, an episode ends the step the root falls that far
+    behind the reference's expected travel (a standing robot is not walking)."""
+    from gaitevo.rollout import FallConfig
+    P = population(make_problem(robot, ref, EpisodeConfig(duration_s=1.0)), 3, 0.02, seed=1)
+    out = {}
+    for lag in (float("inf"), 0.1):
+        pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, fall=FallConfig(max_lag_m=lag)))
+        out[lag] = (pb, make_evaluator(pb, backend=backend).stats(P, jax.random.key(0)))
+    pb, st = out[0.1]
+    free = out[float("inf")][1]
+    assert np.all(st.fell == 1)
+    assert np.all(st.alive_steps < free.alive_steps)
+    t = st.alive_steps.astype(int)  # the step it fell in
+    lag_at_fall = pb.ref_x[t] - np.asarray(st.distance_m)
+    assert np.all(lag_at_fall > 0.1)
 
 
 SHARD_SCRIPT = r"""

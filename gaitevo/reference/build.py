@@ -45,7 +45,9 @@ class ReferenceOptions:
       limit_margin_rad: targets are clipped this far inside the joint limits.
       contact_height_m: foot-contact height threshold for the capture.
       sole_tilt: scale of the human soles' tilt from level (heel strike,
-        toe-off) given to the robot's soles: 1 as captured, 0 always level.
+        toe-off) given to the robot's soles: 1 as captured, 0 (default) always
+        level. A robot's foot is long for its ankle height, so the human's
+        toe-off pitch pushes its toes through the floor and it walks backwards.
       symmetric: make the stride left-right symmetric (:func:`symmetrize`).
       amplitude: scale of every joint's excursion from the stance pose (1: as
         retargeted; less: shorter, lower steps, the expected root velocity
@@ -59,7 +61,7 @@ class ReferenceOptions:
     ramp_in_s: float = 1.0
     limit_margin_rad: float = 0.02
     contact_height_m: float = 0.025
-    sole_tilt: float = 1.0
+    sole_tilt: float = 0.0
     symmetric: bool = False
     amplitude: float = 1.0
 

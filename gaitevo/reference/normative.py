@@ -49,8 +49,13 @@ def _periodic(points, phases):
     return spline(np.mod(phases - x[0], 1.0) + x[0])
 
 
-def normative_channels(phases: np.ndarray) -> dict[str, np.ndarray]:
-    """Anatomical channels (robot convention) at stride ``phases`` in ``[0, 1)``."""
+def normative_channels(phases: np.ndarray, sole_tilt: float = 1.0) -> dict[str, np.ndarray]:
+    """Anatomical channels (robot convention) at stride ``phases`` in ``[0, 1)``.
+
+    ``sole_tilt`` scales the sole's pitch from level (pelvis level: hip +
+    knee + ankle pitch), as :func:`gaitevo.reference.retarget.sole_frames` does
+    for captures.
+    """
     out = {}
     for side, shift in (("l", 0.0), ("r", 0.5)):
         ph = np.mod(phases - shift, 1.0)
@@ -60,7 +65,9 @@ def normative_channels(phases: np.ndarray) -> dict[str, np.ndarray]:
         out[f"{side}_hip_roll"] = -sign * _periodic(HIP_ADDUCTION, ph)
         out[f"{side}_hip_pitch"] = -hip
         out[f"{side}_knee"] = _periodic(KNEE_FLEXION, ph)
-        out[f"{side}_ankle_pitch"] = -_periodic(ANKLE_DORSIFLEXION, ph)
+        ankle = -_periodic(ANKLE_DORSIFLEXION, ph)
+        sole = out[f"{side}_hip_pitch"] + out[f"{side}_knee"] + ankle
+        out[f"{side}_ankle_pitch"] = ankle - (1.0 - sole_tilt) * sole
         out[f"{side}_ankle_roll"] = -out[f"{side}_hip_roll"]  # keep the sole level
         out[f"{side}_shoulder_pitch"] = ARM_SWING_GAIN * (hip - hip.mean())
         out[f"{side}_shoulder_roll"] = sign * np.deg2rad(SHOULDER_ABDUCTION_DEG) * np.ones_like(ph)
@@ -70,9 +77,9 @@ def normative_channels(phases: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def normative_cycle(robot: RobotSpec) -> GaitCycle:
+def normative_cycle(robot: RobotSpec, sole_tilt: float = 1.0) -> GaitCycle:
     phases = np.arange(CYCLE_SAMPLES) / CYCLE_SAMPLES
-    ch = normative_channels(phases)
+    ch = normative_channels(phases, sole_tilt)
     q, _, _ = apply_joint_map(ch, robot.joint_names, robot.joint_map,
                               np.full(robot.n_joints, -np.inf), np.full(robot.n_joints, np.inf), 0)
     left = (phases < TOE_OFF).astype(float)
@@ -87,4 +94,8 @@ def normative_reference(robot: RobotSpec, opts: ReferenceOptions = ReferenceOpti
     """The built-in default :class:`~gaitevo.reference.arrays.Reference`."""
     meta = {"source": ["builtin:normative"], "source_sha256": {},
             "description": "normative adult gait (Winter 2009 / Perry 2010 curve shapes)"}
-    return reference_from_cycle(normative_cycle(robot), robot, opts, meta)
+    cycle = normative_cycle(robot, opts.sole_tilt)
+    if opts.symmetric:  # already symmetric by construction; kept for the same options
+        from gaitevo.reference.build import symmetrize
+        cycle = symmetrize(cycle, robot)
+    return reference_from_cycle(cycle, robot, opts, meta)

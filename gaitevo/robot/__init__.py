@@ -129,8 +129,7 @@ def load_model(spec: RobotSpec, solver: str = "auto", iterations: int | None = N
     """
     import mujoco
     model = mujoco.MjModel.from_xml_path(str(spec.mjcf_path))
-    if solver == "auto":
-        solver = "newton" if _has_gpu() else "cg"
+    solver = resolve_solver(solver)
     model.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON,
                         "cg": mujoco.mjtSolver.mjSOL_CG}[solver]
     if iterations is not None:
@@ -142,6 +141,19 @@ def load_model(spec: RobotSpec, solver: str = "auto", iterations: int | None = N
     # A blow-up must show as NaN (and so as a fall), not as a silent reset.
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     return model
+
+
+def resolve_solver(solver: str, backend: str | None = None) -> str:
+    """The constraint solver ``"auto"`` stands for: Newton, except for MJX on a
+    machine without GPU (CG: MJX's Newton can freeze in LAPACK Cholesky on
+    small CPUs). Native MuJoCo always gets Newton, so ``evaluate --native`` on
+    a laptop re-simulates a GPU run with the solver it was evolved with.
+    ``backend=None`` (not known yet): CG without a GPU."""
+    if solver != "auto":
+        return solver
+    if backend == "native":
+        return "newton"
+    return "newton" if _has_gpu() else "cg"
 
 
 def _has_gpu() -> bool:

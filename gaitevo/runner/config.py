@@ -38,7 +38,7 @@ class ReferenceCfg:
     time_scale: str = "froude"  # "froude" or a number: robot s per human s
     speed: float = 1.0
     ramp_in_s: float = 1.0
-    sole_tilt: float = 1.0  # 1: the human's heel strikes and toe-offs; 0: soles kept level
+    sole_tilt: float = 0.0  # 0: soles kept level; 1: the human's heel strikes and toe-offs
     amplitude: float = 1.0  # scale of the joints' excursions from the stance pose
     symmetric: bool = False  # mirror-average the stride (removes the capture's left-right asymmetry)
 
@@ -139,6 +139,7 @@ def validate(c: Config) -> Config:
     _check(r.speed > 0, "reference.speed", "must be > 0")
     _check(r.ramp_in_s >= 0, "reference.ramp_in_s", "must be >= 0")
     _check(0 <= r.sole_tilt <= 1, "reference.sole_tilt", "must be in [0, 1]")
+    _check(0 < r.amplitude <= 1.5, "reference.amplitude", "must be in (0, 1.5]")
     if r.time_scale != "froude":
         try:
             _check(float(r.time_scale) > 0, "reference.time_scale", "must be > 0")

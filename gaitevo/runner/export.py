@@ -25,7 +25,7 @@ import numpy as np
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import REGISTRY
 from gaitevo.reference import load_reference
-from gaitevo.rollout import make_evaluator
+from gaitevo.rollout import make_evaluator, pick_backend
 from gaitevo.rollout.native_backend import NativeRunner
 from gaitevo.runner.config import load_config
 from gaitevo.runner.run import make_problem_from
@@ -130,7 +130,8 @@ def front_rows(files: RunFiles, native: bool = True):
     """Objectives and diagnostics of every front solution (re-simulated)."""
     cfg = files.cfg
     pb = make_problem_from(cfg, files.ref)
-    ev = make_evaluator(pb, cfg.objectives, "native" if native else "mjx", cfg.microbatch)
+    ev = make_evaluator(pb, cfg.objectives, "native" if native else pick_backend("auto"),
+                        cfg.microbatch)
     F, diag = ev(files.X, jax.random.fold_in(jax.random.key(cfg.seed), EVAL_KEY))
     rows = []
     for k in range(len(files.X)):
@@ -216,7 +217,9 @@ def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None 
         raise GaitevoError(f"--solution {solution}: the front has {len(files.X)} solutions")
     cfg = perturbed_config(files.cfg, perturb or {})
     pb = make_problem_from(cfg, files.ref)
-    ev = make_evaluator(pb, cfg.objectives, "native" if native else "mjx", cfg.microbatch)
+    # Without --native: MJX where there is a GPU, else native MuJoCo anyway.
+    ev = make_evaluator(pb, cfg.objectives, "native" if native else pick_backend("auto"),
+                        cfg.microbatch)
     # Trials are copies of the solution; each gets its own key (noise, pushes,
     # randomised friction and masses differ), the deterministic parts are equal.
     X = np.repeat(files.X[solution:solution + 1], trials, axis=0)

@@ -35,8 +35,8 @@ from gaitevo.objectives import objective_matrix
 from gaitevo.policy import PolicyConfig, init_params
 from gaitevo.reference import (ReferenceOptions, build_reference, load_reference,
                                save_reference)
-from gaitevo.robot import load_robot
-from gaitevo.rollout import EpisodeConfig, FallConfig, make_evaluator, make_problem
+from gaitevo.robot import load_robot, resolve_solver
+from gaitevo.rollout import EpisodeConfig, FallConfig, make_evaluator, make_problem, pick_backend
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import Config, load_config, save_config
 
@@ -71,6 +71,13 @@ def make_reference(cfg: Config, robot):
     return build_reference(list(r.files), robot, opts)
 
 
+def resolved(cfg: Config) -> Config:
+    """``cfg`` with its physics solver fixed for the backend it runs on, so the
+    saved config re-simulates the same physics anywhere (``evaluate --native``)."""
+    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
+    return dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics, solver=solver))
+
+
 def make_problem_from(cfg: Config, ref):
     robot = load_robot(cfg.robot)
     e, c = cfg.episode, cfg.controller
@@ -83,7 +90,8 @@ def make_problem_from(cfg: Config, ref):
                             push_n=e.push_n)
     policy = PolicyConfig(hidden=c.hidden, activation=c.activation, max_delta_rad=c.max_delta_rad,
                           joints=c.joints, joint_errors=c.joint_errors)
-    return make_problem(robot, ref, episode, policy, solver=cfg.physics.solver,
+    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
+    return make_problem(robot, ref, episode, policy, solver=solver,
                         iterations=cfg.physics.iterations, ls_iterations=cfg.physics.ls_iterations)
 
 
@@ -252,6 +260,7 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
                 raise GaitevoError("already holds a run (checkpoints/); use 'gaitevo resume' "
                                    "or another --out", run_dir)
             ref = make_reference(cfg, load_robot(cfg.robot))
+            cfg = resolved(cfg)
             save_config(cfg, run_dir / "config.yaml")
             save_reference(run_dir / "reference.npz", ref)
         runner = Runner(cfg, run_dir, ref)

@@ -36,7 +36,7 @@ from gaitevo.reference import load_reference, save_reference
 from gaitevo.robot import load_robot
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import config_from_dict, save_config, to_dict
-from gaitevo.runner.run import Runner, _write_front, _write_metrics, make_reference
+from gaitevo.runner.run import Runner, _write_front, _write_metrics, make_reference, resolved
 
 VMAPPABLE = ("seed", "algorithm.sigma", "algorithm.p_mutation", "algorithm.p_crossover",
              "algorithm.eta_c", "algorithm.eta_m", "algorithm.init_sigma", "name")
@@ -137,7 +137,7 @@ def run_group(members, root: Path, progress=print):
                 else:
                     ref = ref or make_reference(cfg, load_robot(cfg.robot))
                     r_ref = ref
-                    save_config(cfg, d / "config.yaml")
+                    save_config(resolved(cfg), d / "config.yaml")
                     save_reference(d / "reference.npz", r_ref)
                 rn = Runner(cfg, d, r_ref)
                 if runners:
