@@ -4,8 +4,9 @@
 # curved); the soles are kept level (the robot's foot is long for its ankle
 # height, and the human's toe-off pitch stubbed its toes into the floor, so it
 # walked backwards); joint excursions are halved (shorter, quicker steps at the
-# Froude-scaled cadence); and lagging 0.4 m behind the reference counts as a
-# fall, so standing still does not score as walking.
+# Froude-scaled cadence); and lagging behind the reference counts as a
+# fall (0.3 m plus 20 % of the reference's travel: a walker keeps at least
+# about 75 % of its pace), so standing still does not score as walking.
 name: qrio_cmu35
 robot: qrio
 reference:
@@ -21,7 +22,8 @@ controller:
   max_delta_rad: 0.5
 episode:
   duration_s: 20.0
-  fall_max_lag_m: 0.4
+  fall_max_lag_m: 0.3
+  fall_max_lag_frac: 0.2
 objectives: [duration, modification]
 algorithm:
   name: nsga2

@@ -16,19 +16,22 @@ import numpy as np
 class FallConfig:
     """A fall: torso below ``height_frac`` of its start height, or its up axis
     tilted more than ``tilt_rad`` from vertical, or a non-finite state; and,
-    with ``max_lag_m``, falling behind: the root more than ``max_lag_m`` short
-    of the reference's expected forward travel at that time (a robot that
-    stands or shuffles is not walking the reference).
+    with ``max_lag_m``, falling behind: forward root travel :math:`x` short of
+    the reference's expected travel :math:`x_r(t)` by more than
+    ``max_lag_m + max_lag_frac * x_r(t)`` (a robot that stands or shuffles is
+    not walking the reference; ``max_lag_frac`` lets a slower walk go on).
 
     Attributes:
       height_frac: fraction of the initial torso height (dimensionless).
       tilt_rad: maximum torso tilt, radians.
-      max_lag_m: largest allowed lag behind the reference, m (``inf``: none).
+      max_lag_m: allowed lag behind the reference, m (``inf``: none).
+      max_lag_frac: allowed lag as a fraction of the reference's travel so far.
     """
 
     height_frac: float = 0.7
     tilt_rad: float = 0.8
     max_lag_m: float = float("inf")
+    max_lag_frac: float = 0.0
 
 
 def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig, lag_m=None):
@@ -38,8 +41,8 @@ def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig, lag_m=None):
       torso_z: torso height now, m. torso_z0: at the start, m.
       up_z: z component of the torso's up axis (cos of its tilt).
       finite: whether the whole state is finite.
-      lag_m: reference forward travel so far minus the root's, m (only used
-        with a finite ``cfg.max_lag_m``).
+      lag_m: ``(1 - max_lag_frac) * x_r(t) - x``, m (only used with a finite
+        ``cfg.max_lag_m``; :meth:`Problem.lag` computes it).
     """
     low = torso_z < cfg.height_frac * torso_z0
     tilted = up_z < np.cos(cfg.tilt_rad)

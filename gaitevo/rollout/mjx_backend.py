@@ -38,7 +38,7 @@ def make_episode(problem: Problem):
     n_push = int(pb.n_steps * pb.dt / cfg.push_every_s) + 2
     dt = pb.dt
     torso = L.torso_body
-    ref_x = jnp.asarray(pb.ref_x)
+    pace_x = jnp.asarray((1.0 - cfg.fall.max_lag_frac) * pb.ref_x)  # see Problem.lag
 
     def episode(params, key):
         k_init, k_dr, k_push, k_obs = jax.random.split(key, 4)
@@ -77,7 +77,7 @@ def make_episode(problem: Problem):
             d1 = jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(model, dd), d1)
             finite = jnp.all(jnp.isfinite(d1.qpos)) & jnp.all(jnp.isfinite(d1.qvel))
             fell = fallen(jnp, d1.xpos[torso, 2], z0, d1.xmat[torso, 2, 2], finite, cfg.fall,
-                          ref_x[t] - (d1.qpos[0] - x0))
+                          pace_x[t] - (d1.qpos[0] - x0))
             st = stats_update(jnp, st, alive, delta, q_ref[t], d1.qpos[qj], d1.actuator_force,
                               d1.qvel[vj], dt)
             keep = alive & finite

@@ -57,7 +57,8 @@ class EpisodeCfg:
     duration_s: float = 4.0
     fall_height_frac: float = 0.7
     fall_tilt_rad: float = 0.8
-    fall_max_lag_m: float | None = None  # also a fall: this far behind the reference (m)
+    fall_max_lag_m: float | None = None  # also a fall: this far behind the reference (m) ...
+    fall_max_lag_frac: float = 0.0  # ... plus this fraction of the reference's travel so far
     init_noise_rad: float = 0.0
     sensor_noise: float = 0.0
     friction_range: tuple[float, float] = (1.0, 1.0)
@@ -159,6 +160,7 @@ def validate(c: Config) -> Config:
     _check(0 < e.fall_tilt_rad < 3.2, "episode.fall_tilt_rad", "must be in (0, pi)")
     _check(e.fall_max_lag_m is None or e.fall_max_lag_m > 0, "episode.fall_max_lag_m",
            "must be > 0 (or null: no limit)")
+    _check(0 <= e.fall_max_lag_frac < 1, "episode.fall_max_lag_frac", "must be in [0, 1)")
     for name in ("friction_range", "mass_range"):
         lo, hi = getattr(e, name)
         _check(0 < lo <= hi, f"episode.{name}", "must be 0 < lo <= hi")

@@ -84,7 +84,8 @@ def make_problem_from(cfg: Config, ref):
     episode = EpisodeConfig(duration_s=e.duration_s,
                             fall=FallConfig(height_frac=e.fall_height_frac, tilt_rad=e.fall_tilt_rad,
                                             max_lag_m=(float("inf") if e.fall_max_lag_m is None
-                                                       else e.fall_max_lag_m)),
+                                                       else e.fall_max_lag_m),
+                                            max_lag_frac=e.fall_max_lag_frac),
                             init_noise_rad=e.init_noise_rad, sensor_noise=e.sensor_noise,
                             friction_range=e.friction_range, mass_range=e.mass_range,
                             push_n=e.push_n)
