@@ -107,7 +107,8 @@ def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
         time.sleep(0.05)
     p.send_signal(signal.SIGKILL)
     p.wait()
-    assert not (out / "front.npz").exists()
+    # Killed mid-chunk: front.npz is the last checkpoint's, not the finished run's.
+    assert 2 <= int(np.load(out / "front.npz")["generation"]) < 6
     r = cli("resume", str(out), "--quiet")
     assert r.returncode == 0, r.stderr[-2000:]
     for a, b in zip(front(out), front(full_run)):

@@ -36,12 +36,15 @@ def _in(frame: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("tji,tj->ti", frame, v)
 
 
-def _heading(R: np.ndarray) -> np.ndarray:
-    """The yaw-only part of rotations ``R[T, 3, 3]`` (x axis projected on the floor)."""
-    x = R[:, :, 0].copy()
-    x[:, 2] = 0
-    x = _unit(x)
-    z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), x.shape)
+def _heading(R: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The yaw-only part of rotations ``R[T, 3, 3]``: their x axis (``axis=0``)
+    or y axis (``axis=1``; a sole's, level through heel strikes and toe-offs)
+    projected on the floor."""
+    a = R[:, :, axis].copy()
+    a[:, 2] = 0
+    a = _unit(a)
+    z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), a.shape)
+    x = a if axis == 0 else np.cross(a, z)
     return np.stack([x, np.cross(z, x), z], axis=2)
 
 
@@ -86,7 +89,7 @@ def sole_frames(kin: Kinematics, flat: np.ndarray, tilt: float = 1.0) -> dict[st
         S = R @ C
         if tilt != 1.0:
             from scipy.spatial.transform import Rotation
-            H = _heading(S)
+            H = _heading(S, axis=1)
             D = Rotation.from_matrix(np.einsum("tji,tjk->tik", H, S)).as_rotvec()
             S = H @ Rotation.from_rotvec(tilt * D).as_matrix()
         out[side] = S
