@@ -18,7 +18,8 @@ def test_import_show(tmp_path, capsys):
     assert main(["mocap", "import", str(ASF), str(AMC), "--robot", "qrio", "-o", str(out),
                  "--duration", "6"]) == 0
     text = capsys.readouterr().out
-    assert "stride 1.1" in text and "clipped: none" in text
+    # Level soles ask the swing ankle for more than its +-1 rad in deep knee flexion: reported.
+    assert "stride 1.1" in text and "clipped: l_ankle_pitch" in text
     ref = load_reference(out)
     assert ref.arrays.q.shape == (300, 22)
     png = tmp_path / "curves.png"
