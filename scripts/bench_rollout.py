@@ -41,7 +41,9 @@ def main():
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
-    pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds), solver=a.solver,
+    from gaitevo.robot import resolve_solver
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds),
+                      solver=resolve_solver(a.solver, a.backend),
                       iterations=a.iterations, ls_iterations=a.ls_iterations)
     if a.no_joint_limits:
         import mujoco
