@@ -1,0 +1,24 @@
+"""The committed CMU run re-simulates to what docs/RESULTS.md reports (native MuJoCo, no GPU)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gaitevo.runner.export import evaluate
+
+RUN = Path(__file__).resolve().parents[1] / "results" / "qrio_cmu35"
+
+
+@pytest.mark.timeout(300)
+def test_committed_walker_walks_the_whole_episode():
+    rows = json.loads((RUN / "export" / "front.json").read_text())["solutions"]
+    res = evaluate(RUN, 0, native=True)
+    assert res["episode_s"] == pytest.approx(20.0)
+    assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
+    assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
+    assert res["distance_m"] == pytest.approx(rows[0]["distance_m"], abs=1e-6)
+    assert res["mean_correction_rad"] == pytest.approx(rows[0]["mean_correction_rad"], abs=1e-9)
+    # The untouched reference (the front's zero-correction end) falls early.
+    least = min(rows, key=lambda r: r["mean_correction_rad"])
+    assert least["mean_correction_rad"] == 0.0 and least["fell"] and least["duration_s"] < 2.0
