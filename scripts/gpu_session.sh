@@ -2,8 +2,8 @@
 # One GPU call's worth of work (device tool), from the repository root there:
 #   carry: [".whl", ".gpu_mocap"]
 #   .whl: the wheels the GPU machine lacks (mujoco, mujoco-mjx 3.17.0, evosax, trimesh,
-#   glfw, pyopengl, dotmap, moocore + cffi + pycparser, pyyaml, websockets; pip download as
-#   device/README.md says; without cffi moocore does not load there).
+#   glfw, pyopengl, dotmap, moocore + cffi + pycparser + platformdirs, pyyaml, websockets; pip download as
+#   device/README.md says; without cffi and platformdirs moocore does not load there).
 #   .gpu_mocap: a copy of ../shared/mocap/cmu/35.asf and 35_01.amc in a folder that
 #   .git/info/exclude ignores (../shared does not travel; never committed); put back
 #   there at ../shared/mocap/cmu so configs/qrio_cmu35.yaml reads the real files.
