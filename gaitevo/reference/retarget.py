@@ -11,7 +11,11 @@ Two steps, so that any robot with a joint map can be used:
    pitch-roll :math:`R_y R_x`, elbow pitch. Pitch and roll come from segment
    *directions* (thigh, shank, foot, upper arm, forearm), so the rest pose of
    the capture (CMU's 20-degree-abducted legs, T-pose arms) does not leak in;
-   yaw and the trunk come from rest-relative segment rotations.
+   the trunk comes from rest-relative segment rotations. With flat-foot frames
+   (:func:`sole_frames`, what the reference builder passes) the legs hang
+   from the pelvis's level heading frame, hip yaw is the sole's heading and
+   the ankles put the robot's sole where the human's is; without them, yaw
+   comes from the thigh's rotation and the ankles from the rest pose.
 2. :func:`gaitevo.robot.joint_map.apply_joint_map` maps channels onto the robot's joints with each
    entry's ``sign``, ``scale`` and ``offset``, and clips to the joint limits,
    reporting the clipped fraction per joint.
