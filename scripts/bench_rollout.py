@@ -15,12 +15,13 @@ import platform
 import time
 
 import jax
+import mujoco
 import numpy as np
 
 from gaitevo.policy import init_params
 from gaitevo.reference.build import ReferenceOptions
 from gaitevo.reference.normative import normative_reference
-from gaitevo.robot import load_robot
+from gaitevo.robot import load_robot, resolve_solver
 from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
 
 
@@ -41,12 +42,10 @@ def main():
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
-    from gaitevo.robot import resolve_solver
     pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds),
                       solver=resolve_solver(a.solver, a.backend),
                       iterations=a.iterations, ls_iterations=a.ls_iterations)
     if a.no_joint_limits:
-        import mujoco
         pb.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_LIMIT
     rows = []
     for pop in a.pops:

@@ -95,7 +95,7 @@ def _interp(t: np.ndarray, x: np.ndarray, rate_hz: float) -> np.ndarray:
 
 
 def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec, contact_height_m: float = 0.025,
-                          sole_tilt: float = 1.0) -> tuple[GaitCycle, dict]:
+                          sole_tilt: float = 0.0) -> tuple[GaitCycle, dict]:
     """Find one stride in a capture and sample it as a :class:`GaitCycle`."""
     fs = kin.frame_rate_hz
     ch = human_channels(kin, flat_feet(kin, contact_height_m), sole_tilt)

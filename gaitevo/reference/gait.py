@@ -49,6 +49,16 @@ def ground_height(kin: Kinematics, window_s: float = 0.6) -> np.ndarray:
     return slope * x + icpt
 
 
+def near_floor(kin: Kinematics, height_m: float = 0.025) -> np.ndarray:
+    """``bool[T, 2 feet, 2 points]``: each foot's ankle and toe within ``height_m``
+    of that point's own floor level, its 5th-percentile height above
+    :func:`ground_height` (capture floors are neither at z = 0 nor always level)."""
+    pts = kin.foot_points()[..., 2]  # [T, 2 feet, 2 points]
+    pts = pts - ground_height(kin)[:, None, None]
+    floor = np.percentile(pts, 5, axis=0)
+    return pts - floor < height_m
+
+
 def foot_contacts(kin: Kinematics, height_m: float = 0.025, min_run_s: float = 0.15) -> np.ndarray:
     """Foot-ground contact per frame from ankle and toe heights.
 
@@ -60,20 +70,14 @@ def foot_contacts(kin: Kinematics, height_m: float = 0.025, min_run_s: float = 0
     Returns:
       ``bool[T, 2]`` (left, right).
     """
-    pts = kin.foot_points()[..., 2]  # [T, 2 feet, 2 points]
-    pts = pts - ground_height(kin)[:, None, None]
-    floor = np.percentile(pts, 5, axis=0)
-    raw = np.any(pts - floor < height_m, axis=-1)
+    raw = np.any(near_floor(kin, height_m), axis=-1)
     return debounce(raw, max(1, int(round(min_run_s * kin.frame_rate_hz))))
 
 
 def flat_feet(kin: Kinematics, height_m: float = 0.025) -> np.ndarray:
     """Frames where a foot is flat on the floor: ankle *and* toe within
-    ``height_m`` of their floor levels (see :func:`foot_contacts`), ``bool[T, 2]``."""
-    pts = kin.foot_points()[..., 2]
-    pts = pts - ground_height(kin)[:, None, None]
-    floor = np.percentile(pts, 5, axis=0)
-    return np.all(pts - floor < height_m, axis=-1)
+    ``height_m`` of their floor levels (:func:`near_floor`), ``bool[T, 2]``."""
+    return np.all(near_floor(kin, height_m), axis=-1)
 
 
 def heel_strikes(contact: np.ndarray) -> list[int]:

@@ -49,7 +49,7 @@ def _periodic(points, phases):
     return spline(np.mod(phases - x[0], 1.0) + x[0])
 
 
-def normative_channels(phases: np.ndarray, sole_tilt: float = 1.0) -> dict[str, np.ndarray]:
+def normative_channels(phases: np.ndarray, sole_tilt: float = 0.0) -> dict[str, np.ndarray]:
     """Anatomical channels (robot convention) at stride ``phases`` in ``[0, 1)``.
 
     ``sole_tilt`` scales the sole's pitch from level (pelvis level: hip +
@@ -77,7 +77,7 @@ def normative_channels(phases: np.ndarray, sole_tilt: float = 1.0) -> dict[str, 
     return out
 
 
-def normative_cycle(robot: RobotSpec, sole_tilt: float = 1.0) -> GaitCycle:
+def normative_cycle(robot: RobotSpec, sole_tilt: float = 0.0) -> GaitCycle:
     phases = np.arange(CYCLE_SAMPLES) / CYCLE_SAMPLES
     ch = normative_channels(phases, sole_tilt)
     q, _, _ = apply_joint_map(ch, robot.joint_names, robot.joint_map,

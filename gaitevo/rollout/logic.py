@@ -42,7 +42,7 @@ def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig, lag_m=None):
       up_z: z component of the torso's up axis (cos of its tilt).
       finite: whether the whole state is finite.
       lag_m: ``(1 - max_lag_frac) * x_r(t) - x``, m (only used with a finite
-        ``cfg.max_lag_m``; :meth:`Problem.lag` computes it).
+        ``cfg.max_lag_m``; ``Problem.pace_x[t]`` is its first term).
     """
     low = torso_z < cfg.height_frac * torso_z0
     tilted = up_z < np.cos(cfg.tilt_rad)

@@ -38,7 +38,7 @@ def make_episode(problem: Problem):
     n_push = int(pb.n_steps * pb.dt / cfg.push_every_s) + 2
     dt = pb.dt
     torso = L.torso_body
-    pace_x = jnp.asarray((1.0 - cfg.fall.max_lag_frac) * pb.ref_x)  # see Problem.lag
+    pace_x = jnp.asarray(pb.pace_x)
 
     def episode(params, key):
         k_init, k_dr, k_push, k_obs = jax.random.split(key, 4)

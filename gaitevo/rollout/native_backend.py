@@ -112,7 +112,7 @@ class NativeRunner:
             finite = np.all(np.isfinite(qpos), axis=1) & np.all(np.isfinite(qvel), axis=1)
             with np.errstate(invalid="ignore"):
                 fell = fallen(np, self.xpos[:n, torso, 2], z0, self.xmat[:n, torso, 8], finite,
-                              cfg.fall, pb.lag(t, qpos[:, 0] - x0))
+                              cfg.fall, pb.pace_x[t] - (qpos[:, 0] - x0))
             with np.errstate(invalid="ignore", over="ignore"):
                 st = stats_update(np, st, alive, delta, q_ref[t], qpos[:, qj],
                                   self.actuator_force[:n], qvel[:, vj], pb.dt)

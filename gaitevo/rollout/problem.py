@@ -49,10 +49,12 @@ class Problem:
     def dt(self) -> float:
         return self.reference.control_dt
 
-    def lag(self, t, travel_m):
-        """``(1 - max_lag_frac) * ref_x[t] - travel_m``: what :func:`fallen` compares
-        with ``max_lag_m`` (numpy or jax arrays; ``t`` a control step)."""
-        return (1.0 - self.episode.fall.max_lag_frac) * self.ref_x[t] - travel_m
+    @property
+    def pace_x(self) -> np.ndarray:
+        """``float[n_steps]``: ``(1 - max_lag_frac) * ref_x``; the lag that
+        :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the
+        root's forward travel."""
+        return (1.0 - self.episode.fall.max_lag_frac) * self.ref_x
 
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),

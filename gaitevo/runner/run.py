@@ -91,8 +91,7 @@ def make_problem_from(cfg: Config, ref):
                             push_n=e.push_n)
     policy = PolicyConfig(hidden=c.hidden, activation=c.activation, max_delta_rad=c.max_delta_rad,
                           joints=c.joints, joint_errors=c.joint_errors)
-    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
-    return make_problem(robot, ref, episode, policy, solver=solver,
+    return make_problem(robot, ref, episode, policy, solver=resolved(cfg).physics.solver,
                         iterations=cfg.physics.iterations, ls_iterations=cfg.physics.ls_iterations)
 
 
