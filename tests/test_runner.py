@@ -102,7 +102,9 @@ def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
                           str(out), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     t0 = time.time()
-    while not (out / "checkpoints" / "2").exists():
+    # front.npz first appears right after the checkpoint of generation 2 (the
+    # checkpoint directory appears before it is complete, so wait for the front).
+    while not (out / "front.npz").exists():
         assert p.poll() is None and time.time() - t0 < 300
         time.sleep(0.05)
     p.send_signal(signal.SIGKILL)
