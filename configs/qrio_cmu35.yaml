@@ -33,8 +33,12 @@ algorithm:
   name: nsga2
   sigma: 0.02
   p_mutation: 0.1
-population: 4096
-generations: 40
+  islands: 16        # 16 NSGA-II islands of 128, one batch (gaitevo/evo/islands.py)
+  migrate_every: 10
+  migrants: 2
+population: 2048
+generations: 1000
+time_limit_s: 600    # the 10-minute budget of issue 6
 seed: 0
 backend: auto
 checkpoint:

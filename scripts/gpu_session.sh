@@ -29,8 +29,14 @@ if [[ $what == bench || $what == all ]]; then
 fi
 if [[ $what == cmu || $what == all ]]; then
   mkdir -p ../shared/mocap/cmu && cp .gpu_mocap/35.asf .gpu_mocap/35_01.amc ../shared/mocap/cmu/
+  rm -rf /tmp/qrio_cmu35
+  # CMU_SET: extra --set overrides, e.g. "time_limit_s=420" to fit one device call.
+  sets=(); for kv in ${CMU_SET:-}; do sets+=(--set "$kv"); done
   timeout "${CMU_LIMIT_S:-540}" python3 -m gaitevo run configs/qrio_cmu35.yaml --out /tmp/qrio_cmu35 \
-    2>&1 | tr '\r' '\n' | grep -v warp | grep -v '^$' | tail -40 > "$OUT/cmu.log"
+    "${sets[@]}" 2>&1 | tr '\r' '\n' | grep -v warp | grep -v '^$' | tail -40 > "$OUT/cmu.log"
   tail -3 "$OUT/cmu.log"
   tar czf "$OUT/qrio_cmu35.tgz" -C /tmp --exclude checkpoints qrio_cmu35 || true
+  # The committed (CPU-found) walker re-simulated in MJX on this GPU.
+  timeout "${CHECK_LIMIT_S:-120}" python3 -m gaitevo evaluate results/qrio_cmu35 --solution 0 --json \
+    2>&1 | grep -v warp | tail -3 | tee "$OUT/committed_walker_mjx.json"
 fi

@@ -167,6 +167,16 @@ def test_python_api(tmp_path):
     assert res.generation == 2 and res.F.shape[1] == 2 and len(res.X) == len(res.F)
 
 
+def test_time_limit_stops_at_a_checkpoint(tmp_path):
+    import gaitevo
+    res = gaitevo.run({"population": 8, "generations": 50, "time_limit_s": 1e-3,
+                       "checkpoint": {"every": 2}, "episode": {"duration_s": 0.5},
+                       "backend": "native"}, out=tmp_path / "lim", progress=False)
+    assert res.generation == 2 and len(res.history) == 3
+    with np.load(tmp_path / "lim" / "front.npz") as z:
+        assert int(z["generation"]) == 2
+
+
 def test_export_and_evaluate(full_run):
     import pandas as pd
 

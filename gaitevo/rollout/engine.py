@@ -60,6 +60,17 @@ def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
     }
 
 
+def simulated_steps(backend: str, steps_run, substeps: int):
+    """Physics steps a batch took, from each individual's control steps run
+    (``alive_steps + fell``): native steps each one until it falls; mjx steps
+    the whole batch (fallen individuals frozen but computed) until its last
+    individual falls or the episode ends."""
+    steps_run = np.asarray(steps_run)
+    if backend == "mjx":
+        return int(steps_run.size * steps_run.max(initial=0) * substeps)
+    return int(steps_run.sum() * substeps)
+
+
 @dataclasses.dataclass
 class Evaluator:
     """Callable population evaluator; see the module docstring."""
@@ -90,11 +101,8 @@ class Evaluator:
             seed = int(jax.random.randint(key, (), 0, 2**31 - 1))
             out = self._native.run(np.asarray(params), seed=seed)
         self.last_wall_s = time.perf_counter() - t0
-        if self.backend == "mjx":  # every individual is stepped to the end (frozen or not)
-            self.last_physics_steps = int(pop * self.problem.n_steps * self.problem.substeps)
-        else:  # fallen individuals are no longer stepped
-            self.last_physics_steps = int(np.sum(out.alive_steps + out.fell)
-                                          * self.problem.substeps)
+        self.last_physics_steps = simulated_steps(self.backend, out.alive_steps + out.fell,
+                                                  self.problem.substeps)
         return out
 
     def _mjx_stats(self, params, key):

@@ -1,10 +1,17 @@
 """The MJX backend: one episode as a pure function, vmapped over the population.
 
-``episode(params, key) -> EpisodeStats`` is a ``lax.scan`` over control steps;
-each step reads the reference at step ``t``, adds the controller's bounded
+``episode(params, key) -> EpisodeStats`` is a loop over control steps; each
+step reads the reference at step ``t``, adds the controller's bounded
 corrections, takes ``substeps`` ``mjx.step`` calls and updates the statistics.
 A fallen individual's state is frozen (every later step is discarded), and a
 step whose state is not finite is never accepted, so NaN cannot spread.
+
+The loop is a ``lax.while_loop`` that ends when the individual falls or the
+episode ends. Under ``vmap`` the batch then stops as soon as every individual
+has fallen, so a generation costs as many sequential steps as its longest
+walker, not the whole episode (early generations, where all fall within a few
+seconds, run several times faster). Each individual still stops changing at
+its fall: ``vmap`` of a while loop keeps a finished lane's carry unchanged.
 """
 
 from __future__ import annotations
@@ -60,8 +67,8 @@ def make_episode(problem: Problem):
         push_dir = jax.random.uniform(k_push, (n_push,), maxval=2 * jnp.pi)
         zero = jnp.zeros(())
 
-        def step(carry, t):
-            d, alive, alive_steps, st = carry
+        def step(carry):
+            t, d, alive, alive_steps, st = carry
             err = (q_ref[t] - d.qpos[qj])[cj] if pb.policy.joint_errors else None
             obs = observe(jnp, d.sensordata[L.quat], d.sensordata[L.gyro],
                           d.sensordata[L.touch], L.weight_n, phase[t], err)
@@ -83,10 +90,12 @@ def make_episode(problem: Problem):
             keep = alive & finite
             d = jax.tree_util.tree_map(lambda n, o: jnp.where(keep, n, o), d1, d)
             alive_next = alive & ~fell
-            return (d, alive_next, alive_steps + alive_next, st), None
+            return t + 1, d, alive_next, alive_steps + alive_next, st
 
-        init = (d, jnp.array(True), jnp.zeros((), jnp.int32), (zero, zero, zero))
-        (d, alive, alive_steps, st), _ = jax.lax.scan(step, init, jnp.arange(pb.n_steps))
+        init = (jnp.zeros((), jnp.int32), d, jnp.array(True), jnp.zeros((), jnp.int32),
+                (zero, zero, zero))
+        _, d, alive, alive_steps, st = jax.lax.while_loop(
+            lambda c: (c[0] < pb.n_steps) & c[2], step, init)
         dist = d.qpos[0] - x0
         return EpisodeStats(alive_steps=alive_steps.astype(zero.dtype),
                             fell=(~alive).astype(zero.dtype),

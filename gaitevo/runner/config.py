@@ -70,7 +70,10 @@ class EpisodeCfg:
 class AlgorithmCfg:
     """NSGA-II settings, and the single-objective baselines' (``weights`` of
     the weighted sum of the objectives in minimisation form, ``es_sigma``,
-    ``learning_rate``)."""
+    ``learning_rate``). ``islands > 1`` (NSGA-II only) splits the population
+    into that many sub-populations evolved side by side in one batch, with
+    the best ``migrants`` of each moving to the next every ``migrate_every``
+    generations (:mod:`gaitevo.evo.islands`)."""
 
     name: str = "nsga2"
     weight_bound: float = 3.0
@@ -84,6 +87,9 @@ class AlgorithmCfg:
     weights: tuple[float, ...] = (1.0, 1.0)
     es_sigma: float = 0.1
     learning_rate: float = 0.05
+    islands: int = 1
+    migrate_every: int = 10  # generations
+    migrants: int = 2  # per island and migration
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +116,7 @@ class Config:
     algorithm: AlgorithmCfg = AlgorithmCfg()
     population: int = 32
     generations: int = 20
+    time_limit_s: float | None = None  # stop at the first checkpoint past this wall time (s, per invocation)
     seed: int = 0
     backend: str = "auto"  # auto | mjx | native
     microbatch: int | None = None
@@ -127,6 +134,7 @@ def validate(c: Config) -> Config:
     from gaitevo.objectives import REGISTRY
     _check(c.population >= 4 and c.population % 2 == 0, "population", "must be even and >= 4")
     _check(c.generations >= 0, "generations", "must be >= 0")
+    _check(c.time_limit_s is None or c.time_limit_s > 0, "time_limit_s", "must be > 0 (or null)")
     _check(c.backend in ("auto", "mjx", "native"), "backend", "must be auto, mjx or native")
     _check(c.microbatch is None or c.microbatch >= 1, "microbatch", "must be >= 1")
     _check(1 <= len(c.objectives) <= 3, "objectives", "choose one to three")
@@ -171,6 +179,13 @@ def validate(c: Config) -> Config:
     _check(0 <= a.p_crossover <= 1, "algorithm.p_crossover", "must be in [0, 1]")
     _check(0 <= a.p_mutation <= 1, "algorithm.p_mutation", "must be in [0, 1]")
     _check(a.weight_bound > 0, "algorithm.weight_bound", "must be > 0")
+    _check(a.islands >= 1 and c.population % a.islands == 0
+           and (c.population // a.islands) % 2 == 0 and c.population // a.islands >= 4,
+           "algorithm.islands", f"must split population {c.population} into even islands of >= 4")
+    _check(a.islands == 1 or a.name == "nsga2", "algorithm.islands", "only for nsga2")
+    _check(a.migrate_every >= 1, "algorithm.migrate_every", "must be >= 1")
+    _check(0 <= a.migrants < c.population // a.islands // 2, "algorithm.migrants",
+           "must be >= 0 and less than half an island")
     _check(a.sigma > 0 and a.es_sigma > 0, "algorithm.sigma", "must be > 0")
     _check(len(a.weights) == len(c.objectives), "algorithm.weights",
            f"one weight per objective ({len(c.objectives)})")

@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.errors import ConfigError, GaitevoError
-from gaitevo.evo import NSGA2, NSGA2Config, hypervolume
+from gaitevo.evo import NSGA2, Islands, NSGA2Config, hypervolume
 from gaitevo.evo.baselines import Baseline, BaselineConfig
 from gaitevo.objectives import objective_matrix
 from gaitevo.policy import PolicyConfig, init_params
@@ -98,10 +98,13 @@ def make_problem_from(cfg: Config, ref):
 def make_algorithm(cfg: Config, n_params: int):
     a = cfg.algorithm
     if a.name == "nsga2":
-        return NSGA2(NSGA2Config(pop_size=cfg.population, n_dims=n_params, lo=-a.weight_bound,
-                                 hi=a.weight_bound, eta_c=a.eta_c, p_crossover=a.p_crossover,
-                                 eta_m=a.eta_m, p_mutation=a.p_mutation, mutation=a.mutation,
-                                 sigma=a.sigma))
+        nc = NSGA2Config(pop_size=cfg.population, n_dims=n_params, lo=-a.weight_bound,
+                         hi=a.weight_bound, eta_c=a.eta_c, p_crossover=a.p_crossover,
+                         eta_m=a.eta_m, p_mutation=a.p_mutation, mutation=a.mutation,
+                         sigma=a.sigma)
+        if a.islands > 1:
+            return Islands(nc, a.islands, a.migrate_every, a.migrants)
+        return NSGA2(nc)
     return Baseline(BaselineConfig(name=a.name, pop_size=cfg.population, n_dims=n_params,
                                    weights=a.weights, sigma=a.es_sigma,
                                    learning_rate=a.learning_rate, lo=-a.weight_bound,
@@ -204,14 +207,15 @@ class Runner:
                 s = algo.tell(s, X, F, kt)
                 best = (-s.F[:, dur_col].min() * pb.n_steps * pb.dt if dur_col is not None
                         else st.alive_steps.max() * pb.dt)
-                return s, (hypervolume(s.F, hv_ref), best, jnp.sum(s.rank == 0))
+                trips = jnp.max(st.alive_steps + st.fell)  # the batch's sequential steps
+                return s, (hypervolume(s.F, hv_ref), best, jnp.sum(s.rank == 0), trips)
 
             self._chunks[n] = jax.jit(lambda s, g0: jax.lax.scan(body, s, g0 + 1 + jnp.arange(n)))
         t = time.perf_counter()
-        state, (hv, best, size) = self._chunks[n](state, jnp.int32(g0))
-        hv, best, size = (np.asarray(x) for x in (hv, best, size))
+        state, (hv, best, size, trips) = self._chunks[n](state, jnp.int32(g0))
+        hv, best, size, trips = (np.asarray(x) for x in (hv, best, size, trips))
         wall = time.perf_counter() - t
-        sps = n * self.cfg.population * self.pb.n_steps * self.pb.substeps / wall
+        sps = float(trips.sum()) * self.cfg.population * self.pb.substeps / wall
         rows = [{"generation": g0 + 1 + i, "hypervolume": float(hv[i]),
                  "best_duration_s": float(best[i]), "front_size": int(size[i]),
                  "steps_per_s": sps, "wall_s": time.perf_counter() - t_start} for i in range(n)]
@@ -273,6 +277,7 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
             bar = _progress(total, g, progress)
             every = cfg.checkpoint.every
             X = F = None
+            limit = cfg.time_limit_s
             while g < total:
                 n = min(every - g % every, total - g)
                 state, rows = runner.advance(state, g, n, t_start)
@@ -286,6 +291,9 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
                 bar.set_postfix_str(f"HV {last['hypervolume']:.4f} best "
                                     f"{last['best_duration_s']:.2f} s "
                                     f"{last['steps_per_s'] / 1e3:.0f}k steps/s")
+                if limit and time.perf_counter() - t_start >= limit:
+                    log(f"gaitevo: {run_dir}: time_limit_s {limit:g} reached at generation {g}")
+                    break
             bar.close()
             if X is None:  # nothing left to run (a resumed, finished run)
                 X, F = _write_front(run_dir, state, cfg)
