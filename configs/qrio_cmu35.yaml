@@ -41,6 +41,13 @@ generations: 1000
 time_limit_s: 600    # the 10-minute budget of issue 6
 seed: 0
 backend: auto
+physics:
+  # Newton at 4 iterations / 8 line-search steps: there MJX (float32) and C
+  # MuJoCo agree (the committed walker's front: every duration within 0.1 s over
+  # 20 s), at the MJCF's 2 / 6 they do not (the walker falls at 3.4 s in MJX).
+  solver: newton
+  iterations: 4
+  ls_iterations: 8
 checkpoint:
   every: 5
   max_to_keep: 2

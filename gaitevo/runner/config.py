@@ -184,8 +184,8 @@ def validate(c: Config) -> Config:
            "algorithm.islands", f"must split population {c.population} into even islands of >= 4")
     _check(a.islands == 1 or a.name == "nsga2", "algorithm.islands", "only for nsga2")
     _check(a.migrate_every >= 1, "algorithm.migrate_every", "must be >= 1")
-    _check(0 <= a.migrants < c.population // a.islands // 2, "algorithm.migrants",
-           "must be >= 0 and less than half an island")
+    _check(a.islands == 1 or 0 <= a.migrants < c.population // a.islands // 2,
+           "algorithm.migrants", "must be >= 0 and less than half an island")
     _check(a.sigma > 0 and a.es_sigma > 0, "algorithm.sigma", "must be > 0")
     _check(len(a.weights) == len(c.objectives), "algorithm.weights",
            f"one weight per objective ({len(c.objectives)})")
