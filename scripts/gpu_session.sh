@@ -36,7 +36,7 @@ if [[ $what == cmu || $what == all ]]; then
     "${sets[@]}" 2>&1 | tr '\r' '\n' | grep -v warp | grep -v '^$' | tail -40 > "$OUT/cmu.log"
   tail -3 "$OUT/cmu.log"
   tar czf "$OUT/qrio_cmu35.tgz" -C /tmp --exclude checkpoints qrio_cmu35 || true
-  # The committed (CPU-found) walker re-simulated in MJX on this GPU.
-  timeout "${CHECK_LIMIT_S:-120}" python3 -m gaitevo evaluate results/qrio_cmu35 --solution 0 --json \
-    2>&1 | grep -v warp | tail -3 | tee "$OUT/committed_walker_mjx.json"
+  # The committed (CPU-found) front re-simulated in MJX on this GPU and natively.
+  timeout "${CHECK_LIMIT_S:-120}" python3 scripts/check_agreement.py results/qrio_cmu35 \
+    --physics run 4,8 --json "$OUT/agreement_gpu.json" 2>&1 | grep -v warp | tee "$OUT/agreement.log"
 fi
