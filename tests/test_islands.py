@@ -68,6 +68,7 @@ def test_run_with_islands_resumes_exactly(tmp_path):
         np.testing.assert_array_equal(a, b)
     X, F = front(full)
     assert len(X) >= 1 and np.asarray(non_dominated_rank(jnp.asarray(F))).max() == 0
+    assert len(np.unique(X, axis=0)) == len(X)  # distinct controllers only
     r = cli("run", "configs/default.yaml", "--out", str(tmp_path / "bad"), *SMALL,
             "--set", "algorithm.islands=3")
     assert r.returncode == 2 and "algorithm.islands" in r.stderr

@@ -1,4 +1,5 @@
-"""The committed CMU run re-simulates to what docs/RESULTS.md reports (native MuJoCo, no GPU)."""
+"""The committed CMU runs re-simulate to what docs/RESULTS.md reports (native MuJoCo, no GPU):
+``results/qrio_cmu35`` (found by MJX on a GPU) and ``results/qrio_cmu35_cpu`` (found natively)."""
 
 import json
 from pathlib import Path
@@ -7,13 +8,15 @@ import pytest
 
 from gaitevo.runner.export import evaluate
 
-RUN = Path(__file__).resolve().parents[1] / "results" / "qrio_cmu35"
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @pytest.mark.timeout(300)
-def test_committed_walker_walks_the_whole_episode():
-    rows = json.loads((RUN / "export" / "front.json").read_text())["solutions"]
-    res = evaluate(RUN, 0, native=True)
+@pytest.mark.parametrize("name", ["qrio_cmu35", "qrio_cmu35_cpu"])
+def test_committed_walker_walks_the_whole_episode(name):
+    run = RESULTS / name
+    rows = json.loads((run / "export" / "front.json").read_text())["solutions"]
+    res = evaluate(run, 0, native=True)
     assert res["episode_s"] == pytest.approx(20.0)
     assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import jax
@@ -104,7 +105,12 @@ def simulate(cfg, ref, params: np.ndarray, seed: int = 0, record: bool = False,
 
         from gaitevo.viz.video import ensure_gl
         ensure_gl()
-        renderer = mujoco.Renderer(pb.model, 360, 480)
+        try:
+            renderer = mujoco.Renderer(pb.model, 360, 480)
+        except Exception as e:  # no OpenGL here: keep the tables, plots and AMC
+            print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
+                  "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
+            renderer = None
         every = max(1, int(round(1.0 / (fps * pb.dt))))
         data = None
 
@@ -247,7 +253,10 @@ def cmd_evaluate(a) -> int:
     if a.json:
         print(json.dumps(res))
     else:
-        state = "fell" if res["fell"] else "walked the whole episode"
+        if res["trials"] > 1:
+            state = f"mean of {res['trials']} trials"
+        else:
+            state = "fell" if res["fell"] else "walked the whole episode"
         print(f"solution {res['solution']} ({res['backend']}): {state}: "
               f"{res['duration_s']:.2f} of {res['episode_s']:.2f} s, "
               f"{res['distance_m']:.2f} m of the reference's {res['reference_distance_m']:.2f} m, "

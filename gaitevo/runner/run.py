@@ -237,6 +237,10 @@ def _write_metrics(run_dir: Path, history: list) -> None:
 def _write_front(run_dir: Path, state, cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     front = np.asarray(state.rank) == 0
     X, F = np.asarray(state.X)[front], np.asarray(state.F)[front]
+    # Distinct controllers only: elitism and migration keep copies of one
+    # weight vector (the no-correction controller reaches every island).
+    _, first = np.unique(X, axis=0, return_index=True)
+    X, F = X[np.sort(first)], F[np.sort(first)]
     order = np.lexsort(F.T[::-1])
     X, F = X[order], F[order]
     tmp = run_dir / "front.tmp.npz"

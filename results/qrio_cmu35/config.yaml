@@ -58,16 +58,20 @@ algorithm:
   - 1.0
   es_sigma: 0.1
   learning_rate: 0.05
-population: 128
-generations: 300
-seed: 3
-backend: native
+  islands: 16
+  migrate_every: 10
+  migrants: 2
+population: 2048
+generations: 1000
+time_limit_s: 420.0
+seed: 0
+backend: auto
 microbatch: null
 physics:
   solver: newton
-  iterations: null
-  ls_iterations: null
+  iterations: 4
+  ls_iterations: 8
 checkpoint:
-  every: 25
+  every: 5
   max_to_keep: 2
 output_dir: runs
