@@ -179,7 +179,14 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
     labels = [f"{n} ({REGISTRY[n].unit})" for n in cfg.objectives]
     vals = np.array([[r[n] for n in cfg.objectives] for r in rows])
     if vals.shape[1] >= 2:
-        plot_front(out / "front.png", vals[:, :2], labels[:2], title=f"{cfg.name}: Pareto front")
+        # The front as the run scored it; where native MuJoCo disagrees (a run
+        # on MJX), its re-simulation of each point too.
+        run_vals = np.array([[-REGISTRY[n].sense * files.F[k, j] for j, n in
+                              enumerate(cfg.objectives)] for k in range(len(rows))])
+        others = ({} if np.allclose(run_vals, vals, atol=1e-6)
+                  else {"native re-simulation": vals[:, :2]})
+        plot_front(out / "front.png", run_vals[:, :2], labels[:2], others=others,
+                   title=f"{cfg.name}: Pareto front", front_label="Pareto front (the run)")
     metrics = [json.loads(line) for line in (files.run_dir / "metrics.jsonl").read_text().splitlines()]
     g = [m["generation"] for m in metrics]
     plot_curve(out / "hypervolume.png", g, {"hypervolume": [m["hypervolume"] for m in metrics]},

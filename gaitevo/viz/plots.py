@@ -57,14 +57,20 @@ def _finish(plt, fig, ax, path, title):
 
 
 def plot_front(path, F: np.ndarray, labels=("duration", "modification"), all_points=None,
-               title: str = "") -> Path:
-    """Scatter of a two-objective front (first two columns), optionally over all points."""
+               title: str = "", others: dict | None = None,
+               front_label: str = "Pareto front") -> Path:
+    """Scatter of a two-objective front (first two columns), optionally over all
+    points, and ``others`` (label -> points[n, 2]), e.g. the same front
+    re-simulated elsewhere, each point joined to its front point."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 4))
     if all_points is not None and len(all_points):
         ax.scatter(all_points[:, 0], all_points[:, 1], s=6, c="0.75", label="population")
     order = np.argsort(F[:, 0])
-    ax.plot(F[order, 0], F[order, 1], "o-", ms=4, c="C3", label="Pareto front")
+    ax.plot(F[order, 0], F[order, 1], "o-", ms=4, c="C3", label=front_label)
+    for i, (label, P) in enumerate((others or {}).items()):
+        ax.plot(np.stack([F[:, 0], P[:, 0]]), np.stack([F[:, 1], P[:, 1]]), c="0.6", lw=0.6)
+        ax.scatter(P[:, 0], P[:, 1], s=14, marker="x", c=f"C{i}", label=label, zorder=3)
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.grid(alpha=0.3)
