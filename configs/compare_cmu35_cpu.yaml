@@ -8,6 +8,8 @@ set:
   generations: 100
   episode.duration_s: 6.0
   backend: native
+  algorithm.islands: 1   # one population for every algorithm (islands are NSGA-II only)
+  time_limit_s: null
 grid:
   algorithm.name: [nsga2, cmaes, random]
 zip:

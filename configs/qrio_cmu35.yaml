@@ -7,10 +7,10 @@
 # Froude-scaled cadence); and lagging behind the reference counts as a
 # fall (0.3 m plus 20 % of the reference's travel: a walker keeps at least
 # about 75 % of its pace), so standing still does not score as walking.
-# On 2 CPU cores the walker of results/qrio_cmu35/ came from --set population=128
-# --set backend=native and 600 generations (about 10 min on one core); on an H100,
-# 40 generations of 4,096 reached 7.3 s (each generation is 4,000 sequential
-# physics steps, about 10 s there).
+# On an H200 this config found the walker of results/qrio_cmu35/ at generation
+# 104 (584 s, docs/RESULTS.md); a GPU generation is latency-bound (sequential
+# physics steps), so the population is split into islands rather than grown.
+# On 2 CPU cores: --set backend=native --set population=256 --set algorithm.islands=4.
 name: qrio_cmu35
 robot: qrio
 reference:

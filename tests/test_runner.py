@@ -252,6 +252,19 @@ def test_cmu_config_validates():
     assert Path(cfg.reference.files[1]).resolve() == AMC.resolve()
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_config_validates(path):
+    """Run configs load and sweep files expand into valid runs (a base config's
+    new settings must not break the sweeps built on it)."""
+    from gaitevo.runner.config import load_config
+    from gaitevo.runner.sweep import expand
+    if "base" in yaml.safe_load(path.read_text()):
+        _, runs = expand(path)
+        assert runs
+    else:
+        load_config(path)
+
+
 def test_mjx_backend_runs_chunks_on_device(tmp_path):
     """backend: mjx runs a chunk of generations as one jitted scan; resume is exact."""
     common = ["--set", "population=4", "--set", "episode.duration_s=0.2", "--set",
