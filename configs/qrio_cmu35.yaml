@@ -8,8 +8,8 @@
 # fall (0.3 m plus 20 % of the reference's travel: a walker keeps at least
 # about 75 % of its pace), so standing still does not score as walking.
 # On an H200 this config found the walker of results/qrio_cmu35/ at generation
-# 104 (584 s, docs/RESULTS.md); a GPU generation is latency-bound (sequential
-# physics steps), so the population is split into islands rather than grown.
+# 104 (584 s, docs/RESULTS.md) with 16 islands of 128 (on the dev box, islands
+# were not faster than one population; the GPU A/B is still to be run).
 # On 2 CPU cores: --set backend=native --set population=256 --set algorithm.islands=4.
 name: qrio_cmu35
 robot: qrio
