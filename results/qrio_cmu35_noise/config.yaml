@@ -1,0 +1,77 @@
+name: qrio_cmu35
+robot: qrio
+reference:
+  files:
+  - /work/shared/mocap/cmu/35.asf
+  - /work/shared/mocap/cmu/35_01.amc
+  control_hz: 50.0
+  duration_s: 20.0
+  time_scale: froude
+  speed: 1.0
+  ramp_in_s: 1.0
+  sole_tilt: 0.0
+  amplitude: 0.5
+  symmetric: true
+controller:
+  hidden:
+  - 16
+  activation: tanh
+  max_delta_rad: 0.5
+  joints:
+  - l_hip_roll
+  - l_hip_pitch
+  - l_ankle_pitch
+  - r_hip_roll
+  - r_hip_pitch
+  - r_ankle_pitch
+  joint_errors: false
+episode:
+  duration_s: 20.0
+  fall_height_frac: 0.7
+  fall_tilt_rad: 0.8
+  fall_max_lag_m: 0.3
+  fall_max_lag_frac: 0.2
+  init_noise_rad: 0.01
+  sensor_noise: 0.03
+  friction_range:
+  - 1.0
+  - 1.0
+  mass_range:
+  - 1.0
+  - 1.0
+  push_n: 0.0
+objectives:
+- duration
+- modification
+algorithm:
+  name: nsga2
+  weight_bound: 3.0
+  init_sigma: 0.3
+  eta_c: 15.0
+  p_crossover: 0.9
+  mutation: gaussian
+  sigma: 0.02
+  p_mutation: 0.1
+  eta_m: 20.0
+  weights:
+  - 1.0
+  - 1.0
+  es_sigma: 0.1
+  learning_rate: 0.05
+  islands: 1
+  migrate_every: 10
+  migrants: 2
+population: 128
+generations: 200
+time_limit_s: 900.0
+seed: 0
+backend: native
+microbatch: null
+physics:
+  solver: newton
+  iterations: 4
+  ls_iterations: 8
+checkpoint:
+  every: 10
+  max_to_keep: 2
+output_dir: runs
