@@ -25,3 +25,13 @@ def test_committed_walker_walks_the_whole_episode(name):
     # The untouched reference (the front's zero-correction end) falls early.
     least = min(rows, key=lambda r: r["mean_correction_rad"])
     assert least["mean_correction_rad"] == 0.0 and least["fell"] and least["duration_s"] < 2.0
+
+
+@pytest.mark.timeout(300)
+def test_noise_trained_walker_walks_without_noise_and_mostly_with_it():
+    run = RESULTS / "qrio_cmu35_noise"
+    res = evaluate(run, 0, native=True, perturb={"noise": 0.0, "init": 0.0})
+    assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
+    assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
+    noisy = evaluate(run, 0, native=True, perturb={"noise": 0.05, "init": 0.0}, trials=20)
+    assert noisy["walk_share"] == pytest.approx(0.60)  # docs/RESULTS.md
