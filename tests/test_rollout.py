@@ -111,6 +111,8 @@ def test_fallen_individuals_are_frozen(robot, ref, backend):
         ev = make_evaluator(pb, ("duration", "modification"), backend=backend)
         st = ev.stats(population(pb, 2, 0.0), jax.random.key(0))
         out.append(st)
+        # Both backends stop at the fall (mjx: once the whole batch has fallen).
+        assert ev.last_physics_steps == 2 * int(st.alive_steps[0] + 1) * pb.substeps
     a, b = out
     assert a.fell[0] == 1 and a.alive_steps[0] * 0.02 < 1.0
     for x, y in zip(a, b):
