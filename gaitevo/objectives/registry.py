@@ -110,3 +110,10 @@ def objective_matrix(xp, stats: EpisodeStats, ctx: EpisodeContext, names):
     """``float[..., k]`` in minimisation form: ``F = -sense * value``."""
     vals = objective_values(xp, stats, ctx, names)
     return xp.stack([-REGISTRY[n].sense * vals[n] for n in names], axis=-1)
+
+
+def natural_values(F: np.ndarray, names) -> np.ndarray:
+    """The inverse of :func:`objective_matrix`: ``F[..., k]`` (minimisation
+    form) back to each objective's natural sense and unit."""
+    sense = np.array([REGISTRY[n].sense for n in names], dtype=np.float64)
+    return -sense * np.asarray(F, dtype=np.float64)

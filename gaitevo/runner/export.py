@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 from gaitevo.errors import GaitevoError
-from gaitevo.objectives import REGISTRY
+from gaitevo.objectives import REGISTRY, natural_values
 from gaitevo.reference import load_reference
 from gaitevo.rollout import make_evaluator, pick_backend
 from gaitevo.rollout.native_backend import NativeRunner
@@ -103,8 +103,6 @@ def simulate(cfg, ref, params: np.ndarray, seed: int = 0, record: bool = False,
     if render:
         import mujoco
 
-        from gaitevo.viz.video import ensure_gl
-        ensure_gl()
         try:
             renderer = mujoco.Renderer(pb.model, 360, 480)
         except Exception as e:  # no OpenGL here: keep the tables, plots and AMC
@@ -140,10 +138,11 @@ def front_rows(files: RunFiles, native: bool = True):
                         cfg.microbatch)
     F, diag = ev(files.X, jax.random.fold_in(jax.random.key(cfg.seed), EVAL_KEY))
     rows = []
+    vals = natural_values(F, cfg.objectives)
     for k in range(len(files.X)):
         row = {"solution": k}
         for j, name in enumerate(cfg.objectives):
-            row[name] = float(-REGISTRY[name].sense * F[k, j])
+            row[name] = float(vals[k, j])
         row.update({"duration_s": float(diag["duration_s"][k]), "fell": bool(diag["fell"][k]),
                     "distance_m": float(diag["distance_m"][k]),
                     "reference_distance_m": float(pb.context.reference_distance_m),
@@ -181,8 +180,7 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
     if vals.shape[1] >= 2:
         # The front as the run scored it; where native MuJoCo disagrees (a run
         # on MJX), its re-simulation of each point too.
-        run_vals = np.array([[-REGISTRY[n].sense * files.F[k, j] for j, n in
-                              enumerate(cfg.objectives)] for k in range(len(rows))])
+        run_vals = natural_values(files.F, cfg.objectives)
         others = ({} if np.allclose(run_vals, vals, atol=1e-6)
                   else {"native re-simulation": vals[:, :2]})
         plot_front(out / "front.png", run_vals[:, :2], labels[:2], others=others,
