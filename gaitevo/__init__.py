@@ -8,13 +8,9 @@ MuJoCo) -> ``objectives`` -> ``evo`` (NSGA-II, hypervolume, evosax baselines)
 and joint maps, ``policy`` the controller, ``viz`` plots and video.
 """
 
-import os as _os
-import sys as _sys
+from gaitevo.viz.video import ensure_gl as _ensure_gl
 
-# MuJoCo reads MUJOCO_GL once, when it is first imported; for videos on a
-# headless Linux box (no display) that must be a headless backend.
-if _sys.platform.startswith("linux") and not _os.environ.get("DISPLAY"):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
+_ensure_gl()  # before anything imports MuJoCo, which reads MUJOCO_GL once
 
 __version__ = "0.1.0"
 

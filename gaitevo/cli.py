@@ -102,8 +102,7 @@ def cmd_replay(a) -> int:
     ref = load_reference(a.reference)
     robot = load_robot(a.robot or ref.meta.get("robot", "qrio"))
     if a.video:
-        from gaitevo.viz.video import ensure_gl, write_video
-        ensure_gl()
+        from gaitevo.viz.video import write_video
     res = replay(ref, robot, duration_s=a.duration, render=bool(a.video), fps=a.fps)
     if res.fell:
         print(f"open-loop replay fell at {res.fall_time_s:.2f} s "

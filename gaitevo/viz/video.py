@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 
 def ensure_gl() -> None:
-    """Pick a headless OpenGL backend for MuJoCo's renderer if none is set."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    """Pick a headless OpenGL backend (EGL) for MuJoCo's renderer on a Linux
+    box without a display, unless ``MUJOCO_GL`` is set. MuJoCo reads the
+    variable once, when it is first imported, so ``gaitevo/__init__.py``
+    calls this before anything imports MuJoCo."""
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
