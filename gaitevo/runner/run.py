@@ -37,6 +37,7 @@ from gaitevo.reference import (ReferenceOptions, build_reference, load_reference
                                save_reference)
 from gaitevo.robot import load_robot, resolve_solver
 from gaitevo.rollout import EpisodeConfig, FallConfig, make_evaluator, make_problem, pick_backend
+from gaitevo.rollout.engine import simulated_steps
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import Config, load_config, save_config
 
@@ -207,15 +208,15 @@ class Runner:
                 s = algo.tell(s, X, F, kt)
                 best = (-s.F[:, dur_col].min() * pb.n_steps * pb.dt if dur_col is not None
                         else st.alive_steps.max() * pb.dt)
-                trips = jnp.max(st.alive_steps + st.fell)  # the batch's sequential steps
-                return s, (hypervolume(s.F, hv_ref), best, jnp.sum(s.rank == 0), trips)
+                return s, (hypervolume(s.F, hv_ref), best, jnp.sum(s.rank == 0),
+                           st.alive_steps + st.fell)
 
             self._chunks[n] = jax.jit(lambda s, g0: jax.lax.scan(body, s, g0 + 1 + jnp.arange(n)))
         t = time.perf_counter()
-        state, (hv, best, size, trips) = self._chunks[n](state, jnp.int32(g0))
-        hv, best, size, trips = (np.asarray(x) for x in (hv, best, size, trips))
+        state, (hv, best, size, steps_run) = self._chunks[n](state, jnp.int32(g0))
+        hv, best, size, steps_run = (np.asarray(x) for x in (hv, best, size, steps_run))
         wall = time.perf_counter() - t
-        sps = float(trips.sum()) * self.cfg.population * self.pb.substeps / wall
+        sps = sum(simulated_steps("mjx", s, self.pb.substeps) for s in steps_run) / wall
         rows = [{"generation": g0 + 1 + i, "hypervolume": float(hv[i]),
                  "best_duration_s": float(best[i]), "front_size": int(size[i]),
                  "steps_per_s": sps, "wall_s": time.perf_counter() - t_start} for i in range(n)]
