@@ -13,10 +13,9 @@ from gaitevo.evo import Islands, NSGA2Config, hypervolume, non_dominated_rank
 
 
 def test_ring_migration_moves_each_islands_best_to_the_next():
-    # 3 islands of 4 points on one line f2 = 1 - f1; island i's best (rank 0,
-    # boundary) points are the ones with the smallest f1 per island... all of
-    # an island is one front, so its first rows by (rank, -crowding) are its
-    # two boundary points.
+    # 3 islands of 4 points on the line f2 = 10 - f1 (each island one front):
+    # an island's first row in (rank, -crowding) order is a boundary point,
+    # its last row an interior one.
     algo = Islands(NSGA2Config(pop_size=12, n_dims=1, lo=0.0, hi=1.0), n_islands=3,
                    migrate_every=1, migrants=1)
     f1 = np.array([[0.0, 0.1, 0.2, 0.3], [1.0, 1.1, 1.2, 1.3], [2.0, 2.1, 2.2, 2.3]])

@@ -38,6 +38,11 @@ from gaitevo.evo.nsga2 import NSGA2, NSGA2Config, NSGA2State, survive
 from gaitevo.evo.ranking import non_dominated_rank
 
 
+def _flat(a):
+    """``a[I, n, ...] -> a[I * n, ...]``, island-major."""
+    return a.reshape((-1,) + a.shape[2:])
+
+
 class IslandState(NamedTuple):
     islands: NSGA2State  # every leaf with a leading island axis: X[I, n, D], ...
     rank: jax.Array  # int32[N]: rank in the union of all islands
@@ -45,13 +50,11 @@ class IslandState(NamedTuple):
 
     @property
     def X(self):  # noqa: N802 - float[N, D], island-major
-        x = self.islands.X
-        return x.reshape((-1,) + x.shape[2:])
+        return _flat(self.islands.X)
 
     @property
     def F(self):  # noqa: N802 - float[N, M], island-major
-        f = self.islands.F
-        return f.reshape((-1,) + f.shape[2:])
+        return _flat(self.islands.F)
 
 
 class Islands:
@@ -75,8 +78,7 @@ class Islands:
         return A.reshape((self.n_islands, self.n) + A.shape[1:])
 
     def _whole(self, islands: NSGA2State, generation) -> IslandState:
-        F = islands.F.reshape((-1,) + islands.F.shape[2:])
-        return IslandState(islands, non_dominated_rank(F), generation)
+        return IslandState(islands, non_dominated_rank(_flat(islands.F)), generation)
 
     def init(self, X, F, key=None) -> IslandState:
         X, F = jnp.asarray(X), jnp.asarray(F)
@@ -86,7 +88,7 @@ class Islands:
     def ask(self, key, state: IslandState):
         keys = jax.random.split(key, self.n_islands)
         kids, _ = jax.vmap(self.inner.ask)(keys, state.islands)
-        return kids.reshape((-1,) + kids.shape[2:]), state
+        return _flat(kids), state
 
     def migrate(self, islands: NSGA2State) -> NSGA2State:
         """Ring migration: the best ``migrants`` of island ``i`` replace the
