@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitevo.evo import non_dominated_rank, survive
+from gaitevo.evo import crowding_distance, non_dominated_rank, rank_2d, survive
 
 
 def crowding_np(F, rank):
@@ -66,6 +66,10 @@ def main():
     ap.add_argument("--objectives", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-moocore", action="store_true")
+    ap.add_argument("--parts", action="store_true",
+                    help="also time the pieces: rank (stopping at N), crowding, final select")
+    ap.add_argument("--unroll", type=int, nargs="+", default=[],
+                    help="also time the 2-objective rank (stopping at N) with these unrolls")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()
     rows = []
@@ -81,18 +85,40 @@ def main():
         if t_moo is not None:  # same selection, same fronts
             import moocore
             assert np.array_equal(rank, np.asarray(moocore.pareto_rank(F.astype(np.float64))))
-        rows.append({"two_n": n2, "fronts": int(rank.max() + 1), "jax_ms": 1e3 * t_jax,
-                     "moocore_numpy_ms": None if t_moo is None else 1e3 * t_moo,
-                     "speedup": None if t_moo is None else t_moo / t_jax})
+        row = {"two_n": n2, "fronts": int(rank.max() + 1), "jax_ms": 1e3 * t_jax,
+               "moocore_numpy_ms": None if t_moo is None else 1e3 * t_moo,
+               "speedup": None if t_moo is None else t_moo / t_jax}
+        if a.parts:
+            rk = jax.jit(lambda F: non_dominated_rank(F, stop_count=n2 // 2))
+            r_stop = rk(Fj)
+            cd = jax.jit(crowding_distance)
+            c = cd(Fj, r_stop)
+            sel = jax.jit(lambda c, r: jnp.lexsort((-c, r))[: n2 // 2])
+            row["rank_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(rk(Fj)), a.repeats)
+            row["crowding_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(cd(Fj, r_stop)),
+                                              a.repeats)
+            row["select_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(sel(c, r_stop)),
+                                            a.repeats)
+        for u in a.unroll:
+            ru = jax.jit(lambda F, u=u: rank_2d(F, stop_count=n2 // 2, unroll=u))
+            row[f"rank_unroll{u}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(ru(Fj)),
+                                                     a.repeats)
+        rows.append(row)
     dev = jax.devices()[0]
     meta = {"device": getattr(dev, "device_kind", dev.platform), "cpus": len(os.sched_getaffinity(0)),
-            "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives}
+            "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives,
+            "xla_flags": os.environ.get("XLA_FLAGS", "")}
     print(f"device: {meta['device']}, {meta['cpus']} CPUs")
     print(f"{'2N':>7s} {'fronts':>7s} {'JAX ms':>9s} {'moocore+numpy ms':>17s} {'speedup':>8s}")
     for r in rows:
         moo = "-" if r["moocore_numpy_ms"] is None else f"{r['moocore_numpy_ms']:.1f}"
         sp = "-" if r["speedup"] is None else f"{r['speedup']:.1f}x"
         print(f"{r['two_n']:7d} {r['fronts']:7d} {r['jax_ms']:9.2f} {moo:>17s} {sp:>8s}")
+    extra = [k for k in rows[0] if k.endswith("_ms") and k not in ("jax_ms", "moocore_numpy_ms")]
+    if extra:
+        print("pieces (ms): " + " ".join(f"{k[:-3]:>14s}" for k in extra))
+        for r in rows:
+            print(f"{r['two_n']:12d} " + " ".join(f"{r[k]:14.3f}" for k in extra))
     with open(a.json, "w") as f:
         json.dump({"meta": meta, "rows": rows}, f, indent=1)
 

@@ -11,7 +11,7 @@ Two paths:
   unranked points in row blocks of ``block`` points, so memory is
   ``O(block * N)`` rather than ``O(N^2)``.
 * :func:`rank_2d` (two objectives): one sort by ``(f1, f2)``, then each front
-  is peeled by a single prefix minimum and a gather (``O(N)`` work,
+  is peeled by a single integer prefix minimum (``O(N)`` work,
   ``O(log N)`` depth per front), which suits GPUs far better than a
   sequential sweep; survival can stop once enough points are ranked.
 """
@@ -67,27 +67,20 @@ def rank_general(F, block: int = 1024):
     return rank
 
 
-def _dense_rank(x):
-    """``int32[N]`` rank of each value of ``x`` among its distinct values (ties equal)."""
-    order = jnp.argsort(x)
-    xs = x[order]
-    new = jnp.concatenate([jnp.zeros(1, jnp.int32), (xs[1:] != xs[:-1]).astype(jnp.int32)])
-    return jnp.zeros(x.shape[0], jnp.int32).at[order].set(jnp.cumsum(new))
-
-
 @functools.partial(jax.jit, static_argnames=("stop_count", "unroll"))
 def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
     r"""Front index per point for two objectives, ``int32[N]``.
 
-    Sort by :math:`(f_1, f_2)` once. In that order, every dominator of point
-    :math:`i` comes before the first point :math:`g_i` of its group of
-    identical points, and an earlier, non-identical point :math:`j` dominates
-    :math:`i` iff :math:`f_{2,j} \le f_{2,i}`. So among the unranked points,
-    :math:`i` is dominated iff :math:`\min_{j < g_i} f_{2,j} \le f_{2,i}`:
-    each front is peeled with one prefix minimum (``lax.cummin``, over the
-    integer ranks of :math:`f_2`, so that ties and infinities compare exactly)
-    and one gather. ``unroll`` peels run per loop iteration (fewer loop
-    round trips on a GPU; a peel after the last front changes nothing).
+    Sort by :math:`(f_1, f_2)` once; identical points form groups ranked by
+    their first member (the *leader*). Give each leader the position
+    :math:`v_i` of its :math:`f_2` in a stable sort of :math:`f_2` (so ties in
+    :math:`f_2` go by sort position). In the :math:`(f_1, f_2)` order an
+    earlier leader :math:`j` dominates a later leader :math:`i` iff
+    :math:`f_{2,j} \le f_{2,i}`, i.e. iff :math:`v_j < v_i`. So the next front
+    is the set of prefix minima of :math:`v` over the unranked leaders: each
+    peel is one ``lax.cummin`` and one comparison, over integers, so ties and
+    infinities compare exactly. ``unroll`` peels run per loop iteration (fewer
+    loop round trips on a GPU; a peel after the last front changes nothing).
 
     Args:
       stop_count: stop once at least this many points are ranked; the rest
@@ -98,19 +91,17 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
     N = F.shape[0]
     order = jnp.lexsort((F[:, 1], F[:, 0]))
     f1, f2 = F[order, 0], F[order, 1]
-    r2 = _dense_rank(f2)
     ids = jnp.arange(N, dtype=jnp.int32)
     same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
-    g = jax.lax.cummax(jnp.where(same, 0, ids))  # first index of each identical group
-    before = jnp.maximum(g - 1, 0)
-    has_before = g > 0
+    g = jax.lax.cummax(jnp.where(same, 0, ids))  # leader (first index) of each identical group
+    v = jnp.zeros(N, jnp.int32).at[jnp.argsort(f2, stable=True)].set(ids)
+    size = jnp.zeros(N, jnp.int32).at[g].add(1)  # group size, at the leaders
     stop = N if stop_count is None else min(int(stop_count), N)
 
     def peel(c):
         remaining, rank, k = c
-        m = jax.lax.cummin(jnp.where(remaining, r2, N))
-        dominated = has_before & (m[before] <= r2)
-        front = remaining & ~dominated
+        m = jax.lax.cummin(jnp.where(remaining, v, N))
+        front = remaining & (m == v)
         return remaining & ~front, jnp.where(front, k, rank), k + 1
 
     def body(c):
@@ -119,13 +110,13 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
         return c
 
     def cond(c):
-        return jnp.sum(~c[0]) < stop
+        return jnp.sum(jnp.where(c[0], 0, size)) < stop
 
-    init = (jnp.ones(N, bool), jnp.full(N, N, jnp.int32), jnp.int32(0))
+    init = (~same, jnp.full(N, N, jnp.int32), jnp.int32(0))
     remaining, rank_sorted, k = jax.lax.while_loop(cond, body, init)
-    # Unranked points (stop_count reached) share the worst index used.
+    # Unranked leaders (stop_count reached) share the worst index used.
     rank_sorted = jnp.where(remaining, jnp.minimum(rank_sorted, k), rank_sorted)
-    return jnp.zeros(N, jnp.int32).at[order].set(rank_sorted)
+    return jnp.zeros(N, jnp.int32).at[order].set(rank_sorted[g])
 
 
 def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None):
