@@ -28,6 +28,15 @@ from gaitevo.rollout.logic import fallen, push_force, stats_update
 from gaitevo.rollout.problem import Problem
 
 
+# mjx.Data fields that mjx.step reads from one step to the next (MuJoCo's
+# integration state); the rest is recomputed from them by the step's forward pass.
+STATE_FIELDS = ("time", "qpos", "qvel", "act", "history", "qacc_warmstart", "plugin_state")
+
+
+def _state(d) -> dict:
+    return {k: getattr(d, k) for k in STATE_FIELDS}
+
+
 def make_episode(problem: Problem):
     """``episode(params[n_params], key) -> EpisodeStats`` (scalars), jit/vmap-able."""
     pb = problem
@@ -68,16 +77,16 @@ def make_episode(problem: Problem):
         zero = jnp.zeros(())
 
         def step(carry):
-            t, d, alive, alive_steps, st = carry
-            err = (q_ref[t] - d.qpos[qj])[cj] if pb.policy.joint_errors else None
-            obs = observe(jnp, d.sensordata[L.quat], d.sensordata[L.gyro],
-                          d.sensordata[L.touch], L.weight_n, phase[t], err)
+            t, state, sensordata, alive, alive_steps, st = carry
+            err = (q_ref[t] - state["qpos"][qj])[cj] if pb.policy.joint_errors else None
+            obs = observe(jnp, sensordata[L.quat], sensordata[L.gyro], sensordata[L.touch],
+                          L.weight_n, phase[t], err)
             if cfg.sensor_noise > 0:
                 obs = obs + cfg.sensor_noise * jax.random.normal(jax.random.fold_in(k_obs, t),
                                                                  obs.shape)
             delta = policy_apply(jnp, pb.policy, params, obs)
             ctrl = jnp.clip(q_ref[t].at[cj].add(delta), lo, hi)
-            d1 = d.replace(ctrl=ctrl)
+            d1 = d.replace(ctrl=ctrl, **state)
             if cfg.push_n > 0:
                 fxy = push_force(jnp, t * dt, push_dir, cfg)
                 d1 = d1.replace(xfrc_applied=d1.xfrc_applied.at[torso, :2].set(fxy))
@@ -88,15 +97,21 @@ def make_episode(problem: Problem):
             st = stats_update(jnp, st, alive, delta, q_ref[t], d1.qpos[qj], d1.actuator_force,
                               d1.qvel[vj], dt)
             keep = alive & finite
-            d = jax.tree_util.tree_map(lambda n, o: jnp.where(keep, n, o), d1, d)
+            state, sensordata = jax.tree_util.tree_map(
+                lambda n, o: jnp.where(keep, n, o), (_state(d1), d1.sensordata),
+                (state, sensordata))
             alive_next = alive & ~fell
-            return t + 1, d, alive_next, alive_steps + alive_next, st
+            return t + 1, state, sensordata, alive_next, alive_steps + alive_next, st
 
-        init = (jnp.zeros((), jnp.int32), d, jnp.array(True), jnp.zeros((), jnp.int32),
-                (zero, zero, zero))
-        _, d, alive, alive_steps, st = jax.lax.while_loop(
-            lambda c: (c[0] < pb.n_steps) & c[2], step, init)
-        dist = d.qpos[0] - x0
+        # The loop carries only the simulation state and the sensors (the next
+        # observation): every other field of mjx.Data is recomputed by the
+        # next mjx.step, so ``d`` serves as the template. A small carry keeps
+        # the freeze (and the select vmap adds to a batched while loop) cheap.
+        init = (jnp.zeros((), jnp.int32), _state(d), d.sensordata, jnp.array(True),
+                jnp.zeros((), jnp.int32), (zero, zero, zero))
+        _, state, _, alive, alive_steps, st = jax.lax.while_loop(
+            lambda c: (c[0] < pb.n_steps) & c[3], step, init)
+        dist = state["qpos"][0] - x0
         return EpisodeStats(alive_steps=alive_steps.astype(zero.dtype),
                             fell=(~alive).astype(zero.dtype),
                             distance_m=jnp.where(jnp.isfinite(dist), dist, 0.0),
