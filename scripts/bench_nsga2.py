@@ -19,6 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.evo import crowding_distance, non_dominated_rank, rank_2d, survive
+from gaitevo.evo import ranking
+from gaitevo.evo.ranking import pallas_ranking_available
 
 
 def crowding_np(F, rank):
@@ -69,7 +71,9 @@ def main():
     ap.add_argument("--parts", action="store_true",
                     help="also time the pieces: rank (stopping at N), crowding, final select")
     ap.add_argument("--unroll", type=int, nargs="+", default=[],
-                    help="also time the 2-objective rank (stopping at N) with these unrolls")
+                    help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
+    ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "blocked", "pallas"],
+                    help="also time survival with each peeling of the 2-objective rank")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()
     rows = []
@@ -100,15 +104,22 @@ def main():
             row["select_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(sel(c, r_stop)),
                                             a.repeats)
         for u in a.unroll:
-            ru = jax.jit(lambda F, u=u: rank_2d(F, stop_count=n2 // 2, unroll=u))
+            ru = jax.jit(lambda F, u=u: rank_2d(F, stop_count=n2 // 2, unroll=u, impl="xla"))
             row[f"rank_unroll{u}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(ru(Fj)),
+                                                     a.repeats)
+        for impl in a.impls:
+            si = jax.jit(lambda X, F, impl=impl: survive(X, F, n2 // 2, impl=impl))
+            row[f"survive_{impl}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(si(Xj, Fj)),
                                                      a.repeats)
         rows.append(row)
     dev = jax.devices()[0]
     meta = {"device": getattr(dev, "device_kind", dev.platform), "cpus": len(os.sched_getaffinity(0)),
             "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives,
-            "xla_flags": os.environ.get("XLA_FLAGS", "")}
-    print(f"device: {meta['device']}, {meta['cpus']} CPUs")
+            "xla_flags": os.environ.get("XLA_FLAGS", ""),
+            "pallas_ranking": pallas_ranking_available(),
+            "pallas_ranking_error": ranking.pallas_ranking_error}
+    print(f"device: {meta['device']}, {meta['cpus']} CPUs, one-kernel ranking: "
+          f"{meta['pallas_ranking']} {meta['pallas_ranking_error'] or ''}")
     print(f"{'2N':>7s} {'fronts':>7s} {'JAX ms':>9s} {'moocore+numpy ms':>17s} {'speedup':>8s}")
     for r in rows:
         moo = "-" if r["moocore_numpy_ms"] is None else f"{r['moocore_numpy_ms']:.1f}"

@@ -29,10 +29,11 @@ if [[ $what == *bench* || $what == all ]]; then
 fi
 if [[ $what == *nsga* ]]; then
   # Survival and its pieces, default XLA flags and with loops recorded into CUDA graphs.
-  timeout 150 python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts --unroll 1 4 16 \
-    --json "$OUT/bench_nsga2_gpu.json" 2>&1 | grep -v warp | tee "$OUT/nsga2.log"
-  XLA_FLAGS="$XLA_FLAGS --xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL" timeout 150 \
-    python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts --unroll 1 4 16 \
+  timeout 200 python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts \
+    --impls xla blocked pallas --json "$OUT/bench_nsga2_gpu.json" 2>&1 | grep -v warp \
+    | tee "$OUT/nsga2.log"
+  XLA_FLAGS="$XLA_FLAGS --xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL" timeout 200 \
+    python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts --impls xla pallas \
     --json "$OUT/bench_nsga2_gpu_cmdbuf.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2.log"
 fi
 if [[ $what == *solvers* ]]; then
@@ -43,7 +44,7 @@ if [[ $what == *solvers* ]]; then
     timeout 200 python3 scripts/bench_rollout.py --backend mjx --pops 32768 --iterations $1 \
       --ls-iterations $2 --seconds 1 --json "$OUT/bench_rollout_mjx_it$1.json" 2>&1 \
       | grep -v warp | tee -a "$OUT/rollout_mjx.log"
-    JAX_PLATFORMS=cpu timeout 60 python3 scripts/bench_rollout.py --backend native --pops 4096 \
+    [[ ${NATIVE:-1} == 0 ]] || JAX_PLATFORMS=cpu timeout 60 python3 scripts/bench_rollout.py --backend native --pops 4096 \
       --iterations $1 --ls-iterations $2 --seconds 1 --json "$OUT/bench_rollout_native_it$1.json" \
       2>&1 | grep -v warp | tee -a "$OUT/rollout_native.log"
   done

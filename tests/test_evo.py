@@ -74,6 +74,29 @@ def test_crowding_equals_pymoo(m, n, seed):
         np.testing.assert_allclose(ours[idx][fin] / m, ref[fin], rtol=1e-9, atol=1e-12)
 
 
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.lists(values | st.just(np.nan) | st.just(-0.0), min_size=2, max_size=2),
+                min_size=1, max_size=40), st.integers(1, 40))
+def test_two_objective_survival_equals_general_path(rows, n):
+    """Survival's two-objective path (one sort shared by ranking and crowding,
+    radix-sortable integer keys, ranking stopped at n) selects exactly what
+    the general path (full ranking, per-objective crowding, lexsort) does, with
+    the same ranks and distances; and each peeling of rank_2d gives the same fronts."""
+    from gaitevo.evo.ranking import rank_2d
+    F = np.array(rows)
+    n = min(n, len(F))
+    X = np.arange(len(F), dtype=float)[:, None]
+    rank = np.asarray(rank_general(jnp.asarray(F), block=8))
+    crowd = np.asarray(crowding_distance(F, rank))
+    keep = np.lexsort((-crowd, rank))[:n]
+    Xs, Fs, r, cd = survive(jnp.asarray(X), jnp.asarray(F), n)
+    np.testing.assert_array_equal(np.asarray(Xs[:, 0]), keep)
+    np.testing.assert_array_equal(np.asarray(r), rank[keep])
+    np.testing.assert_array_equal(np.asarray(cd), crowd[keep])
+    for impl in ("xla", "blocked", "pallas"):  # pallas: interpreted off a GPU
+        np.testing.assert_array_equal(np.asarray(rank_2d(F, impl=impl)), rank)
+
+
 def test_crowding_ties_and_duplicates_are_symmetric():
     F = np.array([[0.0, 4.0], [1.0, 3.0], [2.0, 2.0], [2.0, 2.0], [3.0, 1.0], [4.0, 0.0]])
     d = np.asarray(crowding_distance(F, np.zeros(6, np.int32)))

@@ -20,10 +20,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitevo.evo.crowding import crowding_distance
+from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_distance
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
-from gaitevo.evo.ranking import non_dominated_rank
+from gaitevo.evo.ranking import _clean, non_dominated_rank, rank_2d_sorted, stable_lexsort
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,15 +58,27 @@ class NSGA2State(NamedTuple):
     generation: jax.Array  # int32[]
 
 
-def survive(X, F, n: int):
-    """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding).
+def survive(X, F, n: int, impl: str = "auto"):
+    """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding),
+    ties by index.
 
-    Fronts are ranked only until ``n`` points are ranked (two objectives); the
-    returned ranks of the survivors are exact.
+    Two objectives: fronts are ranked only until ``n`` points are ranked, in
+    the ranking's own sort order, and crowding reuses it (one more stable sort
+    by rank); ``impl`` picks the ranking's peeling (:func:`rank_2d`). The
+    returned ranks and distances of the survivors are exact.
     """
-    rank = non_dominated_rank(F, stop_count=n)
-    crowd = crowding_distance(F, rank)
-    order = jnp.lexsort((-crowd, rank))[:n]
+    if F.shape[1] != 2:
+        rank = non_dominated_rank(F)
+        crowd = crowding_distance(F, rank)
+    else:
+        Fc = _finite_standins(F)
+        order, r = rank_2d_sorted(_clean(F), n, 4, impl)
+        by_rank = order[jnp.argsort(r, stable=True)]  # (rank, f1, f2, index)
+        cd = crowding_2d_sorted(Fc[by_rank], jnp.sort(r, stable=True))
+        N = F.shape[0]
+        rank = jnp.zeros(N, jnp.int32).at[order].set(r)
+        crowd = jnp.zeros(N, Fc.dtype).at[by_rank].set(cd)
+    order = stable_lexsort((-crowd, rank))[:n]
     return X[order], F[order], rank[order], crowd[order]
 
 

@@ -25,7 +25,28 @@ import jax.numpy as jnp
 
 
 def _clean(F):
-    return jnp.where(jnp.isnan(F), jnp.inf, F)
+    """NaN as ``+inf``; ``-0.0`` as ``0.0`` (a radix sort would order them apart)."""
+    return jnp.where(jnp.isnan(F), jnp.inf, jnp.where(F == 0, jnp.zeros_like(F), F))
+
+
+def _sortable(x):
+    """Integers in the order of ``x`` (floats: their bits, negatives flipped, so
+    ``-0.0`` and ``0.0`` map alike; NaN must be gone). Sorting integers lets
+    XLA:GPU use a radix sort; a float sort's comparator does not qualify."""
+    if not jnp.issubdtype(x.dtype, jnp.floating):
+        return x
+    it = jnp.int64 if x.dtype == jnp.float64 else jnp.int32
+    b = jax.lax.bitcast_convert_type(jnp.where(x == 0, jnp.zeros_like(x), x), it)
+    return jnp.where(b < 0, b ^ jnp.iinfo(it).max, b)
+
+
+def stable_lexsort(keys):
+    """``jnp.lexsort(keys)`` (last key primary, ties by index; no NaN) as a
+    chain of stable single-key integer argsorts (radix sorts on a GPU)."""
+    order = jnp.arange(keys[0].shape[0], dtype=jnp.int32)
+    for k in keys:
+        order = order[jnp.argsort(_sortable(k)[order], stable=True)]
+    return order
 
 
 def dominates(a, b):
@@ -67,40 +88,29 @@ def rank_general(F, block: int = 1024):
     return rank
 
 
-@functools.partial(jax.jit, static_argnames=("stop_count", "unroll"))
-def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
-    r"""Front index per point for two objectives, ``int32[N]``.
+def _cummin_blocked(x, b: int = 256):
+    """``lax.cummin`` of ``x[N]`` in two levels of dense comparisons: prefix
+    minima inside rows of ``b``, then of the row minima. About ``N * b`` work in
+    two reductions, where XLA's cummin is a tree of several kernels."""
+    N = x.shape[0]
+    R = -(-N // b)
+    big = jnp.iinfo(x.dtype).max
+    X = jnp.concatenate([x, jnp.full(R * b - N, big, x.dtype)]).reshape(R, b)
+    lower = jnp.arange(b)[:, None] >= jnp.arange(b)[None, :]  # [i, j]: j <= i
+    rows = jnp.min(jnp.where(lower[None], X[:, None, :], big), axis=2)  # [R, b]
+    before = jnp.arange(R)[:, None] > jnp.arange(R)[None, :]  # rows strictly before
+    carry = jnp.min(jnp.where(before, rows[None, :, -1], big), axis=1)  # [R]
+    return jnp.minimum(rows, carry[:, None]).reshape(-1)[:N]
 
-    Sort by :math:`(f_1, f_2)` once; identical points form groups ranked by
-    their first member (the *leader*). Give each leader the position
-    :math:`v_i` of its :math:`f_2` in a stable sort of :math:`f_2` (so ties in
-    :math:`f_2` go by sort position). In the :math:`(f_1, f_2)` order an
-    earlier leader :math:`j` dominates a later leader :math:`i` iff
-    :math:`f_{2,j} \le f_{2,i}`, i.e. iff :math:`v_j < v_i`. So the next front
-    is the set of prefix minima of :math:`v` over the unranked leaders: each
-    peel is one ``lax.cummin`` and one comparison, over integers, so ties and
-    infinities compare exactly. ``unroll`` peels run per loop iteration (fewer
-    loop round trips on a GPU; a peel after the last front changes nothing).
 
-    Args:
-      stop_count: stop once at least this many points are ranked; the rest
-        get the next front index (enough for survival of ``stop_count``
-        points, whose ranks are exact). ``None``: rank every point.
-    """
-    F = _clean(jnp.asarray(F))
-    N = F.shape[0]
-    order = jnp.lexsort((F[:, 1], F[:, 0]))
-    f1, f2 = F[order, 0], F[order, 1]
-    ids = jnp.arange(N, dtype=jnp.int32)
-    same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
-    g = jax.lax.cummax(jnp.where(same, 0, ids))  # leader (first index) of each identical group
-    v = jnp.zeros(N, jnp.int32).at[jnp.argsort(f2, stable=True)].set(ids)
-    size = jnp.zeros(N, jnp.int32).at[g].add(1)  # group size, at the leaders
-    stop = N if stop_count is None else min(int(stop_count), N)
+def _peel_xla(v, size, stop: int, unroll: int, cummin):
+    """Fronts of the leaders (``size > 0``) by prefix minima of ``v``, in a
+    ``while_loop`` of ``unroll`` peels per trip, until ``stop`` points are ranked."""
+    N = v.shape[0]
 
     def peel(c):
         remaining, rank, k = c
-        m = jax.lax.cummin(jnp.where(remaining, v, N))
+        m = cummin(jnp.where(remaining, v, N))
         front = remaining & (m == v)
         return remaining & ~front, jnp.where(front, k, rank), k + 1
 
@@ -112,11 +122,138 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4):
     def cond(c):
         return jnp.sum(jnp.where(c[0], 0, size)) < stop
 
-    init = (~same, jnp.full(N, N, jnp.int32), jnp.int32(0))
-    remaining, rank_sorted, k = jax.lax.while_loop(cond, body, init)
-    # Unranked leaders (stop_count reached) share the worst index used.
-    rank_sorted = jnp.where(remaining, jnp.minimum(rank_sorted, k), rank_sorted)
-    return jnp.zeros(N, jnp.int32).at[order].set(rank_sorted[g])
+    init = (size > 0, jnp.full(N, N, jnp.int32), jnp.int32(0))
+    remaining, rank, k = jax.lax.while_loop(cond, body, init)
+    return jnp.where(remaining, jnp.minimum(rank, k), rank)
+
+
+def _peel_kernel(v_ref, w_ref, o_ref, *, stop: int, big: int):
+    v, w = v_ref[...], w_ref[...]
+
+    def body(c):
+        remaining, rank, k, done = c
+        m = jax.lax.cummin(jnp.where(remaining, v, big), axis=0)
+        front = remaining & (m == v)
+        return (remaining & ~front, jnp.where(front, k, rank), k + 1,
+                done + jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32))
+
+    init = (w > 0, jnp.full(v.shape, big, jnp.int32), jnp.int32(0), jnp.int32(0))
+    remaining, rank, k, _ = jax.lax.while_loop(lambda c: c[3] < stop, body, init)
+    o_ref[...] = jnp.where(remaining, jnp.minimum(rank, k), rank)
+
+
+def _register_triton_cummin():
+    """Pallas' Triton lowering has ``cumsum`` but not ``cummin``; both are one
+    ``tt.scan``, so give ``cummin`` the same rule."""
+    from jax._src.pallas.triton import lowering as tl
+    if jax.lax.cummin_p not in tl.triton_lowering_rules:
+        def rule(ctx, x, *, axis, reverse):
+            if reverse:
+                raise NotImplementedError("reverse cummin")
+            return tl._associative_scan_lowering(jnp.minimum, ctx, x, (axis,))[0]
+        tl.register_lowering(jax.lax.cummin_p)(rule)
+
+
+def _peel_pallas(v, size, stop: int, interpret: bool):
+    """The same peeling as :func:`_peel_xla`, the whole loop inside one GPU
+    kernel (one Triton program over all points): no kernel launch or
+    device-to-host predicate per front."""
+    from jax.experimental import pallas as pl
+    N = v.shape[0]
+    P = max(16, 1 << (N - 1).bit_length())  # Triton blocks are powers of two
+    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
+    wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
+    kw = {"interpret": True} if interpret else {}
+    if not interpret:
+        from jax.experimental.pallas import triton as pltriton
+        _register_triton_cummin()
+        kw["compiler_params"] = pltriton.CompilerParams(num_warps=min(32, max(4, P // 2048)),
+                                                        num_stages=1)
+    out = pl.pallas_call(functools.partial(_peel_kernel, stop=stop, big=P),
+                         out_shape=jax.ShapeDtypeStruct((P,), jnp.int32), **kw)(vp, wp)
+    return jnp.where(out[:N] >= P, N, out[:N])
+
+
+PALLAS_MAX_N = 1 << 17
+
+
+@functools.lru_cache(maxsize=None)
+def pallas_ranking_available() -> bool:
+    """Whether the one-kernel peeling compiles and agrees with the XLA one on
+    this process's default backend (GPU only; checked once, on a small case)."""
+    global pallas_ranking_error
+    if jax.default_backend() != "gpu":
+        return False
+    try:
+        F = jax.random.uniform(jax.random.key(0), (1000, 2)).round(2)
+        same = bool(jnp.array_equal(rank_2d(F, impl="pallas"), rank_2d(F, impl="xla")))
+        pallas_ranking_error = None if same else "differs from the XLA ranking"
+        return same
+    except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
+        pallas_ranking_error = f"{type(e).__name__}: {str(e).splitlines()[0][:300]}"
+        return False
+
+
+pallas_ranking_error: str | None = None  # why pallas_ranking_available() said no
+
+
+def _resolve_impl(impl: str, N: int) -> str:
+    if impl == "auto":
+        return "pallas" if N <= PALLAS_MAX_N and pallas_ranking_available() else "xla"
+    if impl not in ("xla", "blocked", "pallas"):
+        raise ValueError(f"unknown ranking impl {impl!r}")
+    return impl
+
+
+@functools.partial(jax.jit, static_argnames=("stop_count", "unroll", "impl"))
+def rank_2d(F, stop_count: int | None = None, unroll: int = 4, impl: str = "auto"):
+    r"""Front index per point for two objectives, ``int32[N]``.
+
+    Sort by :math:`(f_1, f_2)` once; identical points form groups ranked by
+    their first member (the *leader*). Give each leader the position
+    :math:`v_i` of its :math:`f_2` in a stable sort of :math:`f_2` (so ties in
+    :math:`f_2` go by sort position). In the :math:`(f_1, f_2)` order an
+    earlier leader :math:`j` dominates a later leader :math:`i` iff
+    :math:`f_{2,j} \le f_{2,i}`, i.e. iff :math:`v_j < v_i`. So the next front
+    is the set of prefix minima of :math:`v` over the unranked leaders: each
+    peel is one prefix minimum and one comparison, over integers, so ties and
+    infinities compare exactly.
+
+    Args:
+      stop_count: stop once at least this many points are ranked; the rest
+        get the next front index (enough for survival of ``stop_count``
+        points, whose ranks are exact). ``None``: rank every point.
+      unroll: peels per ``while_loop`` trip in the XLA paths (fewer loop round
+        trips on a GPU; a peel after the last front changes nothing).
+      impl: ``"xla"`` (``lax.cummin`` per peel), ``"blocked"`` (the prefix
+        minimum as two dense reductions), ``"pallas"`` (the whole peeling in
+        one Pallas/Triton kernel on a GPU; interpreted elsewhere, for tests),
+        ``"auto"``: ``"pallas"`` on a GPU where it compiles and agrees with
+        ``"xla"`` (:func:`pallas_ranking_available`), else ``"xla"``.
+    """
+    order, rank_sorted = rank_2d_sorted(_clean(jnp.asarray(F)), stop_count, unroll, impl)
+    return jnp.zeros(F.shape[0], jnp.int32).at[order].set(rank_sorted)
+
+
+def rank_2d_sorted(F, stop_count, unroll, impl):
+    """:func:`rank_2d` of a cleaned ``F[N, 2]`` in its sort order:
+    ``(order, rank[order])``, ``order`` sorting by ``(f1, f2, index)``."""
+    N = F.shape[0]
+    order = stable_lexsort((F[:, 1], F[:, 0]))
+    f1, f2 = F[order, 0], F[order, 1]
+    ids = jnp.arange(N, dtype=jnp.int32)
+    same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
+    g = jax.lax.cummax(jnp.where(same, 0, ids))  # leader (first index) of each identical group
+    v = jnp.zeros(N, jnp.int32).at[jnp.argsort(_sortable(f2), stable=True)].set(ids)
+    size = jnp.zeros(N, jnp.int32).at[g].add(1)  # group size, at the leaders
+    stop = N if stop_count is None else min(int(stop_count), N)
+    impl = _resolve_impl(impl, N)
+    if impl == "pallas":
+        rank_sorted = _peel_pallas(v, size, stop, interpret=jax.default_backend() != "gpu")
+    else:
+        rank_sorted = _peel_xla(v, size, stop, unroll,
+                                _cummin_blocked if impl == "blocked" else jax.lax.cummin)
+    return order, rank_sorted[g]
 
 
 def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None):
