@@ -22,6 +22,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 
 def _clean(F):
@@ -174,7 +175,9 @@ def _peel_pallas(v, size, stop: int, interpret: bool):
     return jnp.where(out[:N] >= P, N, out[:N])
 
 
-PALLAS_MAX_N = 1 << 17
+# Above this the one-kernel peeling (one GPU core for all points) loses to XLA's
+# (H100: 0.40 against 1.69 ms at 8,192 points; 3.0 against 2.3 ms at 32,768).
+PALLAS_MAX_N = 16384
 
 
 @functools.lru_cache(maxsize=None)
@@ -185,8 +188,12 @@ def pallas_ranking_available() -> bool:
     if jax.default_backend() != "gpu":
         return False
     try:
-        F = jax.random.uniform(jax.random.key(0), (1000, 2)).round(2)
-        same = bool(jnp.array_equal(rank_2d(F, impl="pallas"), rank_2d(F, impl="xla")))
+        F = np.random.default_rng(0).random((2, 1000, 2)).round(2).astype(np.float32)
+        with jax.ensure_compile_time_eval():  # may be asked while tracing a caller
+            one = jnp.array_equal(rank_2d(F[0], impl="pallas"), rank_2d(F[0], impl="xla"))
+            batched = jnp.array_equal(jax.vmap(lambda f: rank_2d(f, impl="pallas"))(F),
+                                      jax.vmap(lambda f: rank_2d(f, impl="xla"))(F))
+            same = bool(one & batched)  # the islands vmap the survival
         pallas_ranking_error = None if same else "differs from the XLA ranking"
         return same
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
