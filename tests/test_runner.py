@@ -285,3 +285,19 @@ def test_mjx_backend_runs_chunks_on_device(tmp_path):
         np.testing.assert_array_equal(a, b)
     rows = [json.loads(l) for l in (full / "metrics.jsonl").read_text().splitlines()]
     assert [r["generation"] for r in rows] == [0, 1, 2, 3, 4]
+
+
+def test_headless_gl_backend_only_if_its_library_loads(monkeypatch):
+    """MUJOCO_GL=egl on a box without libEGL breaks `import mujoco` itself (the
+    GPU machine has none), so ensure_gl sets only a backend whose library loads."""
+    from gaitevo.viz import video
+    monkeypatch.setattr(video.sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    for loadable, expected in [((), None), (("OSMesa",), "osmesa"), (("EGL", "OSMesa"), "egl")]:
+        monkeypatch.delenv("MUJOCO_GL", raising=False)
+        monkeypatch.setattr(video, "_loads", lambda name, ok=loadable: name in ok)
+        video.ensure_gl()
+        assert os.environ.get("MUJOCO_GL") == expected
+    monkeypatch.setenv("MUJOCO_GL", "glfw")  # a user's choice is kept
+    video.ensure_gl()
+    assert os.environ["MUJOCO_GL"] == "glfw"

@@ -188,12 +188,16 @@ def pallas_ranking_available() -> bool:
     if jax.default_backend() != "gpu":
         return False
     try:
+        # Compiled ahead and called on host arrays: this may be asked while a
+        # caller is being traced, and the probe must not join that trace.
         F = np.random.default_rng(0).random((2, 1000, 2)).round(2).astype(np.float32)
-        with jax.ensure_compile_time_eval():  # may be asked while tracing a caller
-            one = jnp.array_equal(rank_2d(F[0], impl="pallas"), rank_2d(F[0], impl="xla"))
-            batched = jnp.array_equal(jax.vmap(lambda f: rank_2d(f, impl="pallas"))(F),
-                                      jax.vmap(lambda f: rank_2d(f, impl="xla"))(F))
-            same = bool(one & batched)  # the islands vmap the survival
+
+        def both(impl):
+            return (jax.jit(lambda f: rank_2d(f, impl=impl)).lower(F[0]).compile()(F[0]),
+                    jax.jit(jax.vmap(lambda f: rank_2d(f, impl=impl))).lower(F).compile()(F))
+
+        got, want = both("pallas"), both("xla")
+        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(got, want))
         pallas_ranking_error = None if same else "differs from the XLA ranking"
         return same
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA

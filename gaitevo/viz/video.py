@@ -2,18 +2,37 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
 from pathlib import Path
 
 
 def ensure_gl() -> None:
-    """Pick a headless OpenGL backend (EGL) for MuJoCo's renderer on a Linux
-    box without a display, unless ``MUJOCO_GL`` is set. MuJoCo reads the
+    """Pick a headless OpenGL backend (EGL, else OSMesa, whichever library
+    loads) for MuJoCo's renderer on a Linux box without a display, unless
+    ``MUJOCO_GL`` is set; with neither, leave it unset. MuJoCo reads the
     variable once, when it is first imported, so ``gaitevo/__init__.py``
     calls this before anything imports MuJoCo."""
-    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-        os.environ.setdefault("MUJOCO_GL", "egl")
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY") \
+            and "MUJOCO_GL" not in os.environ:
+        # Only a backend whose library loads: MUJOCO_GL=egl without libEGL makes
+        # `import mujoco` itself fail (PyOpenGL raises while MuJoCo imports).
+        for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
+            if _loads(lib):
+                os.environ["MUJOCO_GL"] = backend
+                return
+
+
+def _loads(name: str) -> bool:
+    """Whether ``lib<name>.so`` (or ``.so.N``) loads, as PyOpenGL will try it."""
+    for filename in [f"lib{name}.so"] + [f"lib{name}.so.{i}" for i in range(9, -1, -1)]:
+        try:
+            ctypes.CDLL(filename)
+            return True
+        except OSError:
+            continue
+    return False
 
 
 def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
