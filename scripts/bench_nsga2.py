@@ -72,7 +72,7 @@ def main():
                     help="also time the pieces: rank (stopping at N), crowding, final select")
     ap.add_argument("--unroll", type=int, nargs="+", default=[],
                     help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
-    ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "blocked", "pallas"],
+    ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas"],
                     help="also time survival with each peeling of the 2-objective rank")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()

@@ -30,7 +30,7 @@ fi
 if [[ $what == *nsga* ]]; then
   # Survival and its pieces, default XLA flags and with loops recorded into CUDA graphs.
   timeout 200 python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts \
-    --impls xla blocked pallas --json "$OUT/bench_nsga2_gpu.json" 2>&1 | grep -v warp \
+    --impls xla pallas --json "$OUT/bench_nsga2_gpu.json" 2>&1 | grep -v warp \
     | tee "$OUT/nsga2.log"
   XLA_FLAGS="$XLA_FLAGS --xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL" timeout 200 \
     python3 scripts/bench_nsga2.py --sizes 2048 8192 32768 65536 --parts --impls xla pallas \

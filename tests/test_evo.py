@@ -93,7 +93,7 @@ def test_two_objective_survival_equals_general_path(rows, n):
     np.testing.assert_array_equal(np.asarray(Xs[:, 0]), keep)
     np.testing.assert_array_equal(np.asarray(r), rank[keep])
     np.testing.assert_array_equal(np.asarray(cd), crowd[keep])
-    for impl in ("xla", "blocked", "pallas"):  # pallas: interpreted off a GPU
+    for impl in ("xla", "pallas"):  # pallas: interpreted off a GPU
         np.testing.assert_array_equal(np.asarray(rank_2d(F, impl=impl)), rank)
 
 

@@ -13,7 +13,9 @@ Two paths:
 * :func:`rank_2d` (two objectives): one sort by ``(f1, f2)``, then each front
   is peeled by a single integer prefix minimum (``O(N)`` work,
   ``O(log N)`` depth per front), which suits GPUs far better than a
-  sequential sweep; survival can stop once enough points are ranked.
+  sequential sweep; survival can stop once enough points are ranked. On a
+  GPU, up to :data:`PALLAS_MAX_N` points, the whole peel loop runs as one
+  Pallas/Triton kernel; beyond that, as XLA kernels in a ``while_loop``.
 """
 
 from __future__ import annotations
@@ -87,21 +89,6 @@ def rank_general(F, block: int = 1024):
     init = (jnp.ones(N, bool), jnp.full(N, N, jnp.int32), jnp.int32(0))
     _, rank, _ = jax.lax.while_loop(cond, body, init)
     return rank
-
-
-def _cummin_blocked(x, b: int = 256):
-    """``lax.cummin`` of ``x[N]`` in two levels of dense comparisons: prefix
-    minima inside rows of ``b``, then of the row minima. About ``N * b`` work in
-    two reductions, where XLA's cummin is a tree of several kernels."""
-    N = x.shape[0]
-    R = -(-N // b)
-    big = jnp.iinfo(x.dtype).max
-    X = jnp.concatenate([x, jnp.full(R * b - N, big, x.dtype)]).reshape(R, b)
-    lower = jnp.arange(b)[:, None] >= jnp.arange(b)[None, :]  # [i, j]: j <= i
-    rows = jnp.min(jnp.where(lower[None], X[:, None, :], big), axis=2)  # [R, b]
-    before = jnp.arange(R)[:, None] > jnp.arange(R)[None, :]  # rows strictly before
-    carry = jnp.min(jnp.where(before, rows[None, :, -1], big), axis=1)  # [R]
-    return jnp.minimum(rows, carry[:, None]).reshape(-1)[:N]
 
 
 def _peel_xla(v, size, stop: int, unroll: int, cummin):
@@ -211,7 +198,7 @@ pallas_ranking_error: str | None = None  # why pallas_ranking_available() said n
 def _resolve_impl(impl: str, N: int) -> str:
     if impl == "auto":
         return "pallas" if N <= PALLAS_MAX_N and pallas_ranking_available() else "xla"
-    if impl not in ("xla", "blocked", "pallas"):
+    if impl not in ("xla", "pallas"):
         raise ValueError(f"unknown ranking impl {impl!r}")
     return impl
 
@@ -236,9 +223,9 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4, impl: str = "auto
         points, whose ranks are exact). ``None``: rank every point.
       unroll: peels per ``while_loop`` trip in the XLA paths (fewer loop round
         trips on a GPU; a peel after the last front changes nothing).
-      impl: ``"xla"`` (``lax.cummin`` per peel), ``"blocked"`` (the prefix
-        minimum as two dense reductions), ``"pallas"`` (the whole peeling in
-        one Pallas/Triton kernel on a GPU; interpreted elsewhere, for tests),
+      impl: ``"xla"`` (``lax.cummin`` per peel), ``"pallas"`` (the whole
+        peeling in one Pallas/Triton kernel on a GPU; interpreted elsewhere,
+        for tests),
         ``"auto"``: ``"pallas"`` on a GPU where it compiles and agrees with
         ``"xla"`` (:func:`pallas_ranking_available`), else ``"xla"``.
     """
@@ -262,8 +249,7 @@ def rank_2d_sorted(F, stop_count, unroll, impl):
     if impl == "pallas":
         rank_sorted = _peel_pallas(v, size, stop, interpret=jax.default_backend() != "gpu")
     else:
-        rank_sorted = _peel_xla(v, size, stop, unroll,
-                                _cummin_blocked if impl == "blocked" else jax.lax.cummin)
+        rank_sorted = _peel_xla(v, size, stop, unroll, jax.lax.cummin)
     return order, rank_sorted[g]
 
 
