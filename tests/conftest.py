@@ -1,4 +1,7 @@
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -10,6 +13,12 @@ AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Many tests (and the CLI processes they start) compile the same MJX programs:
+# one persistent XLA cache for the session, removed at exit. Set before JAX loads.
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    _cache = tempfile.mkdtemp(prefix="gaitevo-xla-cache-")
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = _cache
+    atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
