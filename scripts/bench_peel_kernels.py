@@ -1,0 +1,111 @@
+"""The 2-objective peel loop alone, XLA's against Pallas/Triton kernel variants
+(exploration behind the PALLAS_MAX_N choice in gaitevo/evo/ranking.py).
+
+    python scripts/bench_peel_kernels.py 8192 32768 65536     # on a GPU
+
+Variants: "current" (the shipped kernel), "nomask" (no separate remaining-mask
+array), "2d" ([rows, C] layout, scan along rows, row carry through a reload),
+at several warp counts. Each is checked against XLA's peeling (ok=...) and
+timed (median of 5 after a warm-up). Off a GPU the kernels are interpreted
+(correctness only; the times mean nothing).
+"""
+import functools, sys, time
+import numpy as np, jax, jax.numpy as jnp
+from jax.experimental import pallas as pl
+from gaitevo.evo import ranking as R
+
+INTERP = jax.default_backend() != "gpu"
+
+def k_nomask(v_ref, w_ref, o_ref, *, stop, big):
+    v, w = v_ref[...], w_ref[...]
+    def body(c):
+        rank, k, done = c
+        rem = (rank == big) & (w > 0)
+        m = jax.lax.cummin(jnp.where(rem, v, big), axis=0)
+        front = rem & (m == v)
+        return jnp.where(front, k, rank), k + 1, done + jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
+    rank, k, _ = jax.lax.while_loop(lambda c: c[2] < stop, body, (jnp.full(v.shape, big, jnp.int32), jnp.int32(0), jnp.int32(0)))
+    o_ref[...] = jnp.where((rank == big) & (w > 0), k, rank)
+
+def k_2d(v_ref, w_ref, o_ref, s_ref, *, stop, big):
+    # v, w: [Rr, C]; scan along rows, row carry via a shifted reload of the row minima.
+    v, w = v_ref[...], w_ref[...]
+    Rr = v.shape[0]
+    ridx = jnp.arange(Rr, dtype=jnp.int32)
+    def body(c):
+        rank, k, done = c
+        rem = (rank == big) & (w > 0)
+        x = jnp.where(rem, v, big)
+        rowp = jax.lax.cummin(x, axis=1)
+        rowmin = jnp.min(x, axis=1)
+        incl = jax.lax.cummin(rowmin, axis=0)
+        s_ref[...] = incl
+        if not INTERP:
+            from jax.experimental.pallas import triton as plt
+            plt.debug_barrier()
+        excl = s_ref[jnp.maximum(ridx - 1, 0)]
+        excl = jnp.where(ridx == 0, big, excl)
+        if not INTERP:
+            plt.debug_barrier()
+        m = jnp.minimum(rowp, excl[:, None])
+        front = rem & (m == v)
+        return jnp.where(front, k, rank), k + 1, done + jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
+    rank, k, _ = jax.lax.while_loop(lambda c: c[2] < stop, body, (jnp.full(v.shape, big, jnp.int32), jnp.int32(0), jnp.int32(0)))
+    o_ref[...] = jnp.where((rank == big) & (w > 0), k, rank)
+
+def run(kind, v, size, stop, nw, C=128):
+    N = v.shape[0]; P = max(16, 1 << (N - 1).bit_length())
+    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)]); wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
+    kw = {"interpret": True} if INTERP else {}
+    if not INTERP:
+        from jax.experimental.pallas import triton as plt
+        R._register_triton_cummin()
+        kw["compiler_params"] = plt.CompilerParams(num_warps=nw, num_stages=1)
+    if kind == "nomask":
+        out = pl.pallas_call(functools.partial(k_nomask, stop=stop, big=P), out_shape=jax.ShapeDtypeStruct((P,), jnp.int32), **kw)(vp, wp)
+    else:
+        C = min(C, P); Rr = P // C
+        out, _ = pl.pallas_call(functools.partial(k_2d, stop=stop, big=P),
+            out_shape=(jax.ShapeDtypeStruct((Rr, C), jnp.int32), jax.ShapeDtypeStruct((Rr,), jnp.int32)), **kw)(vp.reshape(Rr, C), wp.reshape(Rr, C))
+        out = out.reshape(-1)
+    return jnp.where(out[:N] >= P, N, out[:N])
+
+def prep(F):
+    F = R._clean(jnp.asarray(F)); N = F.shape[0]
+    order = R.stable_lexsort((F[:, 1], F[:, 0])); f1, f2 = F[order, 0], F[order, 1]
+    ids = jnp.arange(N, dtype=jnp.int32)
+    same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
+    g = jax.lax.cummax(jnp.where(same, 0, ids))
+    v = jnp.zeros(N, jnp.int32).at[jnp.argsort(R._sortable(f2), stable=True)].set(ids)
+    size = jnp.zeros(N, jnp.int32).at[g].add(1)
+    return v, size, g
+
+sizes = [int(x) for x in sys.argv[1:]] or [2048, 8192, 32768, 65536]
+for n2 in sizes:
+    F = np.random.default_rng(0).random((n2, 2)).astype(np.float32)
+    if n2 <= 4096: F = F.round(2)
+    v, size, g = prep(F)
+    stop = n2 // 2
+    ref = np.asarray(R._peel_xla(v, size, stop, 1, jax.lax.cummin)[g])
+    ref_k = ref.max()
+    fcur = jax.jit(lambda v, s: R._peel_pallas(v, s, stop, INTERP))
+    out = np.asarray(fcur(v, size)[g]); fcur(v, size).block_until_ready(); ts = []
+    for _ in range(5):
+        t = time.perf_counter(); fcur(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
+    print(f"{n2:6d} current                ok={np.array_equal(out, ref)} {1e3*np.median(ts):8.3f} ms", flush=True)
+    fx = jax.jit(lambda v, s: R._peel_xla(v, s, stop, 4, jax.lax.cummin))
+    fx(v, size).block_until_ready(); ts = []
+    for _ in range(5):
+        t = time.perf_counter(); fx(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
+    print(f"{n2:6d} xla unroll4                    {1e3*np.median(ts):8.3f} ms", flush=True)
+    for kind, nw, C in [("nomask", 8, 0), ("nomask", 16, 0), ("nomask", 32, 0), ("2d", 8, 128), ("2d", 16, 256), ("2d", 32, 256), ("2d", 32, 512)]:
+        try:
+            f = jax.jit(lambda v, s, kind=kind, nw=nw, C=C: run(kind, v, s, stop, nw, C))
+            out = np.asarray(f(v, size)[g])
+            ok = np.array_equal(out, ref)
+            f(v, size).block_until_ready(); ts = []
+            for _ in range(5):
+                t = time.perf_counter(); f(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
+            print(f"{n2:6d} {kind:7s} nw={nw:2d} C={C:3d} ok={ok} {1e3*np.median(ts):8.3f} ms", flush=True)
+        except Exception as e:
+            print(f"{n2:6d} {kind:7s} nw={nw:2d} C={C:3d} FAILED {type(e).__name__}: {str(e).splitlines()[0][:200]}", flush=True)
