@@ -71,14 +71,9 @@ def run(kind, v, size, stop, nw, C=128):
     return jnp.where(out[:N] >= P, N, out[:N])
 
 def prep(F):
-    F = R._clean(jnp.asarray(F)); N = F.shape[0]
-    order = R.stable_lexsort((F[:, 1], F[:, 0])); f1, f2 = F[order, 0], F[order, 1]
-    ids = jnp.arange(N, dtype=jnp.int32)
-    same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
-    g = jax.lax.cummax(jnp.where(same, 0, ids))
-    v = jnp.zeros(N, jnp.int32).at[jnp.argsort(R._sortable(f2), stable=True)].set(ids)
-    size = jnp.zeros(N, jnp.int32).at[g].add(1)
+    order, g, v, size = R.peel_inputs(R._clean(jnp.asarray(F)))
     return v, size, g
+
 
 sizes = [int(x) for x in sys.argv[1:]] or [2048, 8192, 32768, 65536]
 for n2 in sizes:
@@ -86,14 +81,14 @@ for n2 in sizes:
     if n2 <= 4096: F = F.round(2)
     v, size, g = prep(F)
     stop = n2 // 2
-    ref = np.asarray(R._peel_xla(v, size, stop, 1, jax.lax.cummin)[g])
+    ref = np.asarray(R._peel_xla(v, size, stop, 1)[g])
     ref_k = ref.max()
     fcur = jax.jit(lambda v, s: R._peel_pallas(v, s, stop, INTERP))
     out = np.asarray(fcur(v, size)[g]); fcur(v, size).block_until_ready(); ts = []
     for _ in range(5):
         t = time.perf_counter(); fcur(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
     print(f"{n2:6d} current                ok={np.array_equal(out, ref)} {1e3*np.median(ts):8.3f} ms", flush=True)
-    fx = jax.jit(lambda v, s: R._peel_xla(v, s, stop, 4, jax.lax.cummin))
+    fx = jax.jit(lambda v, s: R._peel_xla(v, s, stop, 4))
     fx(v, size).block_until_ready(); ts = []
     for _ in range(5):
         t = time.perf_counter(); fx(v, size).block_until_ready(); ts.append(time.perf_counter() - t)

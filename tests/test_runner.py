@@ -269,17 +269,15 @@ def test_mjx_backend_runs_chunks_on_device(tmp_path):
     """backend: mjx runs a chunk of generations as one jitted scan; resume is exact."""
     common = ["--set", "population=4", "--set", "episode.duration_s=0.2", "--set",
               "backend=mjx", "--set", "checkpoint.every=2", "--quiet"]
-    # The three processes compile the same chunk: share JAX's persistent cache.
-    env = {"JAX_COMPILATION_CACHE_DIR": str(tmp_path / "xla_cache")}
+    # The three processes compile the same chunk; they share the session's
+    # persistent XLA cache (JAX_COMPILATION_CACHE_DIR, set in conftest.py).
     full = tmp_path / "full"
-    r = cli("run", "configs/default.yaml", "--out", str(full), "--set", "generations=4", *common,
-            env=env)
+    r = cli("run", "configs/default.yaml", "--out", str(full), "--set", "generations=4", *common)
     assert r.returncode == 0, r.stderr[-3000:]
     part = tmp_path / "part"
-    r = cli("run", "configs/default.yaml", "--out", str(part), "--set", "generations=2", *common,
-            env=env)
+    r = cli("run", "configs/default.yaml", "--out", str(part), "--set", "generations=2", *common)
     assert r.returncode == 0, r.stderr[-3000:]
-    r = cli("resume", str(part), "--generations", "4", "--quiet", env=env)
+    r = cli("resume", str(part), "--generations", "4", "--quiet")
     assert r.returncode == 0, r.stderr[-3000:]
     for a, b in zip(front(part), front(full)):
         np.testing.assert_array_equal(a, b)

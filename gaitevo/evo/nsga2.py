@@ -73,8 +73,9 @@ def survive(X, F, n: int, impl: str = "auto"):
     else:
         Fc = _finite_standins(F)
         order, r = rank_2d_sorted(_clean(F), n, 4, impl)
-        by_rank = order[jnp.argsort(r, stable=True)]  # (rank, f1, f2, index)
-        cd = crowding_2d_sorted(Fc[by_rank], jnp.sort(r, stable=True))
+        o = jnp.argsort(r, stable=True)
+        by_rank = order[o]  # (rank, f1, f2, index)
+        cd = crowding_2d_sorted(Fc[by_rank], r[o])
         N = F.shape[0]
         rank = jnp.zeros(N, jnp.int32).at[order].set(r)
         crowd = jnp.zeros(N, Fc.dtype).at[by_rank].set(cd)

@@ -91,15 +91,19 @@ def rank_general(F, block: int = 1024):
     return rank
 
 
-def _peel_xla(v, size, stop: int, unroll: int, cummin):
+def _next_front(remaining, v, big: int):
+    """The next front: the unranked leaders whose ``v`` is a prefix minimum."""
+    return remaining & (jax.lax.cummin(jnp.where(remaining, v, big), axis=0) == v)
+
+
+def _peel_xla(v, size, stop: int, unroll: int):
     """Fronts of the leaders (``size > 0``) by prefix minima of ``v``, in a
     ``while_loop`` of ``unroll`` peels per trip, until ``stop`` points are ranked."""
     N = v.shape[0]
 
     def peel(c):
         remaining, rank, k = c
-        m = cummin(jnp.where(remaining, v, N))
-        front = remaining & (m == v)
+        front = _next_front(remaining, v, N)
         return remaining & ~front, jnp.where(front, k, rank), k + 1
 
     def body(c):
@@ -120,8 +124,7 @@ def _peel_kernel(v_ref, w_ref, o_ref, *, stop: int, big: int):
 
     def body(c):
         remaining, rank, k, done = c
-        m = jax.lax.cummin(jnp.where(remaining, v, big), axis=0)
-        front = remaining & (m == v)
+        front = _next_front(remaining, v, big)
         return (remaining & ~front, jnp.where(front, k, rank), k + 1,
                 done + jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32))
 
@@ -233,9 +236,10 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4, impl: str = "auto
     return jnp.zeros(F.shape[0], jnp.int32).at[order].set(rank_sorted)
 
 
-def rank_2d_sorted(F, stop_count, unroll, impl):
-    """:func:`rank_2d` of a cleaned ``F[N, 2]`` in its sort order:
-    ``(order, rank[order])``, ``order`` sorting by ``(f1, f2, index)``."""
+def peel_inputs(F):
+    """What the peeling needs from a cleaned ``F[N, 2]``: ``order`` (sorting by
+    ``(f1, f2, index)``), and in that order ``g`` (each point's leader),
+    ``v`` (the stable f2 position) and ``size`` (group sizes, at the leaders)."""
     N = F.shape[0]
     order = stable_lexsort((F[:, 1], F[:, 0]))
     f1, f2 = F[order, 0], F[order, 1]
@@ -243,13 +247,21 @@ def rank_2d_sorted(F, stop_count, unroll, impl):
     same = jnp.concatenate([jnp.zeros(1, bool), (f1[1:] == f1[:-1]) & (f2[1:] == f2[:-1])])
     g = jax.lax.cummax(jnp.where(same, 0, ids))  # leader (first index) of each identical group
     v = jnp.zeros(N, jnp.int32).at[jnp.argsort(_sortable(f2), stable=True)].set(ids)
-    size = jnp.zeros(N, jnp.int32).at[g].add(1)  # group size, at the leaders
+    size = jnp.zeros(N, jnp.int32).at[g].add(1)
+    return order, g, v, size
+
+
+def rank_2d_sorted(F, stop_count, unroll, impl):
+    """:func:`rank_2d` of a cleaned ``F[N, 2]`` in its sort order:
+    ``(order, rank[order])``, ``order`` sorting by ``(f1, f2, index)``."""
+    N = F.shape[0]
+    order, g, v, size = peel_inputs(F)
     stop = N if stop_count is None else min(int(stop_count), N)
     impl = _resolve_impl(impl, N)
     if impl == "pallas":
         rank_sorted = _peel_pallas(v, size, stop, interpret=jax.default_backend() != "gpu")
     else:
-        rank_sorted = _peel_xla(v, size, stop, unroll, jax.lax.cummin)
+        rank_sorted = _peel_xla(v, size, stop, unroll)
     return order, rank_sorted[g]
 
 
