@@ -69,7 +69,9 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-moocore", action="store_true")
     ap.add_argument("--parts", action="store_true",
-                    help="also time the pieces: rank (stopping at N), crowding, final select")
+                    help="also time the pieces: rank (stopping at N), crowding, final select "
+                         "(the public crowding_distance and jnp.lexsort, i.e. the general path; "
+                         "survival's two-objective path shares one sort order instead)")
     ap.add_argument("--unroll", type=int, nargs="+", default=[],
                     help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
     ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas"],
