@@ -20,7 +20,7 @@ import numpy as np
 
 from gaitevo.evo import crowding_distance, non_dominated_rank, rank_2d, survive
 from gaitevo.evo import ranking
-from gaitevo.evo.ranking import pallas_ranking_available
+from gaitevo.evo.ranking import kernel_ranking_available
 
 
 def crowding_np(F, rank):
@@ -74,7 +74,7 @@ def main():
                          "survival's two-objective path shares one sort order instead)")
     ap.add_argument("--unroll", type=int, nargs="+", default=[],
                     help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
-    ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas"],
+    ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas", "chain"],
                     help="also time survival with each peeling of the 2-objective rank")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()
@@ -109,8 +109,11 @@ def main():
             ru = jax.jit(lambda F, u=u: rank_2d(F, stop_count=n2 // 2, unroll=u, impl="xla"))
             row[f"rank_unroll{u}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(ru(Fj)),
                                                      a.repeats)
+        want = [np.asarray(x) for x in surv(Xj, Fj)[1:]]  # survivors' F, rank, crowding
         for impl in a.impls:
             si = jax.jit(lambda X, F, impl=impl: survive(X, F, n2 // 2, impl=impl))
+            got = [np.asarray(x) for x in si(Xj, Fj)[1:]]
+            row[f"survive_{impl}_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
             row[f"survive_{impl}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(si(Xj, Fj)),
                                                      a.repeats)
         rows.append(row)
@@ -118,10 +121,11 @@ def main():
     meta = {"device": getattr(dev, "device_kind", dev.platform), "cpus": len(os.sched_getaffinity(0)),
             "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives,
             "xla_flags": os.environ.get("XLA_FLAGS", ""),
-            "pallas_ranking": pallas_ranking_available(),
-            "pallas_ranking_error": ranking.pallas_ranking_error}
-    print(f"device: {meta['device']}, {meta['cpus']} CPUs, one-kernel ranking: "
-          f"{meta['pallas_ranking']} {meta['pallas_ranking_error'] or ''}")
+            "kernel_ranking": {k: kernel_ranking_available(k) for k in ("pallas", "chain")},
+            "kernel_ranking_errors": dict(ranking.kernel_ranking_errors)}
+    print(f"device: {meta['device']}, {meta['cpus']} CPUs, ranking kernels: "
+          + ", ".join(f"{k} {ok} {meta['kernel_ranking_errors'].get(k) or ''}"
+                      for k, ok in meta["kernel_ranking"].items()))
     print(f"{'2N':>7s} {'fronts':>7s} {'JAX ms':>9s} {'moocore+numpy ms':>17s} {'speedup':>8s}")
     for r in rows:
         moo = "-" if r["moocore_numpy_ms"] is None else f"{r['moocore_numpy_ms']:.1f}"
@@ -132,6 +136,9 @@ def main():
         print("pieces (ms): " + " ".join(f"{k[:-3]:>14s}" for k in extra))
         for r in rows:
             print(f"{r['two_n']:12d} " + " ".join(f"{r[k]:14.3f}" for k in extra))
+    same = {k: [r[k] for r in rows] for k in rows[0] if k.endswith("_same")}
+    if same:
+        print("same survivors as the default: " + ", ".join(f"{k[8:-5]} {v}" for k, v in same.items()))
     with open(a.json, "w") as f:
         json.dump({"meta": meta, "rows": rows}, f, indent=1)
 

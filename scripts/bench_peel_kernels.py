@@ -3,9 +3,10 @@
 
     python scripts/bench_peel_kernels.py 8192 32768 65536     # on a GPU
 
-Variants: "current" (the shipped kernel), "nomask" (no separate remaining-mask
-array), "2d" ([rows, C] layout, scan along rows, row carry through a reload),
-at several warp counts. Each is checked against XLA's peeling (ok=...) and
+Variants: "one program" (the shipped one-program kernel), "chain" (the shipped
+chained kernel, at several points per program and warp counts); with --old,
+also "nomask" (no separate remaining-mask array) and "2d" ([rows, C] layout,
+scan along rows, row carry through a reload), explored in the fourth session. Each is checked against XLA's peeling (ok=...) and
 timed (median of 5 after a warm-up). Off a GPU the kernels are interpreted
 (correctness only; the times mean nothing).
 """
@@ -75,32 +76,42 @@ def prep(F):
     return v, size, g
 
 
-sizes = [int(x) for x in sys.argv[1:]] or [2048, 8192, 32768, 65536]
+def timed(f, *args, repeats=5):
+    f(*args); jax.block_until_ready(f(*args)); ts = []
+    for _ in range(repeats):
+        t = time.perf_counter(); jax.block_until_ready(f(*args)); ts.append(time.perf_counter() - t)
+    return 1e3 * float(np.median(ts))
+
+
+CHAIN = [(512, 4), (1024, 4), (1024, 8), (2048, 8), (4096, 8)]  # (points per program, warps)
+args = sys.argv[1:]
+old = "--old" in args  # also the one-program variants explored in the fourth session
+sizes = [int(x) for x in args if not x.startswith("--")] or [2048, 8192, 32768, 65536]
 for n2 in sizes:
     F = np.random.default_rng(0).random((n2, 2)).astype(np.float32)
     if n2 <= 4096: F = F.round(2)
     v, size, g = prep(F)
     stop = n2 // 2
     ref = np.asarray(R._peel_xla(v, size, stop, 1)[g])
-    ref_k = ref.max()
+    print(f"{n2:6d} xla unroll4                    {timed(jax.jit(lambda v, s: R._peel_xla(v, s, stop, 4)), v, size):8.3f} ms", flush=True)
     fcur = jax.jit(lambda v, s: R._peel_pallas(v, s, stop, INTERP))
-    out = np.asarray(fcur(v, size)[g]); fcur(v, size).block_until_ready(); ts = []
-    for _ in range(5):
-        t = time.perf_counter(); fcur(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
-    print(f"{n2:6d} current                ok={np.array_equal(out, ref)} {1e3*np.median(ts):8.3f} ms", flush=True)
-    fx = jax.jit(lambda v, s: R._peel_xla(v, s, stop, 4))
-    fx(v, size).block_until_ready(); ts = []
-    for _ in range(5):
-        t = time.perf_counter(); fx(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
-    print(f"{n2:6d} xla unroll4                    {1e3*np.median(ts):8.3f} ms", flush=True)
+    out = np.asarray(fcur(v, size)[g])
+    print(f"{n2:6d} one program            ok={np.array_equal(out, ref)} {timed(fcur, v, size):8.3f} ms", flush=True)
+    for C, nw in CHAIN:
+        try:
+            f = jax.jit(lambda v, s, C=C, nw=nw: R._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
+            out, err = f(v, size)
+            ok = np.array_equal(np.asarray(out)[np.asarray(g)], ref)
+            print(f"{n2:6d} chain C={C:4d} nw={nw}  programs={R.chain_shape(n2, C)[2]:3d} ok={ok} err={int(err)} "
+                  f"{timed(f, v, size):8.3f} ms", flush=True)
+        except Exception as e:
+            print(f"{n2:6d} chain C={C:4d} nw={nw} FAILED {type(e).__name__}: {str(e).splitlines()[0][:300]}", flush=True)
+    if not old:
+        continue
     for kind, nw, C in [("nomask", 8, 0), ("nomask", 16, 0), ("nomask", 32, 0), ("2d", 8, 128), ("2d", 16, 256), ("2d", 32, 256), ("2d", 32, 512)]:
         try:
             f = jax.jit(lambda v, s, kind=kind, nw=nw, C=C: run(kind, v, s, stop, nw, C))
             out = np.asarray(f(v, size)[g])
-            ok = np.array_equal(out, ref)
-            f(v, size).block_until_ready(); ts = []
-            for _ in range(5):
-                t = time.perf_counter(); f(v, size).block_until_ready(); ts.append(time.perf_counter() - t)
-            print(f"{n2:6d} {kind:7s} nw={nw:2d} C={C:3d} ok={ok} {1e3*np.median(ts):8.3f} ms", flush=True)
+            print(f"{n2:6d} {kind:7s} nw={nw:2d} C={C:3d} ok={np.array_equal(out, ref)} {timed(f, v, size):8.3f} ms", flush=True)
         except Exception as e:
             print(f"{n2:6d} {kind:7s} nw={nw:2d} C={C:3d} FAILED {type(e).__name__}: {str(e).splitlines()[0][:200]}", flush=True)

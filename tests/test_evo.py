@@ -93,8 +93,31 @@ def test_two_objective_survival_equals_general_path(rows, n):
     np.testing.assert_array_equal(np.asarray(Xs[:, 0]), keep)
     np.testing.assert_array_equal(np.asarray(r), rank[keep])
     np.testing.assert_array_equal(np.asarray(cd), crowd[keep])
-    for impl in ("xla", "pallas"):  # pallas: interpreted off a GPU
+    for impl in ("xla", "pallas", "chain"):  # kernels: interpreted off a GPU
         np.testing.assert_array_equal(np.asarray(rank_2d(F, impl=impl)), rank)
+
+
+@pytest.mark.parametrize("stop", [None, 1, 700, 1500])
+def test_chained_peeling_hands_fronts_between_programs(stop):
+    """The chained kernel split into 64 programs of 64 points (interpreted
+    off a GPU: programs run in ticket order) ranks like the XLA peeling:
+    exactly below the stop, and every point past it gets the stop's front."""
+    from gaitevo.evo import ranking as R
+    rng = np.random.default_rng(3)
+    F = rng.random((2500, 2)).round(2).astype(np.float32)  # many ties and duplicates
+    F[:4] = np.inf
+    F[4:7] = np.nan
+    F[7:9] = -np.inf
+    _, g, v, size = R.peel_inputs(R._clean(jnp.asarray(F)))
+    full = np.asarray(R._peel_xla(v, size, len(F), 1))
+    lead = np.asarray(size) > 0
+    k = full[lead].max() + 1
+    if stop is not None:  # fronts until `stop` points are ranked
+        counts = np.bincount(full[lead], weights=np.asarray(size)[lead])
+        k = int(np.searchsorted(np.cumsum(counts), stop) + 1)
+    got, err = jax.jit(lambda v, s: R._peel_chain(v, s, stop or len(F), True, chunk=64))(v, size)
+    assert R.chain_shape(len(F), 64)[2] == 64 and int(err) == 0
+    np.testing.assert_array_equal(np.asarray(got)[lead], np.minimum(full, k)[lead])
 
 
 def test_crowding_ties_and_duplicates_are_symmetric():

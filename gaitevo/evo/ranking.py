@@ -165,43 +165,194 @@ def _peel_pallas(v, size, stop: int, interpret: bool):
     return jnp.where(out[:N] >= P, N, out[:N])
 
 
-# Above this the one-kernel peeling (one GPU core for all points) loses to XLA's
-# (H100: 0.40 against 1.69 ms at 8,192 points; 3.0 against 2.3 ms at 32,768).
+
+_SPIN_MAX = 1 << 22  # polls of one slot before a chain program gives up (see _chain_kernel)
+
+
+def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: int, big: int,
+                  atomic: bool):
+    """One program of the chained peeling: ``C`` consecutive leaders of the
+    ``(f1, f2)`` order, all fronts.
+
+    Program ``t`` (a ticket drawn at start, so a program only ever waits on
+    one that is already running) peels front ``k`` with the prefix minimum of
+    programs ``< t`` for that front: ``carry[k, t-1]``, read from the slot
+    ``s_ref`` that program ``t - 1`` writes. It publishes ``carry[k, t]`` =
+    min(carry in, its own unranked minimum) before its own scan, and the
+    cumulative weight of front ``k`` in programs ``<= t`` after it. So the
+    programs form a pipeline over the fronts: the last one finishes front
+    ``k`` about ``k + nb`` steps after the start, not ``k * nb``.
+
+    ``s_ref`` (zeros on entry, int32): ``[0]`` ticket counter, ``[1]`` the
+    number of fronts ranked (set by the last program once ``stop`` points are
+    ranked; every program leaves then), ``[2]`` error flag (a wait that timed
+    out), then ``carry`` and ``count`` slots, each ``[K, nb]`` with a value
+    ``+ 1`` (0: not yet written). A carry slot holds ``2 * carry + done``,
+    ``done``: nothing is left unranked in programs ``<= t``.
+    """
+    from jax.experimental import pallas as pl
+    from jax.experimental.pallas import triton as plt
+    del z_ref  # aliased with s_ref
+    def i32(x):  # numpy scalars for constants: a traced body may not capture arrays
+        return np.int32(x) if isinstance(x, (int, np.integer)) else x.astype(jnp.int32)
+
+    def read(i):
+        if not atomic:  # interpreted: the programs run one after another
+            return s_ref[i32(i)]
+        return plt.atomic_add(s_ref, (i32(i),), np.int32(0))
+
+    def write(i, x):  # every slot is written once, over a 0: a store
+        if not atomic:
+            s_ref[i32(i)] = i32(x)
+        else:
+            plt.atomic_max(s_ref, (i32(i),), i32(x))
+
+    K = (s_ref.shape[0] - 3) // (2 * nb)
+    car0, cnt0 = 3, 3 + K * nb
+    t = read(0)
+    write(0, t + 1) if not atomic else None
+    t = plt.atomic_add(s_ref, (np.int32(0),), np.int32(1)) if atomic else t
+    v = v_ref[pl.ds(t * C, C)]
+    w = w_ref[pl.ds(t * C, C)]
+    first, last = t == 0, t == nb - 1
+
+    def wait(i, need):
+        """Poll slot ``i`` until written or the run stopped; ``(value, stopped)``."""
+        def cond(c):
+            x, st, n = c
+            return need & (x == 0) & (st == 0) & (n < _SPIN_MAX)
+
+        def body(c):
+            return read(i), read(1), c[2] + 1
+
+        x, st, n = jax.lax.while_loop(cond, body, (read(i), read(1), np.int32(0)))
+        timed_out = need & (x == 0) & (st == 0)
+
+        @pl.when(timed_out)
+        def _():
+            write(2, 1)
+            write(1, big)  # release everyone; the error flag says why
+
+        return x, st != 0
+
+    def body(c):
+        k, remaining, rank, up_done, cum, fin = c
+        vm = jnp.where(remaining, v, big)
+        m = jnp.min(vm)
+        need = ~up_done
+        src = jnp.maximum(k * nb + t - 1, 0)
+        x, stopped = wait(car0 + src, need)
+        x = jnp.where(need, x - 1, 2 * big + 1)
+        cin, ud_in = x >> 1, (x & 1) == 1
+        done_out = ud_in & (m == big)
+        write(car0 + k * nb + t, 2 * jnp.minimum(cin, m) + done_out.astype(jnp.int32) + 1)
+        front = remaining & (jnp.minimum(cin, jax.lax.cummin(vm, axis=0)) == v)
+        n_front = jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
+        y, stopped2 = wait(cnt0 + src, need)
+        total = jnp.where(need, y - 1, 0) + n_front  # front k's weight in programs <= t
+        write(cnt0 + k * nb + t, total + 1)
+        cum = cum + total
+        reached = last & (cum >= stop)
+
+        @pl.when(reached)
+        def _():
+            write(1, k + 1)
+
+        return (k + 1, remaining & ~front, jnp.where(front, k, rank), ud_in,
+                cum, stopped | stopped2 | done_out | reached)
+
+    init = (jnp.int32(0), w > 0, jnp.full((C,), big, jnp.int32), first, jnp.int32(0),
+            jnp.bool_(False))
+    _, _, rank, _, _, _ = jax.lax.while_loop(lambda c: ~c[5], body, init)
+    o_ref[pl.ds(t * C, C)] = rank
+
+
+def chain_shape(N: int, chunk: int = 1024, max_programs: int = 128):
+    """``(P, C, nb)``: padded size, leaders per program, programs."""
+    P = max(16, 1 << (N - 1).bit_length())
+    C = min(P, max(chunk, P // max_programs))
+    return P, C, P // C
+
+
+def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warps: int = 4):
+    """The peeling of :func:`_peel_xla` as a pipeline of GPU programs, each
+    owning ``chunk`` consecutive leaders (:func:`_chain_kernel`): one kernel,
+    and per front a hand-off between neighbouring programs instead of a
+    prefix minimum over the whole array. ``(rank, error)``."""
+    from jax.experimental import pallas as pl
+    N = v.shape[0]
+    P, C, nb = chain_shape(N, chunk)
+    K = P + 1  # fronts: at most one per point, plus the last program's final poll
+    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
+    wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
+    slots = jnp.zeros(3 + 2 * K * nb, jnp.int32)
+    kw = {"interpret": True} if interpret else {}
+    if not interpret:
+        from jax.experimental.pallas import triton as pltriton
+        _register_triton_cummin()
+        kw["compiler_params"] = pltriton.CompilerParams(num_warps=num_warps, num_stages=1)
+    out, s = pl.pallas_call(
+        functools.partial(_chain_kernel, C=C, nb=nb, stop=stop, big=P, atomic=not interpret),
+        out_shape=(jax.ShapeDtypeStruct((P,), jnp.int32), jax.ShapeDtypeStruct(slots.shape, jnp.int32)),
+        grid=(nb,), input_output_aliases={2: 1}, **kw)(vp, wp, slots)
+    fronts = jnp.where(s[1] >= P, P, s[1])
+    rank = jnp.minimum(out[:N], fronts)
+    return jnp.where(rank >= P, N, rank), s[2]
+
+
+# Up to this many points the one-program peeling is used where it works (H100:
+# 0.40 against 1.69 ms for XLA's at 8,192 points; 3.0 against 2.3 ms at 32,768,
+# where one GPU core for all points loses); beyond it, the chained one.
 PALLAS_MAX_N = 16384
 
 
 @functools.lru_cache(maxsize=None)
-def pallas_ranking_available() -> bool:
-    """Whether the one-kernel peeling compiles and agrees with the XLA one on
-    this process's default backend (GPU only; checked once, on a small case)."""
-    global pallas_ranking_error
+def kernel_ranking_available(impl: str) -> bool:
+    """Whether the peeling kernel ``impl`` (``"pallas"`` or ``"chain"``)
+    compiles and agrees with the XLA peeling on this process's default backend
+    (GPU only; checked once per kind, unbatched and vmapped, on small cases).
+    Why not: :data:`kernel_ranking_errors`."""
     if jax.default_backend() != "gpu":
         return False
     try:
         # Compiled ahead and called on host arrays: this may be asked while a
         # caller is being traced, and the probe must not join that trace.
-        F = np.random.default_rng(0).random((2, 1000, 2)).round(2).astype(np.float32)
+        n = 1000 if impl == "pallas" else 5000  # the chain: 8 programs of 1,024
+        F = np.random.default_rng(0).random((2, n, 2)).round(2).astype(np.float32)
 
-        def both(impl):
-            return (jax.jit(lambda f: rank_2d(f, impl=impl)).lower(F[0]).compile()(F[0]),
-                    jax.jit(jax.vmap(lambda f: rank_2d(f, impl=impl))).lower(F).compile()(F))
+        def both(impl, stop):
+            f = functools.partial(rank_2d, stop_count=stop, impl=impl)
+            return (jax.jit(f).lower(F[0]).compile()(F[0]),
+                    jax.jit(jax.vmap(f)).lower(F).compile()(F))
 
-        got, want = both("pallas"), both("xla")
-        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(got, want))
-        pallas_ranking_error = None if same else "differs from the XLA ranking"
+        same = True
+        for stop in (None, n // 2):
+            got, want = both(impl, stop), both("xla", stop)
+            for a, b in zip(got, want):
+                a, b = np.asarray(a), np.asarray(b)
+                k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
+                same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
+        kernel_ranking_errors[impl] = None if same else "differs from the XLA ranking"
         return same
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
-        pallas_ranking_error = f"{type(e).__name__}: {str(e).splitlines()[0][:300]}"
+        kernel_ranking_errors[impl] = f"{type(e).__name__}: {str(e).splitlines()[0][:300]}"
         return False
 
 
-pallas_ranking_error: str | None = None  # why pallas_ranking_available() said no
+def pallas_ranking_available() -> bool:
+    """:func:`kernel_ranking_available` of the one-program peeling."""
+    return kernel_ranking_available("pallas")
+
+
+kernel_ranking_errors: dict[str, str | None] = {}  # why kernel_ranking_available said no
 
 
 def _resolve_impl(impl: str, N: int) -> str:
     if impl == "auto":
-        return "pallas" if N <= PALLAS_MAX_N and pallas_ranking_available() else "xla"
-    if impl not in ("xla", "pallas"):
+        if N <= PALLAS_MAX_N and kernel_ranking_available("pallas"):
+            return "pallas"
+        return "chain" if N > PALLAS_MAX_N and kernel_ranking_available("chain") else "xla"
+    if impl not in ("xla", "pallas", "chain"):
         raise ValueError(f"unknown ranking impl {impl!r}")
     return impl
 
@@ -227,10 +378,13 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4, impl: str = "auto
       unroll: peels per ``while_loop`` trip in the XLA paths (fewer loop round
         trips on a GPU; a peel after the last front changes nothing).
       impl: ``"xla"`` (``lax.cummin`` per peel), ``"pallas"`` (the whole
-        peeling in one Pallas/Triton kernel on a GPU; interpreted elsewhere,
-        for tests),
-        ``"auto"``: ``"pallas"`` on a GPU where it compiles and agrees with
-        ``"xla"`` (:func:`pallas_ranking_available`), else ``"xla"``.
+        peeling in one Pallas/Triton program on a GPU), ``"chain"`` (one
+        kernel of programs of 1,024 points each, which hand each front's
+        prefix minimum on to the next: :func:`_chain_kernel`); the kernels
+        are interpreted off a GPU, for tests. ``"auto"``: on a GPU where
+        they compile and agree with ``"xla"`` (:func:`kernel_ranking_available`),
+        ``"pallas"`` up to :data:`PALLAS_MAX_N` points and ``"chain"`` above;
+        else ``"xla"``.
     """
     order, rank_sorted = rank_2d_sorted(_clean(jnp.asarray(F)), stop_count, unroll, impl)
     return jnp.zeros(F.shape[0], jnp.int32).at[order].set(rank_sorted)
@@ -260,6 +414,8 @@ def rank_2d_sorted(F, stop_count, unroll, impl):
     impl = _resolve_impl(impl, N)
     if impl == "pallas":
         rank_sorted = _peel_pallas(v, size, stop, interpret=jax.default_backend() != "gpu")
+    elif impl == "chain":
+        rank_sorted, _ = _peel_chain(v, size, stop, interpret=jax.default_backend() != "gpu")
     else:
         rank_sorted = _peel_xla(v, size, stop, unroll)
     return order, rank_sorted[g]
