@@ -176,57 +176,63 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
 
     Program ``t`` (a ticket drawn at start, so a program only ever waits on
     one that is already running) peels front ``k`` with the prefix minimum of
-    programs ``< t`` for that front: ``carry[k, t-1]``, read from the slot
-    ``s_ref`` that program ``t - 1`` writes. It publishes ``carry[k, t]`` =
-    min(carry in, its own unranked minimum) before its own scan, and the
-    cumulative weight of front ``k`` in programs ``<= t`` after it. So the
-    programs form a pipeline over the fronts: the last one finishes front
-    ``k`` about ``k + nb`` steps after the start, not ``k * nb``.
+    programs ``< t`` for that front, ``carry[k, t-1]``, which program ``t - 1``
+    publishes before its own scan: ``carry[k, t]`` = min(carry in, its own
+    unranked minimum). So the programs form a pipeline over the fronts: the
+    last one finishes front ``k`` about ``k + nb`` hand-offs after the start,
+    not ``k * nb``. Each program also adds its front-``k`` weight to
+    ``total[k]``; the last program sums those up and, once ``stop`` points
+    are ranked, sets the stop flag that every program polls.
 
-    ``s_ref`` (zeros on entry, int32): ``[0]`` ticket counter, ``[1]`` the
-    number of fronts ranked (set by the last program once ``stop`` points are
-    ranked; every program leaves then), ``[2]`` error flag (a wait that timed
-    out), then ``carry`` and ``count`` slots, each ``[K, nb]`` with a value
-    ``+ 1`` (0: not yet written). A carry slot holds ``2 * carry + done``,
-    ``done``: nothing is left unranked in programs ``<= t``.
+    ``s_ref`` (int32, zeros on entry): ``[0]`` ticket counter, ``[1]`` the
+    number of fronts ranked (or ``big`` after an error), ``[2]`` error flag (a
+    wait that timed out), then ``carry[K, nb]`` and ``total[K]``.
+    ``carry`` slots hold ``(carry << 8 | e) + 1`` (0: not yet written), ``e``
+    the number of leading programs with nothing left unranked; ``total[k]``
+    gathers ``weight << 8 | 1`` from each program that peels front ``k``.
+    Slots are read with volatile loads and written with atomics; every value
+    is one 32-bit word, written once (``total``: added to), so no other
+    ordering is needed.
     """
     from jax.experimental import pallas as pl
     from jax.experimental.pallas import triton as plt
     del z_ref  # aliased with s_ref
+
     def i32(x):  # numpy scalars for constants: a traced body may not capture arrays
         return np.int32(x) if isinstance(x, (int, np.integer)) else x.astype(jnp.int32)
 
     def read(i):
-        if not atomic:  # interpreted: the programs run one after another
-            return s_ref[i32(i)]
-        return plt.atomic_add(s_ref, (i32(i),), np.int32(0))
+        return plt.load(s_ref.at[i32(i)], volatile=True) if atomic else s_ref[i32(i)]
 
-    def write(i, x):  # every slot is written once, over a 0: a store
-        if not atomic:
-            s_ref[i32(i)] = i32(x)
-        else:
+    def write(i, x, add=False):
+        if not atomic:  # interpreted: the programs run one after another
+            s_ref[i32(i)] = s_ref[i32(i)] + i32(x) if add else i32(x)
+        elif add:
+            plt.atomic_add(s_ref, (i32(i),), i32(x))
+        else:  # the slot is 0: a store
             plt.atomic_max(s_ref, (i32(i),), i32(x))
 
-    K = (s_ref.shape[0] - 3) // (2 * nb)
-    car0, cnt0 = 3, 3 + K * nb
-    t = read(0)
-    write(0, t + 1) if not atomic else None
-    t = plt.atomic_add(s_ref, (np.int32(0),), np.int32(1)) if atomic else t
+    K = (s_ref.shape[0] - 3) // (nb + 1)
+    car0, tot0 = 3, 3 + K * nb
+    if atomic:
+        t = plt.atomic_add(s_ref, (np.int32(0),), np.int32(1))
+    else:
+        t = read(0)
+        write(0, t + 1)
     v = v_ref[pl.ds(t * C, C)]
     w = w_ref[pl.ds(t * C, C)]
-    first, last = t == 0, t == nb - 1
+    last = t == nb - 1
 
-    def wait(i, need):
-        """Poll slot ``i`` until written or the run stopped; ``(value, stopped)``."""
+    def wait(i, need, until):
+        """Poll slot ``i`` until ``until(value)`` or the run stopped (always
+        polls the stop flag); ``(value, stopped)``."""
         def cond(c):
             x, st, n = c
-            return need & (x == 0) & (st == 0) & (n < _SPIN_MAX)
+            return need & ~until(x) & (st == 0) & (n < _SPIN_MAX)
 
-        def body(c):
-            return read(i), read(1), c[2] + 1
-
-        x, st, n = jax.lax.while_loop(cond, body, (read(i), read(1), np.int32(0)))
-        timed_out = need & (x == 0) & (st == 0)
+        x, st, n = jax.lax.while_loop(cond, lambda c: (read(i), read(1), c[2] + 1),
+                                      (read(i), read(1), np.int32(0)))
+        timed_out = need & ~until(x) & (st == 0)
 
         @pl.when(timed_out)
         def _():
@@ -236,34 +242,34 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
         return x, st != 0
 
     def body(c):
-        k, remaining, rank, up_done, cum, fin = c
+        k, remaining, rank, up_done, e_prev, cum, fin = c
         vm = jnp.where(remaining, v, big)
         m = jnp.min(vm)
         need = ~up_done
-        src = jnp.maximum(k * nb + t - 1, 0)
-        x, stopped = wait(car0 + src, need)
-        x = jnp.where(need, x - 1, 2 * big + 1)
-        cin, ud_in = x >> 1, (x & 1) == 1
-        done_out = ud_in & (m == big)
-        write(car0 + k * nb + t, 2 * jnp.minimum(cin, m) + done_out.astype(jnp.int32) + 1)
+        x, stopped = wait(car0 + jnp.maximum(k * nb + t - 1, 0), need, lambda x: x != 0)
+        x = jnp.where(need, x - 1, (big << 8) | t)
+        cin, e_in = x >> 8, x & 255
+        done_out = (e_in == t) & (m == big)
+        write(car0 + k * nb + t, (jnp.minimum(cin, m) << 8 | jnp.where(done_out, t + 1, e_in)) + 1)
         front = remaining & (jnp.minimum(cin, jax.lax.cummin(vm, axis=0)) == v)
         n_front = jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
-        y, stopped2 = wait(cnt0 + src, need)
-        total = jnp.where(need, y - 1, 0) + n_front  # front k's weight in programs <= t
-        write(cnt0 + k * nb + t, total + 1)
-        cum = cum + total
+        write(tot0 + k, (n_front << 8) | 1, add=True)
+        # The last program: front k is complete once every program still
+        # running has added to it (those before e_prev left at an earlier front).
+        y, stopped2 = wait(tot0 + k, last, lambda y: (y & 255) == nb - e_prev)
+        cum = cum + jnp.where(last, y >> 8, 0)
         reached = last & (cum >= stop)
 
         @pl.when(reached)
         def _():
             write(1, k + 1)
 
-        return (k + 1, remaining & ~front, jnp.where(front, k, rank), ud_in,
+        return (k + 1, remaining & ~front, jnp.where(front, k, rank), e_in == t, e_in,
                 cum, stopped | stopped2 | done_out | reached)
 
-    init = (jnp.int32(0), w > 0, jnp.full((C,), big, jnp.int32), first, jnp.int32(0),
-            jnp.bool_(False))
-    _, _, rank, _, _, _ = jax.lax.while_loop(lambda c: ~c[5], body, init)
+    init = (np.int32(0), w > 0, jnp.full((C,), big, jnp.int32), t == 0, np.int32(0),
+            np.int32(0), np.bool_(False))
+    rank = jax.lax.while_loop(lambda c: ~c[6], body, init)[2]
     o_ref[pl.ds(t * C, C)] = rank
 
 
@@ -283,9 +289,10 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     N = v.shape[0]
     P, C, nb = chain_shape(N, chunk)
     K = P + 1  # fronts: at most one per point, plus the last program's final poll
+    assert P < 1 << 22 and nb < 256, "carry and total slots pack a point index << 8"
     vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
     wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
-    slots = jnp.zeros(3 + 2 * K * nb, jnp.int32)
+    slots = jnp.zeros(3 + K * (nb + 1), jnp.int32)
     kw = {"interpret": True} if interpret else {}
     if not interpret:
         from jax.experimental.pallas import triton as pltriton
