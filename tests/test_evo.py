@@ -95,6 +95,10 @@ def test_two_objective_survival_equals_general_path(rows, n):
     np.testing.assert_array_equal(np.asarray(cd), crowd[keep])
     for impl in ("xla", "pallas", "chain"):  # kernels: interpreted off a GPU
         np.testing.assert_array_equal(np.asarray(rank_2d(F, impl=impl)), rank)
+    # Stopped once n points are ranked: exact below, the next index above.
+    k = int(np.searchsorted(np.cumsum(np.bincount(rank)), n) + 1)
+    np.testing.assert_array_equal(np.asarray(rank_general(jnp.asarray(F), 8, n)),
+                                  np.minimum(rank, k))
 
 
 @pytest.mark.parametrize("stop", [None, 1, 700, 1500])

@@ -62,13 +62,13 @@ def survive(X, F, n: int, impl: str = "auto"):
     """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding),
     ties by index.
 
-    Two objectives: fronts are ranked only until ``n`` points are ranked, in
-    the ranking's own sort order, and crowding reuses it (one more stable sort
+    Fronts are ranked only until ``n`` points are ranked. Two objectives:
+    in the ranking's own sort order, and crowding reuses it (one more stable sort
     by rank); ``impl`` picks the ranking's peeling (:func:`rank_2d`). The
     returned ranks and distances of the survivors are exact.
     """
     if F.shape[1] != 2:
-        rank = non_dominated_rank(F)
+        rank = non_dominated_rank(F, stop_count=n)
         crowd = crowding_distance(F, rank)
     else:
         Fc = _finite_standins(F)

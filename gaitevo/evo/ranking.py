@@ -57,9 +57,11 @@ def dominates(a, b):
     return jnp.all(a <= b, axis=-1) & jnp.any(a < b, axis=-1)
 
 
-@functools.partial(jax.jit, static_argnames=("block",))
-def rank_general(F, block: int = 1024):
-    """Front index per point, ``int32[N]``, for ``F[N, M]``."""
+@functools.partial(jax.jit, static_argnames=("block", "stop_count"))
+def rank_general(F, block: int = 1024, stop_count: int | None = None):
+    """Front index per point, ``int32[N]``, for ``F[N, M]``; with
+    ``stop_count``, fronts are peeled only until that many points are ranked
+    and the rest get the next index (as in :func:`rank_2d`)."""
     F = _clean(jnp.asarray(F))
     N = F.shape[0]
     nb = -(-N // block)
@@ -78,8 +80,10 @@ def rank_general(F, block: int = 1024):
 
         return jnp.any(jax.lax.map(count, (blocks, rem_b)), axis=0)
 
+    stop = N if stop_count is None else min(int(stop_count), N)
+
     def cond(c):
-        return jnp.any(c[0])
+        return jnp.sum(~c[0]) < stop
 
     def body(c):
         remaining, rank, k = c
@@ -87,8 +91,8 @@ def rank_general(F, block: int = 1024):
         return remaining & ~front, jnp.where(front, k, rank), k + 1
 
     init = (jnp.ones(N, bool), jnp.full(N, N, jnp.int32), jnp.int32(0))
-    _, rank, _ = jax.lax.while_loop(cond, body, init)
-    return rank
+    remaining, rank, k = jax.lax.while_loop(cond, body, init)
+    return jnp.where(remaining, k, rank)
 
 
 def _next_front(remaining, v, big: int):
@@ -432,10 +436,10 @@ def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None):
     """Front index (0 = first front) of each row of ``F[N, M]`` (minimised).
 
     Uses :func:`rank_2d` for two objectives and :func:`rank_general` otherwise.
-    ``stop_count`` (two objectives): rank only the first fronts holding at
-    least that many points, exactly; the others share the next index.
+    ``stop_count``: rank only the first fronts holding at least that many
+    points, exactly; the others share the next index.
     """
     F = jnp.asarray(F)
     if F.shape[1] == 2:
         return rank_2d(F, stop_count=stop_count)
-    return rank_general(F, block=min(block, F.shape[0]))
+    return rank_general(F, block=min(block, F.shape[0]), stop_count=stop_count)
