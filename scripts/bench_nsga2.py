@@ -110,9 +110,32 @@ def main():
             row[f"rank_unroll{u}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(ru(Fj)),
                                                      a.repeats)
         want = [np.asarray(x) for x in surv(Xj, Fj)[1:]]  # survivors' F, rank, crowding
+        if a.impls and a.objectives == 2:  # survival's own pieces: sort, peel (per impl)
+            Fc = ranking._clean(Fj)
+            pi = jax.jit(ranking.peel_inputs)
+            row["peel_inputs_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(pi(Fc)), a.repeats)
+            _, _, v, size = pi(Fc)
+            for impl in a.impls:
+                pk = {"xla": lambda v, s: ranking._peel_xla(v, s, n2 // 2, 4),
+                      "pallas": lambda v, s: ranking._peel_pallas(v, s, n2 // 2, False),
+                      "chain": lambda v, s: ranking._peel_chain(v, s, n2 // 2, False)[0]}[impl]
+                if impl != "xla" and jax.default_backend() != "gpu":
+                    continue
+                try:
+                    pk = jax.jit(pk)
+                    row[f"peel_{impl}_ms"] = 1e3 * timeit(
+                        lambda: jax.block_until_ready(pk(v, size)), a.repeats)
+                except Exception as e:  # noqa: BLE001 - a kernel that fails to build: say so
+                    print(f"peel {impl} failed: {type(e).__name__}: {str(e)[:300]}")
+                    row[f"peel_{impl}_ms"] = float("nan")
         for impl in a.impls:
             si = jax.jit(lambda X, F, impl=impl: survive(X, F, n2 // 2, impl=impl))
-            got = [np.asarray(x) for x in si(Xj, Fj)[1:]]
+            try:
+                got = [np.asarray(x) for x in si(Xj, Fj)[1:]]
+            except Exception as e:  # noqa: BLE001
+                print(f"survive {impl} failed: {type(e).__name__}: {str(e)[:300]}")
+                row[f"survive_{impl}_same"], row[f"survive_{impl}_ms"] = False, float("nan")
+                continue
             row[f"survive_{impl}_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
             row[f"survive_{impl}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(si(Xj, Fj)),
                                                      a.repeats)
