@@ -39,9 +39,9 @@ fi
 if [[ $what == *kernels* ]]; then
   # The peel kernels alone (one program, chained at several shapes) against XLA's loop, then
   # the whole survival with each peeling and with auto, against moocore.
-  timeout 200 python3 scripts/bench_peel_kernels.py 8192 16384 32768 65536 2>&1 | grep -v warp \
+  timeout 150 python3 scripts/bench_peel_kernels.py 8192 16384 32768 65536 2>&1 | grep -v warp \
     | tee "$OUT/peel_kernels.log"
-  timeout 240 python3 scripts/bench_nsga2.py --sizes 2048 8192 16384 32768 65536 \
+  timeout 160 python3 scripts/bench_nsga2.py --sizes 2048 8192 16384 32768 65536 \
     --impls xla pallas chain --json "$OUT/bench_nsga2_gpu.json" 2>&1 | grep -v warp \
     | tee "$OUT/nsga2.log"
 fi
