@@ -296,7 +296,8 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     assert P < 1 << 22 and nb < 256, "carry and total slots pack a point index << 8"
     vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
     wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
-    slots = jnp.zeros(3 + K * (nb + 1), jnp.int32)
+    # Zeros, but batched like v under vmap: each batch element needs its own slots.
+    slots = jnp.zeros(3 + K * (nb + 1), jnp.int32) + 0 * v[:1]
     kw = {"interpret": True} if interpret else {}
     if not interpret:
         from jax.experimental.pallas import triton as pltriton
