@@ -185,8 +185,8 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
     unranked minimum). So the programs form a pipeline over the fronts: the
     last one finishes front ``k`` about ``k + nb`` hand-offs after the start,
     not ``k * nb``. Each program also adds its front-``k`` weight to
-    ``total[k]``; the last program sums those up and, once ``stop`` points
-    are ranked, sets the stop flag that every program polls.
+    ``total[k]``; the last program sums those up, one front behind, and once
+    ``stop`` points are ranked sets the stop flag that every program polls.
 
     ``s_ref`` (int32, zeros on entry): ``[0]`` ticket counter, ``[1]`` the
     number of fronts ranked (or ``big`` after an error), ``[2]`` error flag (a
@@ -246,7 +246,7 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
         return x, st != 0
 
     def body(c):
-        k, remaining, rank, up_done, e_prev, cum, fin = c
+        k, remaining, rank, up_done, e_prev, e_prev2, cum, fin = c
         vm = jnp.where(remaining, v, big)
         m = jnp.min(vm)
         need = ~up_done
@@ -258,22 +258,27 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
         front = remaining & (jnp.minimum(cin, jax.lax.cummin(vm, axis=0)) == v)
         n_front = jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
         write(tot0 + k, (n_front << 8) | 1, add=True)
-        # The last program: front k is complete once every program still
-        # running has added to it (those before e_prev left at an earlier front).
-        y, stopped2 = wait(tot0 + k, last, lambda y: (y & 255) == nb - e_prev)
-        cum = cum + jnp.where(last, y >> 8, 0)
-        reached = last & (cum >= stop)
+        # The last program, one front behind (so the wait is off its path):
+        # front k - 1 is complete once every program that peeled it has added
+        # to it; those before e_prev2 (e_in two fronts ago) had left before it.
+        check = last & (k > 0)
+        y, stopped2 = wait(tot0 + jnp.maximum(k - 1, 0), check,
+                           lambda y: (y & 255) == nb - e_prev2)
+        cum = cum + jnp.where(check, y >> 8, 0)
+        reached = check & (cum >= stop)
 
         @pl.when(reached)
         def _():
-            write(1, k + 1)
+            write(1, k)
 
-        return (k + 1, remaining & ~front, jnp.where(front, k, rank), e_in == t, e_in,
-                cum, stopped | stopped2 | done_out | reached)
+        # The last program runs on (past its own last points) until it has
+        # counted `stop` ranked points: the stop flag is what ends the run.
+        return (k + 1, remaining & ~front, jnp.where(front, k, rank), e_in == t, e_in, e_prev,
+                cum, stopped | stopped2 | (done_out & ~last) | reached)
 
     init = (np.int32(0), w > 0, jnp.full((C,), big, jnp.int32), t == 0, np.int32(0),
-            np.int32(0), np.bool_(False))
-    rank = jax.lax.while_loop(lambda c: ~c[6], body, init)[2]
+            np.int32(0), np.int32(0), np.bool_(False))
+    rank = jax.lax.while_loop(lambda c: ~c[7], body, init)[2]
     o_ref[pl.ds(t * C, C)] = rank
 
 
@@ -292,7 +297,7 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     from jax.experimental import pallas as pl
     N = v.shape[0]
     P, C, nb = chain_shape(N, chunk)
-    K = P + 1  # fronts: at most one per point, plus the last program's final poll
+    K = P + 2  # fronts: at most one per point, plus the last program's two lagging ones
     assert P < 1 << 22 and nb < 256, "carry and total slots pack a point index << 8"
     vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
     wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
@@ -341,9 +346,9 @@ def kernel_ranking_available(impl: str) -> bool:
         for stop in (None, n // 2):
             got, want = both(impl, stop), both("xla", stop)
             for a, b in zip(got, want):
-                a, b = np.asarray(a), np.asarray(b)
-                k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
-                same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
+                for a, b in zip(np.asarray(a).reshape(-1, n), np.asarray(b).reshape(-1, n)):
+                    k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
+                    same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
         kernel_ranking_errors[impl] = None if same else "differs from the XLA ranking"
         return same
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
@@ -361,9 +366,9 @@ kernel_ranking_errors: dict[str, str | None] = {}  # why kernel_ranking_availabl
 
 def _resolve_impl(impl: str, N: int) -> str:
     if impl == "auto":
-        if N <= PALLAS_MAX_N and kernel_ranking_available("pallas"):
-            return "pallas"
-        return "chain" if N > PALLAS_MAX_N and kernel_ranking_available("chain") else "xla"
+        if kernel_ranking_available("chain"):
+            return "chain"
+        return "pallas" if N <= PALLAS_MAX_N and kernel_ranking_available("pallas") else "xla"
     if impl not in ("xla", "pallas", "chain"):
         raise ValueError(f"unknown ranking impl {impl!r}")
     return impl
