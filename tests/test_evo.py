@@ -241,8 +241,9 @@ def test_dtlz2_convergence():
     ref = np.array([1.1, 1.1, 1.1])
     hv = float(hypervolume(state.F, ref))
     hv_true = 1.1 ** 3 - np.pi / 6  # cube minus the unit sphere's octant
-    # 100 points cannot cover a continuous 3-D front as 2-D ones do; this is a
-    # floor against regressions (issue 4 asks 1 %; see the closing note).
+    # 100 points cannot cover a continuous 3-D front as 2-D ones do (an even
+    # 105-point spread reaches 92.8 %); this is a floor against regressions. The
+    # 1 % of issue 4 takes ~32,768 points: scripts/bench_dtlz2.py, on a GPU.
     assert hv >= 0.85 * hv_true, (hv, hv_true)
 
 

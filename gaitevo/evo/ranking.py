@@ -14,8 +14,10 @@ Two paths:
   is peeled by a single integer prefix minimum (``O(N)`` work,
   ``O(log N)`` depth per front), which suits GPUs far better than a
   sequential sweep; survival can stop once enough points are ranked. On a
-  GPU, up to :data:`PALLAS_MAX_N` points, the whole peel loop runs as one
-  Pallas/Triton kernel; beyond that, as XLA kernels in a ``while_loop``.
+  GPU the whole peel loop runs as one Pallas/Triton kernel whose programs
+  pass each front's prefix minimum from one to the next (:func:`_peel_chain`);
+  elsewhere, or if that kernel fails its probe, as XLA kernels in a
+  ``while_loop``.
 """
 
 from __future__ import annotations
@@ -317,9 +319,9 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     return jnp.where(rank >= P, N, rank), s[2]
 
 
-# Up to this many points the one-program peeling is used where it works (H100:
-# 0.40 against 1.69 ms for XLA's at 8,192 points; 3.0 against 2.3 ms at 32,768,
-# where one GPU core for all points loses); beyond it, the chained one.
+# Where the chained peeling fails its probe, the one-program one is used up to
+# this many points (H100: 0.40 against 1.69 ms for XLA's at 8,192 points; 3.0
+# against 2.3 ms at 32,768, where one GPU core for all points loses).
 PALLAS_MAX_N = 16384
 
 
@@ -400,7 +402,7 @@ def rank_2d(F, stop_count: int | None = None, unroll: int = 4, impl: str = "auto
         prefix minimum on to the next: :func:`_chain_kernel`); the kernels
         are interpreted off a GPU, for tests. ``"auto"``: on a GPU where
         they compile and agree with ``"xla"`` (:func:`kernel_ranking_available`),
-        ``"pallas"`` up to :data:`PALLAS_MAX_N` points and ``"chain"`` above;
+        ``"chain"``, else ``"pallas"`` up to :data:`PALLAS_MAX_N` points;
         else ``"xla"``.
     """
     order, rank_sorted = rank_2d_sorted(_clean(jnp.asarray(F)), stop_count, unroll, impl)
