@@ -291,7 +291,7 @@ def chain_shape(N: int, chunk: int = 1024, max_programs: int = 128):
     return P, C, P // C
 
 
-def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warps: int = 4):
+def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warps: int = 8):
     """The peeling of :func:`_peel_xla` as a pipeline of GPU programs, each
     owning ``chunk`` consecutive leaders (:func:`_chain_kernel`): one kernel,
     and per front a hand-off between neighbouring programs instead of a
