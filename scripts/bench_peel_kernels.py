@@ -4,8 +4,8 @@
     python scripts/bench_peel_kernels.py 8192 32768 65536     # on a GPU
 
 Variants: "one program" (the shipped one-program kernel), "chain v2" (the shipped
-chained kernel, at several points per program and warp counts), "chain v1"
-(its first version); with --old,
+chained kernel, at several points per program and warp counts; its first
+version, "chain v1" in docs/BENCHMARKS.md, is _chain_kernel in commit 49e01b5); with --old,
 also "nomask" (no separate remaining-mask array) and "2d" ([rows, C] layout,
 scan along rows, row carry through a reload), explored in the fourth session. Each is checked against XLA's peeling (ok=...) and
 timed (median of 5 after a warm-up). Off a GPU the kernels are interpreted
@@ -72,125 +72,6 @@ def run(kind, v, size, stop, nw, C=128):
         out = out.reshape(-1)
     return jnp.where(out[:N] >= P, N, out[:N])
 
-def chain_v1_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: int, big: int,
-                  atomic: bool):
-    """(The first chained kernel, superseded: a second hand-off chain for the
-    front counts, and atomic reads.) One program of the chained peeling: ``C`` consecutive leaders of the
-    ``(f1, f2)`` order, all fronts.
-
-    Program ``t`` (a ticket drawn at start, so a program only ever waits on
-    one that is already running) peels front ``k`` with the prefix minimum of
-    programs ``< t`` for that front: ``carry[k, t-1]``, read from the slot
-    ``s_ref`` that program ``t - 1`` writes. It publishes ``carry[k, t]`` =
-    min(carry in, its own unranked minimum) before its own scan, and the
-    cumulative weight of front ``k`` in programs ``<= t`` after it. So the
-    programs form a pipeline over the fronts: the last one finishes front
-    ``k`` about ``k + nb`` steps after the start, not ``k * nb``.
-
-    ``s_ref`` (zeros on entry, int32): ``[0]`` ticket counter, ``[1]`` the
-    number of fronts ranked (set by the last program once ``stop`` points are
-    ranked; every program leaves then), ``[2]`` error flag (a wait that timed
-    out), then ``carry`` and ``count`` slots, each ``[K, nb]`` with a value
-    ``+ 1`` (0: not yet written). A carry slot holds ``2 * carry + done``,
-    ``done``: nothing is left unranked in programs ``<= t``.
-    """
-    from jax.experimental import pallas as pl
-    from jax.experimental.pallas import triton as plt
-    del z_ref  # aliased with s_ref
-    def i32(x):  # numpy scalars for constants: a traced body may not capture arrays
-        return np.int32(x) if isinstance(x, (int, np.integer)) else x.astype(jnp.int32)
-
-    def read(i):
-        if not atomic:  # interpreted: the programs run one after another
-            return s_ref[i32(i)]
-        return plt.atomic_add(s_ref, (i32(i),), np.int32(0))
-
-    def write(i, x):  # every slot is written once, over a 0: a store
-        if not atomic:
-            s_ref[i32(i)] = i32(x)
-        else:
-            plt.atomic_max(s_ref, (i32(i),), i32(x))
-
-    K = (s_ref.shape[0] - 3) // (2 * nb)
-    car0, cnt0 = 3, 3 + K * nb
-    t = read(0)
-    write(0, t + 1) if not atomic else None
-    t = plt.atomic_add(s_ref, (np.int32(0),), np.int32(1)) if atomic else t
-    v = v_ref[pl.ds(t * C, C)]
-    w = w_ref[pl.ds(t * C, C)]
-    first, last = t == 0, t == nb - 1
-
-    def wait(i, need):
-        """Poll slot ``i`` until written or the run stopped; ``(value, stopped)``."""
-        def cond(c):
-            x, st, n = c
-            return need & (x == 0) & (st == 0) & (n < R._SPIN_MAX)
-
-        def body(c):
-            return read(i), read(1), c[2] + 1
-
-        x, st, n = jax.lax.while_loop(cond, body, (read(i), read(1), np.int32(0)))
-        timed_out = need & (x == 0) & (st == 0)
-
-        @pl.when(timed_out)
-        def _():
-            write(2, 1)
-            write(1, big)  # release everyone; the error flag says why
-
-        return x, st != 0
-
-    def body(c):
-        k, remaining, rank, up_done, cum, fin = c
-        vm = jnp.where(remaining, v, big)
-        m = jnp.min(vm)
-        need = ~up_done
-        src = jnp.maximum(k * nb + t - 1, 0)
-        x, stopped = wait(car0 + src, need)
-        x = jnp.where(need, x - 1, 2 * big + 1)
-        cin, ud_in = x >> 1, (x & 1) == 1
-        done_out = ud_in & (m == big)
-        write(car0 + k * nb + t, 2 * jnp.minimum(cin, m) + done_out.astype(jnp.int32) + 1)
-        front = remaining & (jnp.minimum(cin, jax.lax.cummin(vm, axis=0)) == v)
-        n_front = jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
-        y, stopped2 = wait(cnt0 + src, need)
-        total = jnp.where(need, y - 1, 0) + n_front  # front k's weight in programs <= t
-        write(cnt0 + k * nb + t, total + 1)
-        cum = cum + total
-        reached = last & (cum >= stop)
-
-        @pl.when(reached)
-        def _():
-            write(1, k + 1)
-
-        return (k + 1, remaining & ~front, jnp.where(front, k, rank), ud_in,
-                cum, stopped | stopped2 | done_out | reached)
-
-    init = (jnp.int32(0), w > 0, jnp.full((C,), big, jnp.int32), first, jnp.int32(0),
-            jnp.bool_(False))
-    _, _, rank, _, _, _ = jax.lax.while_loop(lambda c: ~c[5], body, init)
-    o_ref[pl.ds(t * C, C)] = rank
-
-
-def chain_v1(v, size, stop, chunk=1024, nw=4):
-    N = v.shape[0]
-    P, C, nb = R.chain_shape(N, chunk)
-    K = P + 1
-    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
-    wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
-    slots = jnp.zeros(3 + 2 * K * nb, jnp.int32)
-    kw = {"interpret": True} if INTERP else {}
-    if not INTERP:
-        from jax.experimental.pallas import triton as plt
-        R._register_triton_cummin()
-        kw["compiler_params"] = plt.CompilerParams(num_warps=nw, num_stages=1)
-    out, s = pl.pallas_call(
-        functools.partial(chain_v1_kernel, C=C, nb=nb, stop=stop, big=P, atomic=not INTERP),
-        out_shape=(jax.ShapeDtypeStruct((P,), jnp.int32), jax.ShapeDtypeStruct(slots.shape, jnp.int32)),
-        grid=(nb,), input_output_aliases={2: 1}, **kw)(vp, wp, slots)
-    rank = jnp.minimum(out[:N], jnp.where(s[1] >= P, P, s[1]))
-    return jnp.where(rank >= P, N, rank), s[2]
-
-
 def prep(F):
     order, g, v, size = R.peel_inputs(R._clean(jnp.asarray(F)))
     return v, size, g
@@ -204,7 +85,7 @@ def timed(f, *args, repeats=5):
 
 
 # (points per program, warps, kernel version)
-CHAIN = [(1024, 4, 1), (256, 4, 2), (512, 4, 2), (1024, 4, 2), (1024, 8, 2), (2048, 8, 2), (4096, 8, 2)]
+CHAIN = [(256, 4, 2), (512, 4, 2), (1024, 4, 2), (1024, 8, 2), (2048, 8, 2), (4096, 8, 2)]
 args = sys.argv[1:]
 old = "--old" in args  # also the one-program variants explored in the fourth session
 sizes = [int(x) for x in args if not x.startswith("--")] or [2048, 8192, 32768, 65536]
@@ -220,10 +101,7 @@ for n2 in sizes:
     print(f"{n2:6d} one program            ok={np.array_equal(out, ref)} {timed(fcur, v, size):8.3f} ms", flush=True)
     for C, nw, ver in CHAIN:
         try:
-            if ver == 1:
-                f = jax.jit(lambda v, s, C=C, nw=nw: chain_v1(v, s, stop, C, nw))
-            else:
-                f = jax.jit(lambda v, s, C=C, nw=nw: R._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
+            f = jax.jit(lambda v, s, C=C, nw=nw: R._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
             out, err = f(v, size)
             ok = np.array_equal(np.asarray(out)[np.asarray(g)], ref)
             print(f"{n2:6d} chain v{ver} C={C:4d} nw={nw}  programs={R.chain_shape(n2, C)[2]:3d} ok={ok} err={int(err)} "

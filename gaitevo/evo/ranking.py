@@ -171,7 +171,6 @@ def _peel_pallas(v, size, stop: int, interpret: bool):
     return jnp.where(out[:N] >= P, N, out[:N])
 
 
-
 _SPIN_MAX = 1 << 22  # polls of one slot before a chain program gives up (see _chain_kernel)
 
 
@@ -198,7 +197,10 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
     gathers ``weight << 8 | 1`` from each program that peels front ``k``.
     Slots are read with volatile loads and written with atomics; every value
     is one 32-bit word, written once (``total``: added to), so no other
-    ordering is needed.
+    ordering is needed. Only the benchmarks read the error flag (the probe,
+    :func:`kernel_ranking_available`, sees a timeout as ranks that differ):
+    with tickets a wait can only outlast :data:`_SPIN_MAX` polls if a running
+    program stalls, which the GPU's scheduler does not let happen.
     """
     from jax.experimental import pallas as pl
     from jax.experimental.pallas import triton as plt
@@ -347,8 +349,8 @@ def kernel_ranking_available(impl: str) -> bool:
         same = True
         for stop in (None, n // 2):
             got, want = both(impl, stop), both("xla", stop)
-            for a, b in zip(got, want):
-                for a, b in zip(np.asarray(a).reshape(-1, n), np.asarray(b).reshape(-1, n)):
+            for g, w in zip(got, want):  # unbatched, then vmapped: row by row
+                for a, b in zip(np.asarray(g).reshape(-1, n), np.asarray(w).reshape(-1, n)):
                     k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
                     same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
         kernel_ranking_errors[impl] = None if same else "differs from the XLA ranking"
@@ -356,11 +358,6 @@ def kernel_ranking_available(impl: str) -> bool:
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
         kernel_ranking_errors[impl] = f"{type(e).__name__}: {str(e).splitlines()[0][:300]}"
         return False
-
-
-def pallas_ranking_available() -> bool:
-    """:func:`kernel_ranking_available` of the one-program peeling."""
-    return kernel_ranking_available("pallas")
 
 
 kernel_ranking_errors: dict[str, str | None] = {}  # why kernel_ranking_available said no
