@@ -116,13 +116,10 @@ def main():
             row["peel_inputs_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(pi(Fc)), a.repeats)
             _, _, v, size = pi(Fc)
             for impl in a.impls:
-                pk = {"xla": lambda v, s: ranking._peel_xla(v, s, n2 // 2, 4),
-                      "pallas": lambda v, s: ranking._peel_pallas(v, s, n2 // 2, False),
-                      "chain": lambda v, s: ranking._peel_chain(v, s, n2 // 2, False)[0]}[impl]
                 if impl != "xla" and jax.default_backend() != "gpu":
-                    continue
+                    continue  # interpreted kernels: no time worth printing
                 try:
-                    pk = jax.jit(pk)
+                    pk = jax.jit(lambda v, s, impl=impl: ranking.peel(v, s, n2 // 2, impl))
                     row[f"peel_{impl}_ms"] = 1e3 * timeit(
                         lambda: jax.block_until_ready(pk(v, size)), a.repeats)
                 except Exception as e:  # noqa: BLE001 - a kernel that fails to build: say so

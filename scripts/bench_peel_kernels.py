@@ -57,12 +57,8 @@ def k_2d(v_ref, w_ref, o_ref, s_ref, *, stop, big):
 
 def run(kind, v, size, stop, nw, C=128):
     N = v.shape[0]; P = max(16, 1 << (N - 1).bit_length())
-    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)]); wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
-    kw = {"interpret": True} if INTERP else {}
-    if not INTERP:
-        from jax.experimental.pallas import triton as plt
-        R._register_triton_cummin()
-        kw["compiler_params"] = plt.CompilerParams(num_warps=nw, num_stages=1)
+    vp, wp = R._pad_leaders(v, size, P)
+    kw = R._kernel_options(INTERP, nw)
     if kind == "nomask":
         out = pl.pallas_call(functools.partial(k_nomask, stop=stop, big=P), out_shape=jax.ShapeDtypeStruct((P,), jnp.int32), **kw)(vp, wp)
     else:

@@ -158,17 +158,28 @@ def _peel_pallas(v, size, stop: int, interpret: bool):
     from jax.experimental import pallas as pl
     N = v.shape[0]
     P = max(16, 1 << (N - 1).bit_length())  # Triton blocks are powers of two
-    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
-    wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
-    kw = {"interpret": True} if interpret else {}
-    if not interpret:
-        from jax.experimental.pallas import triton as pltriton
-        _register_triton_cummin()
-        kw["compiler_params"] = pltriton.CompilerParams(num_warps=min(32, max(4, P // 2048)),
-                                                        num_stages=1)
+    vp, wp = _pad_leaders(v, size, P)
     out = pl.pallas_call(functools.partial(_peel_kernel, stop=stop, big=P),
-                         out_shape=jax.ShapeDtypeStruct((P,), jnp.int32), **kw)(vp, wp)
+                         out_shape=jax.ShapeDtypeStruct((P,), jnp.int32),
+                         **_kernel_options(interpret, min(32, max(4, P // 2048))))(vp, wp)
     return jnp.where(out[:N] >= P, N, out[:N])
+
+
+def _pad_leaders(v, size, P: int):
+    """``v`` and ``size`` padded to ``P`` with non-leaders (``v = P``, size 0)."""
+    N = v.shape[0]
+    return (jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)]),
+            jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)]))
+
+
+def _kernel_options(interpret: bool, num_warps: int) -> dict:
+    """``pallas_call`` keywords for the peel kernels: interpreted, or Triton
+    (with its ``cummin`` lowering registered) at ``num_warps``."""
+    if interpret:
+        return {"interpret": True}
+    from jax.experimental.pallas import triton as pltriton
+    _register_triton_cummin()
+    return {"compiler_params": pltriton.CompilerParams(num_warps=num_warps, num_stages=1)}
 
 
 _SPIN_MAX = 1 << 22  # polls of one slot before a chain program gives up (see _chain_kernel)
@@ -303,21 +314,15 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     P, C, nb = chain_shape(N, chunk)
     K = P + 2  # fronts: at most one per point, plus the last program's two lagging ones
     assert P < 1 << 22 and nb < 256, "carry and total slots pack a point index << 8"
-    vp = jnp.concatenate([v, jnp.full(P - N, P, jnp.int32)])
-    wp = jnp.concatenate([size, jnp.zeros(P - N, jnp.int32)])
+    vp, wp = _pad_leaders(v, size, P)
     # Zeros, but batched like v under vmap: each batch element needs its own slots.
     slots = jnp.zeros(3 + K * (nb + 1), jnp.int32) + 0 * v[:1]
-    kw = {"interpret": True} if interpret else {}
-    if not interpret:
-        from jax.experimental.pallas import triton as pltriton
-        _register_triton_cummin()
-        kw["compiler_params"] = pltriton.CompilerParams(num_warps=num_warps, num_stages=1)
     out, s = pl.pallas_call(
         functools.partial(_chain_kernel, C=C, nb=nb, stop=stop, big=P, atomic=not interpret),
         out_shape=(jax.ShapeDtypeStruct((P,), jnp.int32), jax.ShapeDtypeStruct(slots.shape, jnp.int32)),
-        grid=(nb,), input_output_aliases={2: 1}, **kw)(vp, wp, slots)
-    fronts = jnp.where(s[1] >= P, P, s[1])
-    rank = jnp.minimum(out[:N], fronts)
+        grid=(nb,), input_output_aliases={2: 1},
+        **_kernel_options(interpret, num_warps))(vp, wp, slots)
+    rank = jnp.minimum(out[:N], s[1])  # past the stop: the stop's front (s[1] = P on error)
     return jnp.where(rank >= P, N, rank), s[2]
 
 
@@ -427,14 +432,19 @@ def rank_2d_sorted(F, stop_count, unroll, impl):
     N = F.shape[0]
     order, g, v, size = peel_inputs(F)
     stop = N if stop_count is None else min(int(stop_count), N)
-    impl = _resolve_impl(impl, N)
+    return order, peel(v, size, stop, impl, unroll)[g]
+
+
+def peel(v, size, stop: int, impl: str = "auto", unroll: int = 4):
+    """Fronts of the leaders from :func:`peel_inputs`' ``v`` and ``size``, until
+    ``stop`` points are ranked, by the peeling ``impl`` (see :func:`rank_2d`)."""
+    impl = _resolve_impl(impl, v.shape[0])
+    interpret = jax.default_backend() != "gpu"
     if impl == "pallas":
-        rank_sorted = _peel_pallas(v, size, stop, interpret=jax.default_backend() != "gpu")
-    elif impl == "chain":
-        rank_sorted, _ = _peel_chain(v, size, stop, interpret=jax.default_backend() != "gpu")
-    else:
-        rank_sorted = _peel_xla(v, size, stop, unroll)
-    return order, rank_sorted[g]
+        return _peel_pallas(v, size, stop, interpret)
+    if impl == "chain":
+        return _peel_chain(v, size, stop, interpret)[0]
+    return _peel_xla(v, size, stop, unroll)
 
 
 def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None):
