@@ -65,7 +65,7 @@ def timeit(fn, repeats):
 def kernel_profile(fn, calls: int, log_dir: str):
     """Device-side time of ``fn()`` by kernel, from a jax.profiler trace of
     ``calls`` calls: ``[(name, us_per_call, launches_per_call)]``, largest
-    first, and the sum. Off a GPU the trace holds host ops only."""
+    first. Off a GPU the trace holds host ops only."""
     import collections
     import glob
     import gzip
@@ -101,7 +101,7 @@ def main():
     ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas", "chain"],
                     help="also time survival with each peeling of the 2-objective rank")
     ap.add_argument("--profile", default=None, metavar="DIR",
-                    help="also trace survival at the largest size (jax.profiler, into DIR) "
+                    help="also trace survival at the last of --sizes (jax.profiler, into DIR) "
                          "and print its device time by kernel")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()

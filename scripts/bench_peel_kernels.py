@@ -86,7 +86,7 @@ def timed(f, *args, repeats=5):
 CHAIN = [(256, 4, 2), (512, 4, 2), (1024, 4, 2), (1024, 8, 2), (2048, 8, 2), (4096, 8, 2)]
 args = sys.argv[1:]
 # --compare PATH: also time the chained kernel of another copy of ranking.py (a
-# version from git history), at its default shape, as "chain prev".
+# version from git history), at 1,024 points and 8 warps, as "chain vprev".
 PREV = None
 if "--compare" in args:
     import importlib.util
