@@ -62,6 +62,30 @@ def timeit(fn, repeats):
     return float(np.median(ts))
 
 
+def kernel_profile(fn, calls: int, log_dir: str):
+    """Device-side time of ``fn()`` by kernel, from a jax.profiler trace of
+    ``calls`` calls: ``[(name, us_per_call, launches_per_call)]``, largest
+    first, and the sum. Off a GPU the trace holds host ops only."""
+    import collections
+    import glob
+    import gzip
+    fn()
+    with jax.profiler.trace(log_dir):
+        for _ in range(calls):
+            fn()
+    path = max(glob.glob(f"{log_dir}/plugins/profile/*/*.trace.json.gz"), key=os.path.getmtime)
+    with gzip.open(path) as f:
+        trace = json.load(f)
+    gpu = {e["pid"] for e in trace["traceEvents"] if e.get("ph") == "M"
+           and e.get("name") == "process_name" and "GPU" in str(e.get("args", {}).get("name"))}
+    tot, cnt = collections.Counter(), collections.Counter()
+    for e in trace["traceEvents"]:
+        if e.get("ph") == "X" and (e["pid"] in gpu or not gpu):
+            tot[e["name"][:70]] += e.get("dur", 0) / calls
+            cnt[e["name"][:70]] += 1 / calls
+    return [(k, tot[k], cnt[k]) for k, _ in tot.most_common()]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[2048, 8192, 32768, 65536])
@@ -76,6 +100,11 @@ def main():
                     help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
     ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas", "chain"],
                     help="also time survival with each peeling of the 2-objective rank")
+    ap.add_argument("--wide", action="store_true",
+                    help="also time survival with 32-bit rank keys in its sorts (no narrow_key)")
+    ap.add_argument("--profile", default=None, metavar="DIR",
+                    help="also trace survival at the largest size (jax.profiler, into DIR) "
+                         "and print its device time by kernel")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()
     rows = []
@@ -136,7 +165,21 @@ def main():
             row[f"survive_{impl}_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
             row[f"survive_{impl}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(si(Xj, Fj)),
                                                      a.repeats)
+        if a.wide:  # the same survival with 32-bit rank keys in its sorts
+            ranking.NARROW_KEYS = False
+            sw = jax.jit(lambda X, F: survive(X, F, n2 // 2))
+            got = [np.asarray(x) for x in sw(Xj, Fj)[1:]]
+            row["survive_wide_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
+            row["survive_wide_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(sw(Xj, Fj)),
+                                                  a.repeats)
+            ranking.NARROW_KEYS = True
         rows.append(row)
+    if a.profile:
+        prof = kernel_profile(lambda: jax.block_until_ready(surv(Xj, Fj)), 10, a.profile)
+        print(f"survival of {n2} by kernel, device us per call (sum {sum(p[1] for p in prof):.0f}):")
+        for name, us, n in prof[:40]:
+            print(f"  {us:9.1f} us  x{n:5.1f}  {name}")
+        rows[-1]["profile"] = prof[:60]
     dev = jax.devices()[0]
     meta = {"device": getattr(dev, "device_kind", dev.platform), "cpus": len(os.sched_getaffinity(0)),
             "cpu": platform.processor(), "jax": jax.__version__, "objectives": a.objectives,

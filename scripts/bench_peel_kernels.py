@@ -3,9 +3,11 @@
 
     python scripts/bench_peel_kernels.py 8192 32768 65536     # on a GPU
 
-Variants: "one program" (the shipped one-program kernel), "chain v2" (the shipped
-chained kernel, at several points per program and warp counts; its first
-version, "chain v1" in docs/BENCHMARKS.md, is _chain_kernel in commit 49e01b5); with --old,
+Variants: "one program" (the shipped one-program kernel), "chain v3" (the shipped
+chained kernel, at several points per program and warp counts: plain stores, one
+poll per front; "chain v1" and "chain v2" in docs/BENCHMARKS.md are _chain_kernel in
+commits 49e01b5 and 9622c07: pass --compare PATH with a copy of that ranking.py to time
+it alongside, as "chain vprev"); with --old,
 also "nomask" (no separate remaining-mask array) and "2d" ([rows, C] layout,
 scan along rows, row carry through a reload), explored in the fourth session. Each is checked against XLA's peeling (ok=...) and
 timed (median of 5 after a warm-up). Off a GPU the kernels are interpreted
@@ -81,8 +83,18 @@ def timed(f, *args, repeats=5):
 
 
 # (points per program, warps, kernel version)
-CHAIN = [(256, 4, 2), (512, 4, 2), (1024, 4, 2), (1024, 8, 2), (2048, 8, 2), (4096, 8, 2)]
+CHAIN = [(512, 4, 3), (512, 8, 3), (1024, 4, 3), (1024, 8, 3), (1024, 16, 3), (2048, 8, 3),
+         (2048, 16, 3)]
 args = sys.argv[1:]
+# --compare PATH: also time the chained kernel of another copy of ranking.py (a
+# version from git history), at its default shape, as "chain prev".
+PREV = None
+if "--compare" in args:
+    import importlib.util
+    path = args.pop(args.index("--compare") + 1)
+    spec = importlib.util.spec_from_file_location("ranking_prev", path)
+    PREV = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(PREV)
 old = "--old" in args  # also the one-program variants explored in the fourth session
 sizes = [int(x) for x in args if not x.startswith("--")] or [2048, 8192, 32768, 65536]
 for n2 in sizes:
@@ -95,9 +107,12 @@ for n2 in sizes:
     fcur = jax.jit(lambda v, s: R._peel_pallas(v, s, stop, INTERP))
     out = np.asarray(fcur(v, size)[g])
     print(f"{n2:6d} one program            ok={np.array_equal(out, ref)} {timed(fcur, v, size):8.3f} ms", flush=True)
-    for C, nw, ver in CHAIN:
+    variants = [(C, nw, ver, R) for C, nw, ver in CHAIN]
+    if PREV is not None:
+        variants = [(1024, 8, "prev", PREV), (1024, 8, 3, R)] + variants
+    for C, nw, ver, mod in variants:
         try:
-            f = jax.jit(lambda v, s, C=C, nw=nw: R._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
+            f = jax.jit(lambda v, s, C=C, nw=nw, mod=mod: mod._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
             out, err = f(v, size)
             ok = np.array_equal(np.asarray(out)[np.asarray(g)], ref)
             print(f"{n2:6d} chain v{ver} C={C:4d} nw={nw}  programs={R.chain_shape(n2, C)[2]:3d} ok={ok} err={int(err)} "

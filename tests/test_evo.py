@@ -124,6 +124,22 @@ def test_chained_peeling_hands_fronts_between_programs(stop):
     np.testing.assert_array_equal(np.asarray(got)[lead], np.minimum(full, k)[lead])
 
 
+@pytest.mark.parametrize("impl", ["pallas", "chain"])
+def test_peel_kernels_lower_to_triton(impl):
+    """Both peel kernels lower to Triton IR for a CUDA GPU, here on the CPU
+    (cross-platform lowering: no GPU needed), at 64 programs for the chain.
+    An unlowerable kernel would only fail its probe on a GPU and fall back
+    silently; this catches it first."""
+    from gaitevo.evo import ranking as R
+    F = np.random.default_rng(0).random((65536 if impl == "chain" else 4096, 2)).astype(np.float32)
+    _, _, v, size = R.peel_inputs(R._clean(jnp.asarray(F)))
+    peel = R._peel_chain if impl == "chain" else R._peel_pallas
+    f = jax.jit(lambda v, s: peel(v, s, len(F) // 2, False))
+    text = f.trace(v, size).lower(lowering_platforms=("cuda",)).as_text()
+    assert "custom_call @__gpu$xla.gpu.triton" in text
+    assert f'name = "{"_chain_kernel" if impl == "chain" else "_peel_kernel"}"' in text
+
+
 def test_crowding_ties_and_duplicates_are_symmetric():
     F = np.array([[0.0, 4.0], [1.0, 3.0], [2.0, 2.0], [2.0, 2.0], [3.0, 1.0], [4.0, 0.0]])
     d = np.asarray(crowding_distance(F, np.zeros(6, np.int32)))

@@ -45,6 +45,19 @@ def _sortable(x):
     return jnp.where(b < 0, b ^ jnp.iinfo(it).max, b)
 
 
+def narrow_key(x, hi: int):
+    """Integers ``x`` in ``[0, hi]`` (clipped) as the narrowest unsigned type
+    that holds ``hi``: same order, and a radix sort makes fewer passes over
+    8- or 16-bit keys (ranks of at most 65,536 points). Wider: ``x``."""
+    for dt in (jnp.uint8, jnp.uint16):
+        if hi <= jnp.iinfo(dt).max and NARROW_KEYS:
+            return jnp.clip(x, 0, hi).astype(dt)
+    return x
+
+
+NARROW_KEYS = True  # benchmarks switch narrow_key off to time the 32-bit sorts
+
+
 def stable_lexsort(keys):
     """``jnp.lexsort(keys)`` (last key primary, ties by index; no NaN) as a
     chain of stable single-key integer argsorts (radix sorts on a GPU)."""
@@ -183,10 +196,11 @@ def _kernel_options(interpret: bool, num_warps: int) -> dict:
 
 
 _SPIN_MAX = 1 << 22  # polls of one slot before a chain program gives up (see _chain_kernel)
+_LAG = 2  # fronts the last program's count lags its peel (see _chain_kernel)
 
 
 def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: int, big: int,
-                  atomic: bool):
+                  gpu: bool):
     """One program of the chained peeling: ``C`` consecutive leaders of the
     ``(f1, f2)`` order, all fronts.
 
@@ -196,22 +210,26 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
     publishes before its own scan: ``carry[k, t]`` = min(carry in, its own
     unranked minimum). So the programs form a pipeline over the fronts: the
     last one finishes front ``k`` about ``k + nb`` hand-offs after the start,
-    not ``k * nb``. Each program also adds its front-``k`` weight to
-    ``total[k]``; the last program sums those up, one front behind, and once
-    ``stop`` points are ranked sets the stop flag that every program polls.
+    not ``k * nb``. Each program also stores its front-``k`` weight in
+    ``count[k, t]``. The last program sums ``count[k - 2, :]`` (two fronts
+    behind, :data:`_LAG`: those are written by then, so the read goes out with
+    its wait for the carry, not after it) and, once ``stop`` points are
+    ranked, sets the stop flag that every program polls.
 
     ``s_ref`` (int32, zeros on entry): ``[0]`` ticket counter, ``[1]`` the
-    number of fronts ranked (or ``big`` after an error), ``[2]`` error flag (a
-    wait that timed out), then ``carry[K, nb]`` and ``total[K]``.
+    stop's front index (or ``big`` after an error), ``[2]`` error flag (a
+    wait that timed out), then ``carry[K, nb]`` and ``count[K, nb]``.
     ``carry`` slots hold ``(carry << 8 | e) + 1`` (0: not yet written), ``e``
-    the number of leading programs with nothing left unranked; ``total[k]``
-    gathers ``weight << 8 | 1`` from each program that peels front ``k``.
-    Slots are read with volatile loads and written with atomics; every value
-    is one 32-bit word, written once (``total``: added to), so no other
-    ordering is needed. Only the benchmarks read the error flag (the probe,
+    the number of leading programs with nothing left unranked (they leave, and
+    store no more); ``count`` slots hold the weight + 1. Every slot is one
+    32-bit word, stored once with a plain store and polled with volatile
+    loads until it is non-zero, so no fence or atomic is needed: an atomic
+    (acquire-release, all Pallas offers) costs a memory round trip per front.
+    Only the ticket is an atomic. A wait gives up after :data:`_SPIN_MAX`
+    polls and raises the error flag; only the benchmarks read it (the probe,
     :func:`kernel_ranking_available`, sees a timeout as ranks that differ):
-    with tickets a wait can only outlast :data:`_SPIN_MAX` polls if a running
-    program stalls, which the GPU's scheduler does not let happen.
+    with tickets a wait can only outlast that if a running program stalls,
+    which the GPU's scheduler does not let happen.
     """
     from jax.experimental import pallas as pl
     from jax.experimental.pallas import triton as plt
@@ -220,80 +238,88 @@ def _chain_kernel(v_ref, w_ref, z_ref, o_ref, s_ref, *, C: int, nb: int, stop: i
     def i32(x):  # numpy scalars for constants: a traced body may not capture arrays
         return np.int32(x) if isinstance(x, (int, np.integer)) else x.astype(jnp.int32)
 
-    def read(i):
-        return plt.load(s_ref.at[i32(i)], volatile=True) if atomic else s_ref[i32(i)]
+    def read(i, mask, n=None):
+        """Slot ``i`` (or slots ``i .. i + n``) where ``mask``, else 0."""
+        at = s_ref.at[i32(i)] if n is None else s_ref.at[pl.ds(i32(i), n)]
+        if gpu:
+            if mask is True:
+                return plt.load(at, volatile=True)
+            return plt.load(at, mask=mask, other=0, volatile=True)
+        return jnp.where(mask, at[...], 0)  # interpreted: programs run one after another
 
-    def write(i, x, add=False):
-        if not atomic:  # interpreted: the programs run one after another
-            s_ref[i32(i)] = s_ref[i32(i)] + i32(x) if add else i32(x)
-        elif add:
-            plt.atomic_add(s_ref, (i32(i),), i32(x))
-        else:  # the slot is 0: a store
-            plt.atomic_max(s_ref, (i32(i),), i32(x))
+    def write(i, x):
+        s_ref[i32(i)] = i32(x)
 
-    K = (s_ref.shape[0] - 3) // (nb + 1)
-    car0, tot0 = 3, 3 + K * nb
-    if atomic:
+    K = (s_ref.shape[0] - 3 - 32) // (2 * nb)
+    car0, cnt0 = 3, 3 + K * nb
+    if gpu:
         t = plt.atomic_add(s_ref, (np.int32(0),), np.int32(1))
     else:
-        t = read(0)
+        t = s_ref[0]
         write(0, t + 1)
     v = v_ref[pl.ds(t * C, C)]
     w = w_ref[pl.ds(t * C, C)]
     last = t == nb - 1
+    lanes = jax.lax.broadcasted_iota(jnp.int32, (32,), 0)
 
-    def wait(i, need, until):
-        """Poll slot ``i`` until ``until(value)`` or the run stopped (always
-        polls the stop flag); ``(value, stopped)``."""
-        def cond(c):
-            x, st, n = c
-            return need & ~until(x) & (st == 0) & (n < _SPIN_MAX)
+    def body(c):
+        k, remaining, rank, up_done, e1, e2, e3, cum, fin = c  # e_j: e_in j fronts ago
+        vm = jnp.where(remaining, v, big)
+        m = jnp.min(vm)
+        need = ~up_done
+        # The last program counts front k - 2: the programs that had not left
+        # before it, those from e3 on (e_in three fronts ago).
+        check = last & (k >= _LAG)
+        xi = car0 + jnp.maximum(k * nb + t - 1, 0)
+        yi = cnt0 + jnp.maximum(k - _LAG, 0) * nb
 
-        x, st, n = jax.lax.while_loop(cond, lambda c: (read(i), read(1), c[2] + 1),
-                                      (read(i), read(1), np.int32(0)))
-        timed_out = need & ~until(x) & (st == 0)
+        # Count lanes in pieces of 32 (one warp; masked past nb): wider vectors
+        # or a reduction in the wait's condition gave wrong ranks on the GPU.
+        on = [check & (lanes + j >= e3) & (lanes + j < nb) for j in range(0, nb, 32)]
 
-        @pl.when(timed_out)
+        def polls():
+            """The carry, the counts and the stop flag, all loads in flight at
+            once, and whether one is still unset (computed here, so the
+            loop's condition is one scalar)."""
+            x = read(xi, need)
+            ys = tuple(read(yi + j, on[i], 32) for i, j in enumerate(range(0, nb, 32)))
+            st = read(1, True)
+            unset = need & (x == 0)
+            for o, y in zip(on, ys):
+                unset = unset | (jnp.sum(jnp.where(o & (y == 0), 1, 0), dtype=jnp.int32) > 0)
+            return x, ys, st, unset & (st == 0)
+
+        x, ys, st, pending, _ = jax.lax.while_loop(
+            lambda c: c[3] & (c[4] < _SPIN_MAX), lambda c: (*polls(), c[4] + 1),
+            (*polls(), np.int32(0)))
+
+        @pl.when(pending)  # timed out
         def _():
             write(2, 1)
             write(1, big)  # release everyone; the error flag says why
 
-        return x, st != 0
-
-    def body(c):
-        k, remaining, rank, up_done, e_prev, e_prev2, cum, fin = c
-        vm = jnp.where(remaining, v, big)
-        m = jnp.min(vm)
-        need = ~up_done
-        x, stopped = wait(car0 + jnp.maximum(k * nb + t - 1, 0), need, lambda x: x != 0)
         x = jnp.where(need, x - 1, (big << 8) | t)
         cin, e_in = x >> 8, x & 255
         done_out = (e_in == t) & (m == big)
         write(car0 + k * nb + t, (jnp.minimum(cin, m) << 8 | jnp.where(done_out, t + 1, e_in)) + 1)
         front = remaining & (jnp.minimum(cin, jax.lax.cummin(vm, axis=0)) == v)
-        n_front = jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32)
-        write(tot0 + k, (n_front << 8) | 1, add=True)
-        # The last program, one front behind (so the wait is off its path):
-        # front k - 1 is complete once every program that peeled it has added
-        # to it; those before e_prev2 (e_in two fronts ago) had left before it.
-        check = last & (k > 0)
-        y, stopped2 = wait(tot0 + jnp.maximum(k - 1, 0), check,
-                           lambda y: (y & 255) == nb - e_prev2)
-        cum = cum + jnp.where(check, y >> 8, 0)
-        reached = check & (cum >= stop)
+        write(cnt0 + k * nb + t, jnp.sum(jnp.where(front, w, 0), dtype=jnp.int32) + 1)
+        for o, y in zip(on, ys):
+            cum = cum + jnp.sum(jnp.where(o, y - 1, 0), dtype=jnp.int32)
+        reached = check & (cum >= stop) & (st == 0)
 
         @pl.when(reached)
         def _():
-            write(1, k)
+            write(1, k - _LAG + 1)  # fronts 0 .. k - LAG hold `stop` points
 
         # The last program runs on (past its own last points) until it has
         # counted `stop` ranked points: the stop flag is what ends the run.
-        return (k + 1, remaining & ~front, jnp.where(front, k, rank), e_in == t, e_in, e_prev,
-                cum, stopped | stopped2 | (done_out & ~last) | reached)
+        return (k + 1, remaining & ~front, jnp.where(front, k, rank), e_in == t, e_in, e1, e2,
+                cum, (st != 0) | (done_out & ~last) | reached | (k + 1 == K))
 
     init = (np.int32(0), w > 0, jnp.full((C,), big, jnp.int32), t == 0, np.int32(0),
-            np.int32(0), np.int32(0), np.bool_(False))
-    rank = jax.lax.while_loop(lambda c: ~c[7], body, init)[2]
+            np.int32(0), np.int32(0), np.int32(0), np.bool_(False))
+    rank = jax.lax.while_loop(lambda c: ~c[8], body, init)[2]
     o_ref[pl.ds(t * C, C)] = rank
 
 
@@ -312,13 +338,17 @@ def _peel_chain(v, size, stop: int, interpret: bool, chunk: int = 1024, num_warp
     from jax.experimental import pallas as pl
     N = v.shape[0]
     P, C, nb = chain_shape(N, chunk)
-    K = P + 2  # fronts: at most one per point, plus the last program's two lagging ones
-    assert P < 1 << 22 and nb < 256, "carry and total slots pack a point index << 8"
+    # Fronts with slots. The stop's front is at most `stop` (each front before
+    # it holds a point), and the last program sets the stop _LAG fronts after
+    # it; programs ahead of it leave at front K - 1 (their later fronts would
+    # be cut to the stop's anyway).
+    K = min(P, stop) + _LAG + 2
+    assert P < 1 << 22 and nb < 256, "carry slots pack a point index << 8"
     vp, wp = _pad_leaders(v, size, P)
     # Zeros, but batched like v under vmap: each batch element needs its own slots.
-    slots = jnp.zeros(3 + K * (nb + 1), jnp.int32) + 0 * v[:1]
+    slots = jnp.zeros(3 + 2 * K * nb + 32, jnp.int32) + 0 * v[:1]  # + 32: count pieces
     out, s = pl.pallas_call(
-        functools.partial(_chain_kernel, C=C, nb=nb, stop=stop, big=P, atomic=not interpret),
+        functools.partial(_chain_kernel, C=C, nb=nb, stop=stop, big=P, gpu=not interpret),
         out_shape=(jax.ShapeDtypeStruct((P,), jnp.int32), jax.ShapeDtypeStruct(slots.shape, jnp.int32)),
         grid=(nb,), input_output_aliases={2: 1},
         **_kernel_options(interpret, num_warps))(vp, wp, slots)
@@ -336,28 +366,31 @@ PALLAS_MAX_N = 16384
 def kernel_ranking_available(impl: str) -> bool:
     """Whether the peeling kernel ``impl`` (``"pallas"`` or ``"chain"``)
     compiles and agrees with the XLA peeling on this process's default backend
-    (GPU only; checked once per kind, unbatched and vmapped, on small cases).
+    (GPU only; checked once per kind, unbatched and vmapped, on small cases,
+    and for the chain unbatched at 64 programs).
     Why not: :data:`kernel_ranking_errors`."""
     if jax.default_backend() != "gpu":
         return False
     try:
         # Compiled ahead and called on host arrays: this may be asked while a
         # caller is being traced, and the probe must not join that trace.
-        n = 1000 if impl == "pallas" else 5000  # the chain: 8 programs of 1,024
-        F = np.random.default_rng(0).random((2, n, 2)).round(2).astype(np.float32)
-
-        def both(impl, stop):
-            f = functools.partial(rank_2d, stop_count=stop, impl=impl)
-            return (jax.jit(f).lower(F[0]).compile()(F[0]),
-                    jax.jit(jax.vmap(f)).lower(F).compile()(F))
-
         same = True
-        for stop in (None, n // 2):
-            got, want = both(impl, stop), both("xla", stop)
-            for g, w in zip(got, want):  # unbatched, then vmapped: row by row
-                for a, b in zip(np.asarray(g).reshape(-1, n), np.asarray(w).reshape(-1, n)):
-                    k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
-                    same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
+        # The chain: 8 programs of 1,024 points, and unbatched only, 64 (two
+        # pieces of count lanes: the layout that once miscompiled).
+        for n, batched in ((1000, True),) if impl == "pallas" else ((5000, True), (40000, False)):
+            F = np.random.default_rng(0).random((2, n, 2)).round(2).astype(np.float32)
+
+            def ranks(impl, stop):
+                f = functools.partial(rank_2d, stop_count=stop, impl=impl)
+                out = [jax.jit(f).lower(F[0]).compile()(F[0])]
+                return out + [jax.jit(jax.vmap(f)).lower(F).compile()(F)] if batched else out
+
+            for stop in (None, n // 2):
+                got, want = ranks(impl, stop), ranks("xla", stop)
+                for g, w in zip(got, want):  # unbatched, then vmapped: row by row
+                    for a, b in zip(np.asarray(g).reshape(-1, n), np.asarray(w).reshape(-1, n)):
+                        k = a.max() if stop else n  # XLA ranks a few more fronts past a stop
+                        same &= np.array_equal(a[a < k], b[a < k]) and bool(np.all(b[a == k] >= k))
         kernel_ranking_errors[impl] = None if same else "differs from the XLA ranking"
         return same
     except Exception as e:  # noqa: BLE001 - any lowering or compile failure: use XLA
