@@ -65,7 +65,7 @@ def timeit(fn, repeats):
 def kernel_profile(fn, calls: int, log_dir: str):
     """Device-side time of ``fn()`` by kernel, from a jax.profiler trace of
     ``calls`` calls: ``[(name, us_per_call, launches_per_call)]``, largest
-    first, and the sum. Off a GPU the trace holds host ops only."""
+    first. Off a GPU the trace holds host ops only."""
     import collections
     import glob
     import gzip
@@ -100,10 +100,8 @@ def main():
                     help="also time the 2-objective rank (stopping at N, XLA peeling) with these unrolls")
     ap.add_argument("--impls", nargs="+", default=[], choices=["xla", "pallas", "chain"],
                     help="also time survival with each peeling of the 2-objective rank")
-    ap.add_argument("--wide", action="store_true",
-                    help="also time survival with 32-bit rank keys in its sorts (no narrow_key)")
     ap.add_argument("--profile", default=None, metavar="DIR",
-                    help="also trace survival at the largest size (jax.profiler, into DIR) "
+                    help="also trace survival at the last of --sizes (jax.profiler, into DIR) "
                          "and print its device time by kernel")
     ap.add_argument("--json", default="bench_nsga2.json")
     a = ap.parse_args()
@@ -165,14 +163,6 @@ def main():
             row[f"survive_{impl}_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
             row[f"survive_{impl}_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(si(Xj, Fj)),
                                                      a.repeats)
-        if a.wide:  # the same survival with 32-bit rank keys in its sorts
-            ranking.NARROW_KEYS = False
-            sw = jax.jit(lambda X, F: survive(X, F, n2 // 2))
-            got = [np.asarray(x) for x in sw(Xj, Fj)[1:]]
-            row["survive_wide_same"] = all(np.array_equal(x, y) for x, y in zip(got, want))
-            row["survive_wide_ms"] = 1e3 * timeit(lambda: jax.block_until_ready(sw(Xj, Fj)),
-                                                  a.repeats)
-            ranking.NARROW_KEYS = True
         rows.append(row)
     if a.profile:
         prof = kernel_profile(lambda: jax.block_until_ready(surv(Xj, Fj)), 10, a.profile)

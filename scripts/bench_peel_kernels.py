@@ -3,11 +3,11 @@
 
     python scripts/bench_peel_kernels.py 8192 32768 65536     # on a GPU
 
-Variants: "one program" (the shipped one-program kernel), "chain v3" (the shipped
-chained kernel, at several points per program and warp counts: plain stores, one
-poll per front; "chain v1" and "chain v2" in docs/BENCHMARKS.md are _chain_kernel in
-commits 49e01b5 and 9622c07: pass --compare PATH with a copy of that ranking.py to time
-it alongside, as "chain vprev"); with --old,
+Variants: "one program" (the shipped one-program kernel), "chain v3" (this branch's
+chained kernel, at several points per program and warp counts; "chain v1" and "chain v2"
+in docs/BENCHMARKS.md are _chain_kernel in commits 49e01b5 and 9622c07 (main's): pass
+--compare PATH with a copy of that version's ranking.py to time its chained kernel
+alongside, as "chain vprev"); with --old,
 also "nomask" (no separate remaining-mask array) and "2d" ([rows, C] layout,
 scan along rows, row carry through a reload), explored in the fourth session. Each is checked against XLA's peeling (ok=...) and
 timed (median of 5 after a warm-up). Off a GPU the kernels are interpreted
@@ -87,7 +87,7 @@ CHAIN = [(512, 4, 3), (512, 8, 3), (1024, 4, 3), (1024, 8, 3), (1024, 16, 3), (2
          (2048, 16, 3)]
 args = sys.argv[1:]
 # --compare PATH: also time the chained kernel of another copy of ranking.py (a
-# version from git history), at its default shape, as "chain prev".
+# version from git history), at 1,024 points and 8 warps, as "chain vprev".
 PREV = None
 if "--compare" in args:
     import importlib.util

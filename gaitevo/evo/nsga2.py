@@ -23,8 +23,7 @@ import jax.numpy as jnp
 from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_distance
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
-from gaitevo.evo.ranking import (_clean, narrow_key, non_dominated_rank, rank_2d_sorted,
-                                 stable_lexsort)
+from gaitevo.evo.ranking import _clean, non_dominated_rank, rank_2d_sorted, stable_lexsort
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,13 +73,13 @@ def survive(X, F, n: int, impl: str = "auto"):
     else:
         Fc = _finite_standins(F)
         order, r = rank_2d_sorted(_clean(F), n, 4, impl)
-        N = F.shape[0]
-        o = jnp.argsort(narrow_key(r, N - 1), stable=True)
+        o = jnp.argsort(r, stable=True)
         by_rank = order[o]  # (rank, f1, f2, index)
         cd = crowding_2d_sorted(Fc[by_rank], r[o])
+        N = F.shape[0]
         rank = jnp.zeros(N, jnp.int32).at[order].set(r)
         crowd = jnp.zeros(N, Fc.dtype).at[by_rank].set(cd)
-    order = stable_lexsort((-crowd, narrow_key(rank, F.shape[0] - 1)))[:n]
+    order = stable_lexsort((-crowd, rank))[:n]
     return X[order], F[order], rank[order], crowd[order]
 
 

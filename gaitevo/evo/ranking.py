@@ -45,19 +45,6 @@ def _sortable(x):
     return jnp.where(b < 0, b ^ jnp.iinfo(it).max, b)
 
 
-def narrow_key(x, hi: int):
-    """Integers ``x`` in ``[0, hi]`` (clipped) as the narrowest unsigned type
-    that holds ``hi``: same order, and a radix sort makes fewer passes over
-    8- or 16-bit keys (ranks of at most 65,536 points). Wider: ``x``."""
-    for dt in (jnp.uint8, jnp.uint16):
-        if hi <= jnp.iinfo(dt).max and NARROW_KEYS:
-            return jnp.clip(x, 0, hi).astype(dt)
-    return x
-
-
-NARROW_KEYS = True  # benchmarks switch narrow_key off to time the 32-bit sorts
-
-
 def stable_lexsort(keys):
     """``jnp.lexsort(keys)`` (last key primary, ties by index; no NaN) as a
     chain of stable single-key integer argsorts (radix sorts on a GPU)."""
