@@ -109,7 +109,7 @@ for n2 in sizes:
     print(f"{n2:6d} one program            ok={np.array_equal(out, ref)} {timed(fcur, v, size):8.3f} ms", flush=True)
     variants = [(C, nw, ver, R) for C, nw, ver in CHAIN]
     if PREV is not None:
-        variants = [(1024, 8, "prev", PREV), (1024, 8, 3, R)] + variants
+        variants = [(1024, 8, "prev", PREV)] + variants
     for C, nw, ver, mod in variants:
         try:
             f = jax.jit(lambda v, s, C=C, nw=nw, mod=mod: mod._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
