@@ -55,6 +55,12 @@ if [[ $what == *repeat* ]]; then
     timeout 100 python3 scripts/bench_nsga2.py --sizes 32768 65536 --repeats 31 \
       --json "$OUT/bench_nsga2_repeat$i.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2_repeat.log"
   done
+  # REPEAT_FLAGS: ';'-separated XLA flag sets, one more such process each (e.g. command buffers).
+  IFS=';' read -ra variants <<< "${REPEAT_FLAGS:-}"; j=0
+  for flags in "${variants[@]}"; do j=$((j + 1)); echo "== XLA_FLAGS += $flags" | tee -a "$OUT/nsga2_repeat.log"
+    XLA_FLAGS="$XLA_FLAGS $flags" timeout 100 python3 scripts/bench_nsga2.py --sizes 32768 65536 \
+      --repeats 31 --json "$OUT/bench_nsga2_flags$j.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2_repeat.log"
+  done
 fi
 if [[ $what == *dtlz* ]]; then
   # Issue 4's DTLZ2 1 % at the populations a 3-objective front needs (DTLZ_POPS).
