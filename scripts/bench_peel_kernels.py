@@ -115,7 +115,7 @@ for n2 in sizes:
             f = jax.jit(lambda v, s, C=C, nw=nw, mod=mod: mod._peel_chain(v, s, stop, INTERP, chunk=C, num_warps=nw))
             out, err = f(v, size)
             ok = np.array_equal(np.asarray(out)[np.asarray(g)], ref)
-            print(f"{n2:6d} chain v{ver} C={C:4d} nw={nw}  programs={R.chain_shape(n2, C)[2]:3d} ok={ok} err={int(err)} "
+            print(f"{n2:6d} chain v{ver} C={C:4d} nw={nw}  programs={mod.chain_shape(n2, C)[2]:3d} ok={ok} err={int(err)} "
                   f"{timed(f, v, size):8.3f} ms", flush=True)
         except Exception as e:
             print(f"{n2:6d} chain v{ver} C={C:4d} nw={nw} FAILED {type(e).__name__}: {str(e).splitlines()[0][:300]}", flush=True)

@@ -50,16 +50,13 @@ if [[ $what == *kernels* ]]; then
 fi
 if [[ $what == *repeat* ]]; then
   # Survival at 32,768 and 65,536 (auto), three separate processes of 31 repeats each:
-  # how much the medians and the speedup over moocore move within one machine.
-  for i in 1 2 3; do
-    timeout 100 python3 scripts/bench_nsga2.py --sizes 32768 65536 --repeats 31 \
-      --json "$OUT/bench_nsga2_repeat$i.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2_repeat.log"
-  done
-  # REPEAT_FLAGS: ';'-separated XLA flag sets, one more such process each (e.g. command buffers).
-  IFS=';' read -ra variants <<< "${REPEAT_FLAGS:-}"; j=0
-  for flags in "${variants[@]}"; do j=$((j + 1)); echo "== XLA_FLAGS += $flags" | tee -a "$OUT/nsga2_repeat.log"
+  # how much the medians and the speedup over moocore move within one machine; then one
+  # more process per REPEAT_FLAGS entry (';'-separated XLA flag sets, e.g. command buffers).
+  IFS=';' read -ra variants <<< "${REPEAT_FLAGS:-}"; i=0
+  for flags in "" "" "" "${variants[@]}"; do i=$((i + 1))
+    echo "== process $i, XLA_FLAGS += ${flags:-(none)}" | tee -a "$OUT/nsga2_repeat.log"
     XLA_FLAGS="$XLA_FLAGS $flags" timeout 100 python3 scripts/bench_nsga2.py --sizes 32768 65536 \
-      --repeats 31 --json "$OUT/bench_nsga2_flags$j.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2_repeat.log"
+      --repeats 31 --json "$OUT/bench_nsga2_repeat$i.json" 2>&1 | grep -v warp | tee -a "$OUT/nsga2_repeat.log"
   done
 fi
 if [[ $what == *dtlz* ]]; then
