@@ -35,22 +35,8 @@ class ConfigError(GaitevoError):
     """An unknown key, a wrong type or an out-of-range value in a config."""
 
 
-def read_yaml_mapping(path, error_cls=InputFormatError, what: str = "file") -> dict:
-    """A YAML file that must hold a mapping; ``error_cls`` names file and line on failure."""
-    from pathlib import Path
-
-    import yaml
-    path = Path(path)
-    if not path.exists():
-        raise error_cls("file not found", path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        raise error_cls(f"invalid YAML: {getattr(e, 'problem', e)}", path,
-                        None if mark is None else mark.line + 1) from None
-    if raw is None:
-        raw = {}
-    if not isinstance(raw, dict):
-        raise error_cls(f"a {what} must be a mapping of keys", path)
-    return raw
+def warn(message: str) -> None:
+    """One line on stderr, ``gaitevo: warning: <message>``: something the user should
+    know that does not stop the work."""
+    import sys
+    print(f"gaitevo: warning: {message}", file=sys.stderr)

@@ -12,6 +12,11 @@ ASF = CMU / "35.asf"
 AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
 
+
+def _raw():
+    from gaitevo.reference import ReferenceOptions
+    return ReferenceOptions(symmetric=False, amplitude="1")
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 # Many tests (and the CLI processes they start) compile the same MJX programs:
 # one persistent XLA cache for the session, removed at exit. Set before JAX loads.
@@ -29,8 +34,9 @@ def robot():
 
 @pytest.fixture(scope="session")
 def ref35(robot):
+    """35_01 retargeted as captured: not mirror-averaged, full amplitude."""
     from gaitevo.reference import build_reference
-    return build_reference([ASF, AMC], robot)
+    return build_reference([ASF, AMC], robot, _raw())
 
 
 @pytest.fixture(scope="session")

@@ -16,10 +16,11 @@ from gaitevo.reference import load_reference
 def test_import_show(tmp_path, capsys):
     out = tmp_path / "35.npz"
     assert main(["mocap", "import", str(ASF), str(AMC), "--robot", "qrio", "-o", str(out),
-                 "--duration", "6"]) == 0
+                 "--duration", "6", "--amplitude", "1", "--no-symmetric"]) == 0
     text = capsys.readouterr().out
     # Level soles ask the swing ankle for more than its +-1 rad in deep knee flexion: reported.
     assert "stride 1.1" in text and "clipped: l_ankle_pitch" in text
+    assert "walk: 0.26-2.77 s of the capture" in text
     ref = load_reference(out)
     assert ref.arrays.q.shape == (300, 22)
     png = tmp_path / "curves.png"

@@ -8,8 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gaitevo.evo import (NSGA2, NSGA2Config, crowding_distance, hypervolume, non_dominated_rank,
-                         rank_general, survive)
+from gaitevo.evo import (ALGORITHMS, NSGA2, NSGA2Config, config_class, crowding_distance,
+                         hypervolume, make_algorithm, non_dominated_rank, rank_general, survive)
+from gaitevo.evo import run as evo_run
+from gaitevo.evo.ranking import IMPLS
 
 
 
@@ -93,7 +95,7 @@ def test_two_objective_survival_equals_general_path(rows, n):
     np.testing.assert_array_equal(np.asarray(Xs[:, 0]), keep)
     np.testing.assert_array_equal(np.asarray(r), rank[keep])
     np.testing.assert_array_equal(np.asarray(cd), crowd[keep])
-    for impl in ("xla", "pallas", "chain"):  # kernels: interpreted off a GPU
+    for impl in IMPLS:  # kernels: interpreted off a GPU
         np.testing.assert_array_equal(np.asarray(rank_2d(F, impl=impl)), rank)
     # Stopped once n points are ranked: exact below, the next index above.
     k = int(np.searchsorted(np.cumsum(np.bincount(rank)), n) + 1)
@@ -107,6 +109,7 @@ def test_chained_peeling_hands_fronts_between_programs(stop):
     off a GPU: programs run in ticket order) ranks like the XLA peeling:
     exactly below the stop, and every point past it gets the stop's front."""
     from gaitevo.evo import ranking as R
+    from gaitevo.evo import ranking_kernels as K
     rng = np.random.default_rng(3)
     F = rng.random((2500, 2)).round(2).astype(np.float32)  # many ties and duplicates
     F[:4] = np.inf
@@ -119,8 +122,8 @@ def test_chained_peeling_hands_fronts_between_programs(stop):
     if stop is not None:  # fronts until `stop` points are ranked
         counts = np.bincount(full[lead], weights=np.asarray(size)[lead])
         k = int(np.searchsorted(np.cumsum(counts), stop) + 1)
-    got, err = jax.jit(lambda v, s: R._peel_chain(v, s, stop or len(F), True, chunk=64))(v, size)
-    assert R.chain_shape(len(F), 64)[2] == 64 and int(err) == 0
+    got, err = jax.jit(lambda v, s: K._peel_chain(v, s, stop or len(F), True, chunk=64))(v, size)
+    assert K.chain_shape(len(F), 64)[2] == 64 and int(err) == 0
     np.testing.assert_array_equal(np.asarray(got)[lead], np.minimum(full, k)[lead])
 
 
@@ -131,9 +134,10 @@ def test_peel_kernels_lower_to_triton(impl):
     An unlowerable kernel would only fail its probe on a GPU and fall back
     silently; this catches it first."""
     from gaitevo.evo import ranking as R
+    from gaitevo.evo import ranking_kernels as K
     F = np.random.default_rng(0).random((65536 if impl == "chain" else 4096, 2)).astype(np.float32)
     _, _, v, size = R.peel_inputs(R._clean(jnp.asarray(F)))
-    peel = R._peel_chain if impl == "chain" else R._peel_pallas
+    peel = K._peel_chain if impl == "chain" else K._peel_pallas
     f = jax.jit(lambda v, s: peel(v, s, len(F) // 2, False))
     text = f.trace(v, size).lower(lowering_platforms=("cuda",)).as_text()
     assert "custom_call @__gpu$xla.gpu.triton" in text
@@ -223,11 +227,12 @@ def true_front(name, n=2000):
 @pytest.mark.parametrize("name", ["zdt1", "zdt2", "zdt3"])
 def test_zdt_convergence(name):
     D, N, G = 10, 100, 400
-    algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=0.0, hi=1.0))
+    algo = NSGA2(NSGA2Config(mutation="polynomial", p_mutation=None), pop_size=N, n_dims=D,
+                 lo=0.0, hi=1.0)
     key = jax.random.key(0)
     X0 = jax.random.uniform(key, (N, D))
     state = algo.init(X0, zdt(name, X0))
-    run = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: zdt(name, X), G))
+    run = jax.jit(lambda k, s: evo_run(algo, k, s, lambda X, _: zdt(name, X), G))
     key1 = jax.random.key(1)
     compiled = run.lower(key1, state).compile()
     # The whole run of G generations is one program: no transfer inside it.
@@ -250,9 +255,10 @@ def test_dtlz2_convergence():
         return jnp.stack([(1 + g) * jnp.cos(a) * jnp.cos(b), (1 + g) * jnp.cos(a) * jnp.sin(b),
                           (1 + g) * jnp.sin(a)], 1)
 
-    algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=0.0, hi=1.0))
+    algo = NSGA2(NSGA2Config(mutation="polynomial", p_mutation=None), pop_size=N, n_dims=D,
+                 lo=0.0, hi=1.0)
     X0 = jax.random.uniform(jax.random.key(2), (N, D))
-    state = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: dtlz2(X), G))(
+    state = jax.jit(lambda k, s: evo_run(algo, k, s, lambda X, _: dtlz2(X), G))(
         jax.random.key(3), algo.init(X0, dtlz2(X0)))
     ref = np.array([1.1, 1.1, 1.1])
     hv = float(hypervolume(state.F, ref))
@@ -269,21 +275,20 @@ def _two_sphere(X):
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("name", ["cmaes", "openes", "snes", "random", "nsga2"])
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_every_algorithm_same_contract(name):
-    """init / ask / tell / run(scan) for every algorithm; the weighted-sum
-    optimum of two spheres is their midpoint (0), F = (D/4, D/4)."""
-    from gaitevo.evo.baselines import Baseline, BaselineConfig
+    """Every registered algorithm, built from its registry entry, through the one
+    protocol (init / ask / tell, the scan loop); the weighted-sum optimum of two
+    spheres is their midpoint (0), F = (D/4, D/4)."""
     D, N = 8, 32
-    if name == "nsga2":
-        algo = NSGA2(NSGA2Config(pop_size=N, n_dims=D, lo=-3.0, hi=3.0))
-    else:
-        algo = Baseline(BaselineConfig(name=name, pop_size=N, n_dims=D, weights=(0.5, 0.5),
-                                       sigma=0.5, lo=-3.0, hi=3.0, learning_rate=0.1))
+    cls = config_class(name)
+    extra = {} if name == "nsga2" else {"weights": (0.5, 0.5), "sigma": 0.5,
+                                        "learning_rate": 0.1}
+    algo = make_algorithm(cls(name=name, weight_bound=3.0, **extra), N, D)
     X0 = jax.random.uniform(jax.random.key(0), (N, D), minval=-2, maxval=2)
     state = algo.init(X0, _two_sphere(X0))
     G = 300
-    state = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: _two_sphere(X), G))(
+    state = jax.jit(lambda k, s: evo_run(algo, k, s, lambda X, _: _two_sphere(X), G))(
         jax.random.key(1), state)
     assert int(state.generation) == G
     F = np.asarray(state.F)

@@ -10,14 +10,15 @@ from test_evo import true_front, zdt
 from test_runner import SMALL, cli, front
 
 from gaitevo.evo import Islands, NSGA2Config, hypervolume, non_dominated_rank
+from gaitevo.evo import run as evo_run
 
 
 def test_ring_migration_moves_each_islands_best_to_the_next():
     # 3 islands of 4 points on the line f2 = 10 - f1 (each island one front):
     # an island's first row in (rank, -crowding) order is a boundary point,
     # its last row an interior one.
-    algo = Islands(NSGA2Config(pop_size=12, n_dims=1, lo=0.0, hi=1.0), n_islands=3,
-                   migrate_every=1, migrants=1)
+    algo = Islands(NSGA2Config(islands=3, migrate_every=1, migrants=1), pop_size=12, n_dims=1,
+                   lo=0.0, hi=1.0)
     f1 = np.array([[0.0, 0.1, 0.2, 0.3], [1.0, 1.1, 1.2, 1.3], [2.0, 2.1, 2.2, 2.3]])
     F = np.stack([f1.ravel(), 10 - f1.ravel()], 1).astype(np.float32)
     X = f1.reshape(-1, 1).astype(np.float32)
@@ -37,11 +38,11 @@ def test_ring_migration_moves_each_islands_best_to_the_next():
 
 def test_islands_converge_on_zdt1():
     D, N, G = 10, 96, 300
-    algo = Islands(NSGA2Config(pop_size=N, n_dims=D, lo=0.0, hi=1.0), n_islands=4,
-                   migrate_every=5, migrants=2)
+    algo = Islands(NSGA2Config(mutation="polynomial", p_mutation=None, islands=4,
+                               migrate_every=5, migrants=2), pop_size=N, n_dims=D, lo=0.0, hi=1.0)
     X0 = jax.random.uniform(jax.random.key(0), (N, D))
     state = algo.init(X0, zdt("zdt1", X0))
-    state = jax.jit(lambda k, s: algo.run(k, s, lambda X, _: zdt("zdt1", X), G))(
+    state = jax.jit(lambda k, s: evo_run(algo, k, s, lambda X, _: zdt("zdt1", X), G))(
         jax.random.key(1), state)
     assert int(state.generation) == G
     ref = np.array([1.1, 1.1])

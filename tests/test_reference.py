@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import AMC, ASF, BVH
+from conftest import AMC, ASF, BVH, ROOT
 
 from gaitevo.reference import ReferenceOptions, build_reference, load_reference, save_reference
 from gaitevo.reference.normative import normative_reference
@@ -27,7 +27,7 @@ def test_targets_inside_limits_and_clipping_reported(robot, ref35):
     narrow = dataclasses.replace(robot, joint_upper=robot.joint_upper.copy())
     k = robot.joint_names.index("l_knee")
     narrow.joint_upper[k] = 0.6
-    ref = build_reference([ASF, AMC], narrow)
+    ref = build_reference([ASF, AMC], narrow, ReferenceOptions(amplitude="1"))
     assert 0.05 < ref.meta["clipped_fraction"]["l_knee"] < 0.9
     assert ref.arrays.q[:, k].max() <= 0.6
 
@@ -85,8 +85,7 @@ def test_npz_round_trip(tmp_path, ref35):
 
 
 def test_builtin_default_matches_committed(robot):
-    from gaitevo.cli import MOCAP_DATA
-    committed = load_reference(MOCAP_DATA / "normative_qrio.npz")
+    committed = load_reference(ROOT / "mocap_data" / "normative_qrio.npz")
     fresh = normative_reference(robot)
     np.testing.assert_allclose(committed.arrays.q, fresh.arrays.q, atol=1e-6)
     assert committed.meta["source"] == ["builtin:normative"]
@@ -118,7 +117,8 @@ def test_soles_flat_in_stance(robot, ref35):
     """The ankles put the robot's soles where the human's are: flat on the
     floor through mid-stance (heel strike and toe-off tilt them, as in the
     capture), always level with sole_tilt=0 (the default)."""
-    human = build_reference([ASF, AMC], robot, ReferenceOptions(sole_tilt=1.0))
+    human = build_reference([ASF, AMC], robot, ReferenceOptions(sole_tilt=1.0, symmetric=False,
+                                                                amplitude="1"))
     low, worst = _sole_tilt_in_stance(human, robot)
     assert np.all(low < 0.04) and np.all(worst > 0.3), (low, worst)
     _, worst0 = _sole_tilt_in_stance(ref35, robot)  # the default: sole_tilt=0
@@ -127,8 +127,10 @@ def test_soles_flat_in_stance(robot, ref35):
 
 def test_symmetric_option_mirrors_the_stride(robot):
     from gaitevo.reference.build import mirror_map
-    ref = build_reference([ASF, AMC], robot, ReferenceOptions(symmetric=True, ramp_in_s=0.0))
-    raw = build_reference([ASF, AMC], robot, ReferenceOptions(ramp_in_s=0.0))
+    ref = build_reference([ASF, AMC], robot, ReferenceOptions(symmetric=True, ramp_in_s=0.0,
+                                                              amplitude="1"))
+    raw = build_reference([ASF, AMC], robot, ReferenceOptions(ramp_in_s=0.0, symmetric=False,
+                                                              amplitude="1"))
     partner, sign = mirror_map(robot)
     j = {n: i for i, n in enumerate(robot.joint_names)}
     assert partner[j["l_hip_roll"]] == j["r_hip_roll"] and sign[j["l_hip_roll"]] == -1

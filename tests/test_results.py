@@ -1,12 +1,13 @@
-"""The committed CMU runs re-simulate to what docs/RESULTS.md reports (native MuJoCo, no GPU):
-``results/qrio_cmu35`` (found by MJX on a GPU) and ``results/qrio_cmu35_cpu`` (found natively)."""
+"""The committed CMU runs re-simulate to what their exports report (native MuJoCo, no GPU):
+``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively)
+and ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise)."""
 
 import json
 from pathlib import Path
 
 import pytest
 
-from gaitevo.runner.export import evaluate
+from gaitevo.runner.evaluate import evaluate
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
@@ -22,6 +23,7 @@ def test_committed_walker_walks_the_whole_episode(name):
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
     assert res["distance_m"] == pytest.approx(rows[0]["distance_m"], abs=1e-6)
     assert res["mean_correction_rad"] == pytest.approx(rows[0]["mean_correction_rad"], abs=1e-9)
+    assert res["heading_deg"] == pytest.approx(rows[0]["heading_deg"], abs=1e-6)
     # The untouched reference (the front's zero-correction end) falls early.
     least = min(rows, key=lambda r: r["mean_correction_rad"])
     assert least["mean_correction_rad"] == 0.0 and least["fell"] and least["duration_s"] < 2.0
@@ -30,8 +32,8 @@ def test_committed_walker_walks_the_whole_episode(name):
 @pytest.mark.timeout(300)
 def test_noise_trained_walker_walks_without_noise_and_mostly_with_it():
     run = RESULTS / "qrio_cmu35_noise"
-    res = evaluate(run, 0, native=True, perturb={"noise": 0.0, "init": 0.0})
+    res = evaluate(run, 0, native=True, perturb={})  # every perturbation off
     assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
-    noisy = evaluate(run, 0, native=True, perturb={"noise": 0.05, "init": 0.0}, trials=20)
-    assert noisy["walk_share"] == pytest.approx(0.60)  # docs/RESULTS.md
+    noisy = evaluate(run, 0, native=True, perturb={"sensor_noise": 0.05}, trials=20)
+    assert noisy["walk_share"] == pytest.approx(0.85)  # docs/RESULTS.md

@@ -11,7 +11,8 @@ import pytest
 
 from gaitevo.policy import PolicyConfig, init_params
 from gaitevo.reference.normative import normative_reference
-from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
+from gaitevo.robot import PhysicsConfig
+from gaitevo.rollout import EpisodeConfig, PerturbConfig, make_evaluator, make_problem
 from gaitevo.rollout.replay import replay
 
 pytestmark = pytest.mark.timeout(600)  # MJX on CPU can freeze (NOTES-stack.md): fail, not hang
@@ -92,8 +93,8 @@ def test_mjx_deterministic_and_agrees_with_native(robot, ref, problem, mjx_eval,
     # falls 7 control steps and 9 cm apart). With 20 iterations (10 line
     # search), float32 MJX and float64 MuJoCo fall within one control step of
     # each other and travel within 5 mm.
-    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.2), solver="cg", iterations=20,
-                      ls_iterations=10)
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.2),
+                      physics=PhysicsConfig(solver="cg", iterations=20, ls_iterations=10))
     Fm, dm = make_evaluator(pb, backend="mjx")(P, jax.random.key(5))
     Fc, dc = make_evaluator(pb, backend="native")(P, jax.random.key(5))
     assert dm["fell"].sum() >= 2  # the comparison includes falls
@@ -106,16 +107,17 @@ def test_mjx_deterministic_and_agrees_with_native(robot, ref, problem, mjx_eval,
 def test_fallen_individuals_are_frozen(robot, ref, backend):
     """Stats of an individual that fell stop changing: a longer episode gives the same."""
     out = []
-    for dur in (1.0, 1.4):
+    for dur in (1.5, 2.0):
         pb = make_problem(robot, ref, EpisodeConfig(duration_s=dur))
         ev = make_evaluator(pb, ("duration", "modification"), backend=backend)
-        st = ev.stats(population(pb, 2, 0.0), jax.random.key(0))
+        st = ev.host_stats(population(pb, 2, 0.0), jax.random.key(0))
+        st = jax.tree_util.tree_map(lambda a: a[:, 0], st)  # one trial each
         out.append(st)
         # Both backends stop at the fall (mjx: once the whole batch has fallen).
         assert ev.last_physics_steps == 2 * int(st.alive_steps[0] + 1) * pb.substeps
     a, b = out
-    assert a.fell[0] == 1 and a.alive_steps[0] * 0.02 < 1.0
-    for x, y in zip(a, b):
+    assert a.fell[0] == 1 and a.alive_steps[0] * 0.02 < 1.5
+    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
 
@@ -128,7 +130,8 @@ def test_falling_behind_the_reference_is_a_fall(robot, ref, backend):
     out = {}
     for lag in (float("inf"), 0.1):
         pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, fall=FallConfig(max_lag_m=lag)))
-        out[lag] = (pb, make_evaluator(pb, backend=backend).stats(P, jax.random.key(0)))
+        st = make_evaluator(pb, backend=backend).host_stats(P, jax.random.key(0))
+        out[lag] = (pb, jax.tree_util.tree_map(lambda a: a[:, 0], st))
     pb, st = out[0.1]
     free = out[float("inf")][1]
     assert np.all(st.fell == 1)
@@ -182,15 +185,17 @@ def test_sharded_matches_unsharded():
 
 
 def test_domain_randomisation_changes_physics(robot, ref):
-    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, friction_range=(0.3, 1.5),
-                                                mass_range=(0.8, 1.2), init_noise_rad=0.02))
+    """Trials are different worlds; a key gives the same worlds again."""
+    pb = make_problem(robot, ref, EpisodeConfig(
+        duration_s=1.0, trials=4, perturb=PerturbConfig(friction=(0.3, 1.5), mass=(0.8, 1.2),
+                                                         init_noise_rad=0.02)))
     ev = make_evaluator(pb, ("duration", "modification"), backend="native")
-    P = population(pb, 4, 0.0)
-    a = ev.stats(P, jax.random.key(0))
-    b = ev.stats(P, jax.random.key(0))
-    c = ev.stats(P, jax.random.key(1))
-    np.testing.assert_array_equal(a.distance_m, b.distance_m)  # same key, same episode
-    assert np.unique(a.distance_m).size > 1  # identical controllers, different worlds
+    P = population(pb, 1, 0.0)
+    a = ev.host_stats(P, jax.random.key(0))
+    b = ev.host_stats(P, jax.random.key(0))
+    c = ev.host_stats(P, jax.random.key(1))
+    np.testing.assert_array_equal(a.distance_m, b.distance_m)  # same key, same worlds
+    assert np.unique(a.distance_m).size == 4  # one controller, four worlds
     assert not np.array_equal(a.distance_m, c.distance_m)
 
 

@@ -37,7 +37,7 @@ def write_cfg(tmp_path, text):
     ("episode:\n  duraton_s: 2\n", "unknown key 'episode.duraton_s' (did you mean 'episode.duration_s'?)"),
     ("population: abc\n", "population: expected an integer, got 'abc'"),
     ("population: 7\n", "population: must be even and >= 4"),
-    ("episode:\n  fall_tilt_rad: -1\n", "episode.fall_tilt_rad: must be in (0, pi)"),
+    ("episode:\n  fall:\n    tilt_rad: -1\n", "episode.fall.tilt_rad: must be in (0, pi)"),
     ("controller:\n  hidden: 16\n", "controller.hidden: expected a list"),
     ("objectives: [duration, speed]\n", "objectives: unknown objective 'speed'"),
     ("algorithm:\n  name: pso\n", "algorithm.name: one of nsga2"),
@@ -187,9 +187,9 @@ def test_export_and_evaluate(full_run):
     df = pd.read_csv(ex / "front.csv")
     X, F = front(full_run)
     assert len(df) == len(F)
-    assert {"duration", "modification", "duration_s", "fell", "distance_m",
-            "mean_correction_rad"} <= set(df.columns)
-    np.testing.assert_allclose(df["duration"], -F[:, 0], atol=1e-6)  # same as in the run
+    assert {"run_walking_time_s", "run_modification_rad", "duration_s", "fell", "distance_m",
+            "heading_deg", "mean_correction_rad"} <= set(df.columns)
+    np.testing.assert_allclose(df["run_walking_time_s"], -F[:, 0] * 1.0, atol=1e-6)  # the run's
     js = json.loads((ex / "front.json").read_text())
     assert len(js["solutions"]) == len(F)
     amcs = sorted(ex.glob("solution_*.amc"))
@@ -198,10 +198,11 @@ def test_export_and_evaluate(full_run):
     mo = read_amc(amcs[0], sk)
     k = int(amcs[0].stem.split("_")[1])
     joints = pd.read_csv(ex / f"joints_{k}.csv")
-    assert mo.n_frames == len(joints)
+    assert mo.n_frames == int((len(joints) - 1) * 0.02 * 120) + 1  # resampled to 120 Hz
     # The AMC holds the achieved angles.
-    np.testing.assert_allclose(mo.channels["l_knee"][:, 0], joints["achieved_l_knee"], atol=1e-5)
-    kin = amc_kinematics(mo, names={})
+    np.testing.assert_allclose(mo.channels["l_knee"][::12, 0],  # 120 Hz: every 12th is 0.1 s
+                               joints["achieved_l_knee_rad"][::5], atol=1e-5)
+    kin = amc_kinematics(mo)
     assert np.all(np.isfinite(kin.end))
     for f in ("front.png", "hypervolume.png", f"joints_{k}.png", f"video_{k}.mp4"):
         assert (ex / f).stat().st_size > 1000, f
@@ -223,7 +224,7 @@ def test_amc_export_matches_mujoco_kinematics(tmp_path):
 
     from gaitevo.mocap import amc_kinematics, read_amc, read_asf
     from gaitevo.robot import load_model, load_robot
-    from gaitevo.runner.amc_export import write_amc, write_asf
+    from gaitevo.runner.motion_export import write_amc, write_asf
     m = load_model(load_robot())
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
@@ -233,8 +234,8 @@ def test_amc_export_matches_mujoco_kinematics(tmp_path):
     Q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
     Q[:, 7:] = rng.uniform(-0.4, 0.4, (3, m.nq - 7))
     write_asf(tmp_path / "r.asf", m)
-    write_amc(tmp_path / "r.amc", m, Q)
-    kin = amc_kinematics(read_amc(tmp_path / "r.amc", read_asf(tmp_path / "r.asf")), names={})
+    write_amc(tmp_path / "r.amc", m, Q, 1 / 120)  # already at 120 Hz: no resampling
+    kin = amc_kinematics(read_amc(tmp_path / "r.amc", read_asf(tmp_path / "r.asf")))
     from gaitevo.mocap.kinematics import P_CMU_TO_ROBOT  # noqa: F401  (Z-up already applied)
     for t in range(3):
         d.qpos[:] = Q[t]
@@ -245,11 +246,13 @@ def test_amc_export_matches_mujoco_kinematics(tmp_path):
                                        d.xpos[m.body(body).id], atol=2e-5)
 
 
-def test_cmu_config_validates():
+def test_cmu_config_names_its_capture_and_finds_it():
+    from gaitevo.mocap.data import resolve_files
     from gaitevo.runner.config import load_config
     cfg = load_config(ROOT / "configs" / "qrio_cmu35.yaml")
-    assert Path(cfg.reference.files[0]).resolve() == ASF.resolve()
-    assert Path(cfg.reference.files[1]).resolve() == AMC.resolve()
+    assert cfg.reference.files == ("cmu:35_01",)
+    assert [p.resolve() for p in resolve_files(cfg.reference.files)] == [ASF.resolve(),
+                                                                       AMC.resolve()]
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)

@@ -17,7 +17,9 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from gaitevo.evo.base import AlgorithmConfig, register_algorithm
 from gaitevo.evo.nsga2 import survive
+from gaitevo.schema import finite, param, require
 
 
 class BaselineState(NamedTuple):
@@ -29,46 +31,48 @@ class BaselineState(NamedTuple):
     generation: jax.Array
 
 
-@dataclasses.dataclass(frozen=True)
-class BaselineConfig:
-    """Attributes:
-      name: ``"cmaes"``, ``"openes"``, ``"snes"`` or ``"random"``.
-      pop_size: samples per generation (= archive size). n_dims: D.
-      weights: ``float[M]`` of the scalarisation ``w . F``.
-      sigma: initial step size (random search: its fixed std).
-      learning_rate: OpenES's Adam learning rate.
-      lo, hi: bounds the samples are clipped to.
-    """
+BASELINES = ("cmaes", "openes", "snes", "random")
 
-    name: str
-    pop_size: int
-    n_dims: int
-    weights: tuple[float, ...] = (1.0, 1.0)
-    sigma: float = 0.1
-    learning_rate: float = 0.05
-    lo: float = -3.0
-    hi: float = 3.0
+
+@dataclasses.dataclass(frozen=True)
+class BaselineConfig(AlgorithmConfig):
+    """A single-objective baseline (config ``algorithm`` with ``name`` one of
+    cmaes, openes, snes, random): it minimises ``weights . F`` (the objectives
+    in minimisation form)."""
+
+    name: str = param("cmaes", "", "cmaes, openes, snes or random")
+    weights: tuple[float, ...] = param((1.0, 1.0), "", "scalarisation weights, one per objective")
+    sigma: float = param(0.1, "", "initial step size (random search: its fixed std)")
+    learning_rate: float = param(0.05, "", "OpenES's Adam learning rate")
+
+    def check(self):
+        super().check()
+        require(all(finite(w) for w in self.weights), "weights", "must be finite numbers")
+        require(finite(self.sigma) and 0 < self.sigma <= 1e3, "sigma", "must be in (0, 1000]")
+        require(finite(self.learning_rate) and 0 < self.learning_rate <= 10, "learning_rate",
+                "must be in (0, 10]")
 
 
 class Baseline:
-    def __init__(self, cfg: BaselineConfig):
-        self.cfg = cfg
+    def __init__(self, cfg: BaselineConfig, pop_size: int, n_dims: int, lo: float = -3.0,
+                 hi: float = 3.0):
+        self.cfg, self.pop_size, self.n_dims, self.lo, self.hi = cfg, pop_size, n_dims, lo, hi
         self.w = jnp.asarray(cfg.weights)
-        template = jnp.zeros(cfg.n_dims)
+        template = jnp.zeros(n_dims)
         if cfg.name == "random":
             self.es = None
             return
         from evosax import algorithms as A
         if cfg.name == "cmaes":
-            self.es = A.CMA_ES(population_size=cfg.pop_size, solution=template)
+            self.es = A.CMA_ES(population_size=pop_size, solution=template)
             self.params = self.es.default_params.replace(std_init=cfg.sigma)
         elif cfg.name == "openes":
-            self.es = A.Open_ES(population_size=cfg.pop_size, solution=template,
+            self.es = A.Open_ES(population_size=pop_size, solution=template,
                                 optimizer=optax.adam(cfg.learning_rate),
                                 std_schedule=optax.constant_schedule(cfg.sigma))
             self.params = self.es.default_params
         elif cfg.name == "snes":
-            self.es = A.SNES(population_size=cfg.pop_size, solution=template)
+            self.es = A.SNES(population_size=pop_size, solution=template)
             self.params = self.es.default_params.replace(std_init=cfg.sigma)
         else:
             raise ValueError(f"unknown baseline {cfg.name!r}")
@@ -78,16 +82,16 @@ class Baseline:
         mean = X[jnp.argmin(F @ self.w)]
         es = mean if self.es is None else self.es.init(
             jax.random.key(0) if key is None else key, mean, self.params)
-        Xs, Fs, r, cd = survive(X, F, self.cfg.pop_size)
+        Xs, Fs, r, cd = survive(X, F, self.pop_size)
         return BaselineState(es, Xs, Fs, r, cd, jnp.int32(0))
 
     def ask(self, key, state: BaselineState):
         """``(X[N, D], state)``; the strategy's state moves on (as in evosax)."""
         if self.es is None:
-            z = jax.random.normal(key, (self.cfg.pop_size, self.cfg.n_dims))
-            return jnp.clip(state.es + self.cfg.sigma * z, self.cfg.lo, self.cfg.hi), state
+            z = jax.random.normal(key, (self.pop_size, self.n_dims))
+            return jnp.clip(state.es + self.cfg.sigma * z, self.lo, self.hi), state
         X, es = self.es.ask(key, state.es, self.params)
-        return jnp.clip(X, self.cfg.lo, self.cfg.hi), state._replace(es=es)
+        return jnp.clip(X, self.lo, self.hi), state._replace(es=es)
 
     def tell(self, state: BaselineState, X, F, key=None) -> BaselineState:
         """Update the strategy with ``w . F`` and the archive by NSGA-II survival.
@@ -103,19 +107,9 @@ class Baseline:
             es, _ = self.es.tell(jax.random.key(0) if key is None else key, X, fit,
                                  state.es, self.params)
         Xs, Fs, r, cd = survive(jnp.concatenate([state.X, X]), jnp.concatenate([state.F, F]),
-                                self.cfg.pop_size)
+                                self.pop_size)
         return BaselineState(es, Xs, Fs, r, cd, state.generation + 1)
 
-    def run(self, key, state, evaluate, generations: int):
-        return _run(self, key, state, evaluate, generations)
 
-
-def _run(algo, key, state, evaluate, generations: int):
-    """``generations`` ask/evaluate/tell steps as one ``lax.scan`` (any algorithm)."""
-    def gen(s, k):
-        ka, ke, kt = jax.random.split(k, 3)
-        X, s = algo.ask(ka, s)
-        return algo.tell(s, X, evaluate(X, ke), kt), None
-
-    state, _ = jax.lax.scan(gen, state, jax.random.split(key, generations))
-    return state
+for _name in BASELINES:
+    register_algorithm(_name, BaselineConfig, Baseline)

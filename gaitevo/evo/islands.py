@@ -20,7 +20,7 @@ The state exposes the whole population like :class:`NSGA2State`:
 islands (``rank == 0`` is the run's Pareto front), so runners, checkpoints
 and exports treat one island and many alike::
 
-    algo = Islands(NSGA2Config(pop_size=1024, n_dims=D), n_islands=8)
+    algo = Islands(NSGA2Config(islands=8), pop_size=1024, n_dims=D)
     state = algo.init(X0, F0)            # X0[1024, D]
     X, state = algo.ask(key, state)      # offspring[1024, D]
     state = algo.tell(state, X, F)
@@ -28,13 +28,12 @@ and exports treat one island and many alike::
 
 from __future__ import annotations
 
-import dataclasses
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from gaitevo.evo.nsga2 import NSGA2, NSGA2Config, NSGA2State, survive
+from gaitevo.evo.nsga2 import NSGA2, NSGA2Config, NSGA2State, resolve_ranking, survive
 from gaitevo.evo.ranking import non_dominated_rank
 
 
@@ -58,21 +57,23 @@ class IslandState(NamedTuple):
 
 
 class Islands:
-    """See the module docstring. ``cfg.pop_size`` is the whole population ``N``;
-    it must split into ``n_islands`` even sub-populations."""
+    """See the module docstring. ``pop_size`` is the whole population ``N``;
+    it must split into ``cfg.islands`` even sub-populations."""
 
-    def __init__(self, cfg: NSGA2Config, n_islands: int, migrate_every: int = 10,
-                 migrants: int = 2):
-        n, r = divmod(cfg.pop_size, n_islands)
+    def __init__(self, cfg: NSGA2Config, pop_size: int, n_dims: int, lo: float = -1.0,
+                 hi: float = 1.0):
+        n_islands, migrants = cfg.islands, cfg.migrants
+        n, r = divmod(pop_size, n_islands)
         if r or n % 2 or n < 4:
-            raise ValueError(f"population {cfg.pop_size} does not split into {n_islands} "
+            raise ValueError(f"population {pop_size} does not split into {n_islands} "
                              "even islands of >= 4")
         if not 0 <= migrants < n // 2:
             raise ValueError(f"migrants must be in [0, {n // 2})")
-        self.cfg = cfg
+        self.cfg, self.pop_size = cfg, pop_size
         self.n_islands, self.n = n_islands, n
-        self.migrate_every, self.migrants = migrate_every, migrants
-        self.inner = NSGA2(dataclasses.replace(cfg, pop_size=n))
+        self.migrate_every, self.migrants = cfg.migrate_every, migrants
+        self.impl = resolve_ranking(cfg.ranking, 2 * n)
+        self.inner = NSGA2(cfg, n, n_dims, lo, hi, impl=self.impl)
 
     def _split(self, A):
         return A.reshape((self.n_islands, self.n) + A.shape[1:])
@@ -98,7 +99,7 @@ class Islands:
         X, F = islands.X, islands.F
         X = X.at[:, -k:].set(jnp.roll(X[:, :k], 1, axis=0))
         F = F.at[:, -k:].set(jnp.roll(F[:, :k], 1, axis=0))
-        Xs, Fs, r, cd = jax.vmap(lambda x, f: survive(x, f, self.n))(X, F)
+        Xs, Fs, r, cd = jax.vmap(lambda x, f: survive(x, f, self.n, self.impl))(X, F)
         return NSGA2State(Xs, Fs, r, cd, islands.generation)
 
     def tell(self, state: IslandState, X, F, key=None) -> IslandState:
@@ -107,9 +108,3 @@ class Islands:
         if self.migrants and self.n_islands > 1:
             isl = jax.lax.cond(g % self.migrate_every == 0, self.migrate, lambda s: s, isl)
         return self._whole(isl, g)
-
-    def run(self, key, state: IslandState, evaluate, generations: int):
-        """``generations`` ask/evaluate/tell steps as one ``lax.scan``
-        (``evaluate(X[N, D], key) -> F[N, M]``, a JAX function)."""
-        from gaitevo.evo.baselines import _run
-        return _run(self, key, state, evaluate, generations)

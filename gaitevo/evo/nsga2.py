@@ -2,8 +2,8 @@ r"""NSGA-II (Deb et al. 2002) with one ask/tell interface, pure JAX, fixed shape
 
 State is a pytree (:class:`NSGA2State`), so a whole run is one ``lax.scan``::
 
-    algo = NSGA2(NSGA2Config(pop_size=64, n_dims=30, lo=0.0, hi=1.0))
-    state = algo.init(key, X0, F0)          # X0[N, D], F0[N, M]
+    algo = NSGA2(NSGA2Config(), pop_size=64, n_dims=30, lo=0.0, hi=1.0)
+    state = algo.init(X0, F0)              # X0[N, D], F0[N, M]
     X, state = algo.ask(key, state)        # offspring[N, D]
     state = algo.tell(state, X, F)         # (mu + lambda) survival
 
@@ -20,34 +20,55 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from gaitevo.evo.base import AlgorithmConfig, register_algorithm
 from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_distance
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
 from gaitevo.evo.ranking import _clean, non_dominated_rank, rank_2d_sorted, stable_lexsort
+from gaitevo.schema import finite, param, require
+
+
+MUTATIONS = ("gaussian", "polynomial")
 
 
 @dataclasses.dataclass(frozen=True)
-class NSGA2Config:
-    """Build-time settings.
+class NSGA2Config(AlgorithmConfig):
+    """NSGA-II settings (config ``algorithm`` with ``name: nsga2``).
 
-    Attributes:
-      pop_size: N (even). n_dims: D. lo, hi: box bounds of every gene.
-      eta_c, p_crossover: SBX index and per-pair probability.
-      eta_m, p_mutation: polynomial mutation index and per-gene probability
-        (``None``: 1/D). mutation: ``"polynomial"`` or ``"gaussian"``.
-      sigma: Gaussian mutation std as a fraction of ``hi - lo``.
+    ``islands > 1`` splits the population into that many sub-populations
+    evolved side by side in one batch, with the best ``migrants`` of each
+    moving to the next every ``migrate_every`` generations
+    (:mod:`gaitevo.evo.islands`).
     """
 
-    pop_size: int
-    n_dims: int
-    lo: float = -1.0
-    hi: float = 1.0
-    eta_c: float = 15.0
-    p_crossover: float = 0.9
-    eta_m: float = 20.0
-    p_mutation: float | None = None
-    mutation: str = "polynomial"
-    sigma: float = 0.05
+    name: str = param("nsga2", "", "nsga2")
+    eta_c: float = param(15.0, "", "SBX crossover distribution index")
+    p_crossover: float = param(0.9, "", "probability that a pair is crossed")
+    mutation: str = param("gaussian", "", "gaussian or polynomial")
+    sigma: float = param(0.02, "", "gaussian mutation std, as a share of the weight range")
+    p_mutation: float | None = param(0.1, "", "per-weight mutation probability (null: 1/D)")
+    eta_m: float = param(20.0, "", "polynomial mutation distribution index")
+    islands: int = param(1, "", "sub-populations evolved side by side (ring migration)")
+    migrate_every: int = param(10, "", "generations between migrations")
+    migrants: int = param(2, "", "individuals each island sends per migration")
+    ranking: str = param("xla", "", "front peeling: xla (portable), or the GPU kernels pallas, "
+                         "chain or auto (probed once at start-up; opt-in)")
+
+    def check(self):
+        super().check()
+        require(self.mutation in MUTATIONS, "mutation", "gaussian or polynomial")
+        require(finite(self.p_crossover) and 0 <= self.p_crossover <= 1, "p_crossover",
+                "must be in [0, 1]")
+        require(self.p_mutation is None or (finite(self.p_mutation) and 0 <= self.p_mutation <= 1),
+                "p_mutation", "must be in [0, 1] (or null)")
+        require(finite(self.sigma) and 0 < self.sigma <= 10, "sigma", "must be in (0, 10]")
+        require(finite(self.eta_c) and 0 <= self.eta_c <= 1e3, "eta_c", "must be in [0, 1000]")
+        require(finite(self.eta_m) and 0 <= self.eta_m <= 1e3, "eta_m", "must be in [0, 1000]")
+        require(1 <= self.islands <= 4096, "islands", "must be in [1, 4096]")
+        require(1 <= self.migrate_every <= 10**6, "migrate_every", "must be >= 1")
+        require(0 <= self.migrants <= 10**6, "migrants", "must be >= 0")
+        require(self.ranking in ("xla", "pallas", "chain", "auto"), "ranking",
+                "xla, pallas, chain or auto")
 
 
 class NSGA2State(NamedTuple):
@@ -58,7 +79,7 @@ class NSGA2State(NamedTuple):
     generation: jax.Array  # int32[]
 
 
-def survive(X, F, n: int, impl: str = "auto"):
+def survive(X, F, n: int, impl: str = "xla"):
     """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding),
     ties by index.
 
@@ -84,50 +105,70 @@ def survive(X, F, n: int, impl: str = "auto"):
 
 
 class NSGA2:
-    def __init__(self, cfg: NSGA2Config):
-        if cfg.pop_size % 2:
+    """NSGA-II on ``pop_size`` real vectors of ``n_dims`` in ``[lo, hi]``."""
+
+    def __init__(self, cfg: NSGA2Config, pop_size: int, n_dims: int, lo: float = -1.0,
+                 hi: float = 1.0, impl: str | None = None):
+        if pop_size % 2:
             raise ValueError("pop_size must be even")
-        self.cfg = cfg
+        self.cfg, self.pop_size, self.n_dims, self.lo, self.hi = cfg, pop_size, n_dims, lo, hi
+        # The ranking's kernels are probed here, once, outside any trace.
+        self.impl = impl if impl is not None else resolve_ranking(cfg.ranking, 2 * pop_size)
 
     def init(self, X, F, key=None) -> NSGA2State:
-        """State from an evaluated first population (``key`` unused; the
-        baselines' ``init`` takes one)."""
+        """State from an evaluated first population (``key`` unused)."""
         X, F = jnp.asarray(X), jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
         rank = non_dominated_rank(F)
         return NSGA2State(X, F, rank, crowding_distance(F, rank), jnp.int32(0))
 
     def ask(self, key, state: NSGA2State):
         """``(offspring[N, D], state)``: tournament, SBX, mutation."""
-        c = self.cfg
-        N = c.pop_size
+        c, N = self.cfg, self.pop_size
         kt, kx, km = jax.random.split(key, 3)
         idx = binary_tournament(kt, state.rank, state.crowd, N)
         p = state.X[idx]
-        c1, c2 = sbx_crossover(kx, p[: N // 2], p[N // 2:], c.lo, c.hi, c.eta_c, c.p_crossover)
+        c1, c2 = sbx_crossover(kx, p[: N // 2], p[N // 2:], self.lo, self.hi, c.eta_c,
+                               c.p_crossover)
         kids = jnp.concatenate([c1, c2])
         if c.mutation == "gaussian":
-            kids = gaussian_mutation(km, kids, c.lo, c.hi, c.sigma,
+            kids = gaussian_mutation(km, kids, self.lo, self.hi, c.sigma,
                                      1.0 if c.p_mutation is None else c.p_mutation)
         else:
-            kids = polynomial_mutation(km, kids, c.lo, c.hi, c.eta_m, c.p_mutation)
+            kids = polynomial_mutation(km, kids, self.lo, self.hi, c.eta_m, c.p_mutation)
         return kids, state
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = jnp.where(jnp.isnan(F), jnp.inf, F)
         Xa = jnp.concatenate([state.X, X])
         Fa = jnp.concatenate([state.F, F])
-        Xs, Fs, r, cd = survive(Xa, Fa, self.cfg.pop_size)
+        Xs, Fs, r, cd = survive(Xa, Fa, self.pop_size, self.impl)
         return NSGA2State(Xs, Fs, r, cd, state.generation + 1)
 
-    def run(self, key, state: NSGA2State, evaluate, generations: int):
-        """``generations`` ask/evaluate/tell steps as one ``lax.scan``.
 
-        ``evaluate(X[N, D], key) -> F[N, M]`` must be a JAX function.
-        """
-        from gaitevo.evo.baselines import _run
-        return _run(self, key, state, evaluate, generations)
+def resolve_ranking(impl: str, n_points: int) -> str:
+    """The peeling NSGA-II uses for a requested ``ranking``: the kernels only
+    where they pass their probe (warning otherwise)."""
+    if impl == "xla":
+        return "xla"
+    from gaitevo.evo import ranking_kernels
+    got, why = ranking_kernels.resolve(impl, n_points)
+    if why is not None and impl != "auto":
+        import warnings
+        warnings.warn(f"algorithm.ranking: {impl} unavailable ({why}); using xla", stacklevel=2)
+    return got
 
 
 def pareto_front(state: NSGA2State):
     """Mask of the first front in the population."""
     return state.rank == 0
+
+
+def make_nsga2(cfg: NSGA2Config, pop_size: int, n_dims: int, lo: float, hi: float):
+    """NSGA-II, or its island model when ``cfg.islands > 1``."""
+    if cfg.islands > 1:
+        from gaitevo.evo.islands import Islands
+        return Islands(cfg, pop_size, n_dims, lo, hi)
+    return NSGA2(cfg, pop_size, n_dims, lo, hi)
+
+
+register_algorithm("nsga2", NSGA2Config, make_nsga2)

@@ -417,3 +417,28 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate_hz: float =
         channels[n] = arr * scale
     return AmcMotion(skeleton=skeleton, root=root, channels=channels,
                      frame_rate_hz=float(frame_rate_hz), source=str(path))
+
+
+def check_amc_fits_asf(motion: AmcMotion) -> list[str]:
+    """Warnings where an AMC seems not to belong to its ASF (bones that do not
+    match are errors already, in :func:`read_amc`): a CMU trial ``SS_TT.amc`` read
+    against another subject's ``RR.asf``, or a root height that does not fit the
+    skeleton's legs (standing and walking keep the pelvis at 1.0-1.35 leg lengths)."""
+    import re
+    sk = motion.skeleton
+    out = []
+    a = re.fullmatch(r"(\d+)", Path(sk.source).stem)
+    m = re.fullmatch(r"(\d+)_\d+", Path(motion.source).stem)
+    if a and m and int(a.group(1)) != int(m.group(1)):
+        out.append(f"{Path(motion.source).name} is a trial of CMU subject {int(m.group(1))} "
+                   f"but {Path(sk.source).name} is subject {int(a.group(1))}'s skeleton; its "
+                   "bone lengths will be wrong")
+    bones = sk.bones
+    if "lfemur" in bones and "ltibia" in bones and motion.n_frames:
+        leg = bones["lfemur"].length_m + bones["ltibia"].length_m
+        ratio = float(np.median(motion.root[:, 1])) / leg if leg else 0.0
+        if leg and not 1.0 <= ratio <= 1.35:
+            out.append(f"{Path(motion.source).name}: the root is {ratio:.2f} leg lengths of "
+                       f"{Path(sk.source).name} above the floor (1.0-1.35 expected): is it "
+                       "this skeleton's motion?")
+    return out

@@ -28,25 +28,6 @@ from gaitevo.mocap.rotations import euler_matrix
 #: CMU (Y-up, facing +Z) to robot world (Z-up, facing +X).
 P_CMU_TO_ROBOT = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
-#: Canonical human segments the retargeting reads, and their names per format.
-SEGMENTS = ("pelvis", "torso", "head", "l_thigh", "l_shank", "l_foot", "r_thigh", "r_shank",
-            "r_foot", "l_upperarm", "l_forearm", "r_upperarm", "r_forearm")
-NAMES_ASF_CMU = {
-    "pelvis": "root", "torso": "thorax", "head": "head",
-    "l_thigh": "lfemur", "l_shank": "ltibia", "l_foot": "lfoot",
-    "r_thigh": "rfemur", "r_shank": "rtibia", "r_foot": "rfoot",
-    "l_upperarm": "lhumerus", "l_forearm": "lradius",
-    "r_upperarm": "rhumerus", "r_forearm": "rradius",
-}
-NAMES_BVH_CMU = {
-    "pelvis": "Hips", "torso": "Spine1", "head": "Head",
-    "l_thigh": "LeftUpLeg", "l_shank": "LeftLeg", "l_foot": "LeftFoot",
-    "r_thigh": "RightUpLeg", "r_shank": "RightLeg", "r_foot": "RightFoot",
-    "l_upperarm": "LeftArm", "l_forearm": "LeftForeArm",
-    "r_upperarm": "RightArm", "r_forearm": "RightForeArm",
-}
-
-
 @dataclasses.dataclass(frozen=True)
 class Kinematics:
     """Per-frame segment geometry, robot world frame (Z-up), metres.
@@ -57,7 +38,8 @@ class Kinematics:
       start, end: ``float[T, B, 3]`` proximal and distal points.
       rot: ``float[T, B, 3, 3]`` global rotation relative to the rest pose.
       frame_rate_hz: capture rate.
-      canonical: canonical segment name (see :data:`SEGMENTS`) -> index.
+      canonical: semantic segment (:data:`gaitevo.mocap.skeleton.SEGMENTS`) -> index;
+        empty until :func:`with_segments` maps the skeleton.
       source: file path(s) it came from.
     """
 
@@ -74,7 +56,19 @@ class Kinematics:
 
     def drop_frames(self, n: int) -> "Kinematics":
         """The same motion without its first ``n`` frames."""
-        return dataclasses.replace(self, start=self.start[n:], end=self.end[n:], rot=self.rot[n:])
+        return self.frames(n, self.n_frames)
+
+    def frames(self, a: int, b: int) -> "Kinematics":
+        """The same motion, frames ``a`` to ``b`` only."""
+        return dataclasses.replace(self, start=self.start[a:b], end=self.end[a:b],
+                                   rot=self.rot[a:b])
+
+    def scaled(self, unit_m: float) -> "Kinematics":
+        """Lengths times ``unit_m`` (rotations unchanged)."""
+        rs = None if self.rest_start is None else self.rest_start * unit_m
+        re_ = None if self.rest_end is None else self.rest_end * unit_m
+        return dataclasses.replace(self, start=self.start * unit_m, end=self.end * unit_m,
+                                   rest_start=rs, rest_end=re_)
 
     @property
     def n_frames(self) -> int:
@@ -82,6 +76,14 @@ class Kinematics:
 
     def seg(self, canonical: str) -> int:
         return self.canonical[canonical]
+
+    def leg_length_rest(self) -> float:
+        """Rest-pose hip-to-ankle length (mean of both legs), in the file's units."""
+        if self.rest_start is None:
+            return self.leg_length_m()
+        seg = np.linalg.norm(self.rest_end - self.rest_start, axis=1)
+        return float(np.mean([seg[self.seg(f"{s}_thigh")] + seg[self.seg(f"{s}_shank")]
+                              for s in "lr"]))
 
     def root_position(self) -> np.ndarray:
         """``float[T, 3]``: the pelvis (root) point."""
@@ -106,13 +108,13 @@ class Kinematics:
         return float(np.mean(lens))
 
 
-def _canonical(names: tuple[str, ...], table: dict[str, str], source: str) -> dict[str, int]:
-    idx = {n: i for i, n in enumerate(names)}
-    missing = [c for c, n in table.items() if n not in idx]
-    if missing:
-        raise InputFormatError(
-            f"skeleton lacks segment {table[missing[0]]!r} (needed as {missing[0]})", source)
-    return {c: idx[n] for c, n in table.items()}
+def with_segments(kin: Kinematics, user_map: str | None = None) -> Kinematics:
+    """``kin`` with its skeleton mapped onto semantic segments
+    (:func:`gaitevo.mocap.skeleton.map_segments`)."""
+    from gaitevo.mocap.skeleton import map_segments
+    canonical, _ = map_segments(kin.names, kin.parents, kin.rest_start, kin.rest_end,
+                                kin.source, user_map, motion=(kin.start, kin.end))
+    return dataclasses.replace(kin, canonical=canonical)
 
 
 def _to_robot(pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,8 +122,7 @@ def _to_robot(pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return pos @ P.T, P @ rot @ P.T
 
 
-def amc_kinematics(motion: AmcMotion, names: dict[str, str] | None = None,
-                   _rest: bool = True) -> Kinematics:
+def amc_kinematics(motion: AmcMotion, _rest: bool = True) -> Kinematics:
     """Forward kinematics of an AMC motion on its ASF skeleton.
 
     ``G_bone = G_parent @ C @ M @ C^-1`` and ``end = start + length * G_bone @ direction``.
@@ -131,7 +132,7 @@ def amc_kinematics(motion: AmcMotion, names: dict[str, str] | None = None,
         zero = dataclasses.replace(
             motion, root=np.zeros((1, 6)),
             channels={k: np.zeros((1, v.shape[1])) for k, v in motion.channels.items()})
-        rest = amc_kinematics(zero, names, _rest=False)
+        rest = amc_kinematics(zero, _rest=False)
     sk = motion.skeleton
     T = motion.n_frames
     order = ["root", *sk.topological_order()]
@@ -173,26 +174,28 @@ def amc_kinematics(motion: AmcMotion, names: dict[str, str] | None = None,
     names_t = tuple(order)
     return Kinematics(names=names_t, parents=parents, start=start, end=end, rot=rot,
                       frame_rate_hz=motion.frame_rate_hz,
-                      canonical=_canonical(names_t, NAMES_ASF_CMU if names is None else names,
-                                           motion.source),
+                      canonical={},
                       source=f"{sk.source} + {motion.source}",
                       rest_start=None if rest is None else rest.start[0],
                       rest_end=None if rest is None else rest.end[0])
 
 
-def bvh_kinematics(motion: BvhMotion, length_unit_m: float | str = "auto",
-                   names: dict[str, str] | None = None, _rest: bool = True) -> Kinematics:
-    """Forward kinematics of a BVH motion (see :mod:`gaitevo.mocap.bvh`)."""
+def bvh_kinematics(motion: BvhMotion, length_unit_m: float = 1.0,
+                   rest_pose: bool = False) -> Kinematics:
+    """Forward kinematics of a BVH motion (see :mod:`gaitevo.mocap.bvh`), lengths
+    times ``length_unit_m`` (:func:`guess_unit` finds it from the mapped skeleton).
+
+    A joint's position channels, where it has them, are its translation from
+    its parent (they replace the OFFSET on their axes, as Blender's importer and
+    bvhio read them; Bandai-Namco files repeat every OFFSET there). The rest pose
+    (``rest_pose=True``, and :attr:`Kinematics.rest_start`) is the OFFSETs with
+    no rotation."""
     joints = list(motion.joints.values())
     index = {j.name: i for i, j in enumerate(joints)}
-    table = names or NAMES_BVH_CMU
-    canonical = _canonical(tuple(index), table, motion.source)
-    if length_unit_m == "auto":
-        length_unit_m = _guess_unit(motion, table)
     rest = None
-    if _rest:
+    if not rest_pose:
         zero = dataclasses.replace(motion, values=np.zeros((1, motion.values.shape[1])))
-        rest = bvh_kinematics(zero, length_unit_m, names, _rest=False)
+        rest = bvh_kinematics(zero, length_unit_m, rest_pose=True)
     T, B = motion.n_frames, len(joints)
     slices = motion.channel_slices()
     pos = np.zeros((T, B, 3))
@@ -206,17 +209,16 @@ def bvh_kinematics(motion: BvhMotion, length_unit_m: float | str = "auto",
             local = euler_matrix(ang, "".join(a for _, a in rot_ch), extrinsic=False)
         else:
             local = np.broadcast_to(np.eye(3), (T, 3, 3))
-        offset = j.offset * length_unit_m
-        trans = np.zeros((T, 3))
+        trans = np.broadcast_to(j.offset * length_unit_m, (T, 3)).copy()
         for k, c in enumerate(j.channels):
-            if c.endswith("position"):
+            if c.endswith("position") and not rest_pose:
                 trans[:, "XYZ".index(c[0])] = vals[:, k] * length_unit_m
         if parents[i] < 0:
-            pos[:, i] = offset + trans
+            pos[:, i] = trans
             rot[:, i] = local
         else:
             p = parents[i]
-            pos[:, i] = pos[:, p] + (rot[:, p] @ (offset + trans)[..., None])[..., 0]
+            pos[:, i] = pos[:, p] + (rot[:, p] @ trans[..., None])[..., 0]
             rot[:, i] = rot[:, p] @ local
     # Segment end: first child's position, or the End Site.
     end = pos.copy()
@@ -229,20 +231,17 @@ def bvh_kinematics(motion: BvhMotion, length_unit_m: float | str = "auto",
     start, rot = _to_robot(pos, rot)
     end = end @ P_CMU_TO_ROBOT.T
     return Kinematics(names=tuple(index), parents=parents, start=start, end=end, rot=rot,
-                      frame_rate_hz=motion.frame_rate_hz, canonical=canonical,
+                      frame_rate_hz=motion.frame_rate_hz, canonical={},
                       source=motion.source,
                       rest_start=None if rest is None else rest.start[0],
                       rest_end=None if rest is None else rest.end[0])
 
 
-def _guess_unit(motion: BvhMotion, table: dict[str, str]) -> float:
-    """Unit that makes the rest leg (thigh + shank offsets) closest to 0.85 m."""
-    j = motion.joints
-    try:
-        leg = (np.linalg.norm(j[table["l_shank"]].offset)
-               + np.linalg.norm(j[table["l_foot"]].offset))
-    except KeyError as e:
-        raise InputFormatError(f"skeleton lacks joint {e.args[0]!r}", motion.source) from None
-    if leg <= 0:
-        raise InputFormatError("leg offsets are zero; cannot infer length unit", motion.source)
+def guess_unit(kin: Kinematics) -> float:
+    """The BVH unit (:data:`UNIT_CANDIDATES_M`) that makes the rest leg (thigh +
+    shank of a mapped skeleton in file units) closest to 0.85 m."""
+    leg = kin.leg_length_rest()
+    if not np.isfinite(leg) or leg <= 0:
+        raise InputFormatError("the rest pose's legs have no length; cannot infer the length "
+                               "unit (give --bvh-unit)", kin.source)
     return min(UNIT_CANDIDATES_M.values(), key=lambda u: abs(np.log(leg * u / 0.85)))

@@ -1,7 +1,10 @@
 """Stage 4: per-episode statistics -> objectives (minimisation form)."""
 
-from gaitevo.objectives.registry import (REGISTRY, EpisodeContext, EpisodeStats, check_names,
-                                         natural_values, objective_matrix, objective_values)
+from gaitevo.objectives.registry import (REGISTRY, STEP_STATS, EpisodeContext, EpisodeStats,
+                                         Objective, StepInputs, aggregate_trials, check_names,
+                                         hv_reference, natural_values, objective_matrix,
+                                         objective_values, register_objective)
 
-__all__ = ["REGISTRY", "EpisodeContext", "EpisodeStats", "check_names", "natural_values",
-           "objective_matrix", "objective_values"]
+__all__ = ["REGISTRY", "STEP_STATS", "EpisodeContext", "EpisodeStats", "Objective", "StepInputs",
+           "aggregate_trials", "check_names", "hv_reference", "natural_values",
+           "objective_matrix", "objective_values", "register_objective"]

@@ -1,9 +1,11 @@
-r"""Objectives: a small registry the config picks two or three from.
+r"""Objectives: a registry the config picks one to three from.
 
-Each objective turns per-episode statistics (:class:`EpisodeStats`) into one
-number per individual, with a *sense* (``+1`` maximise, ``-1`` minimise) and a
-unit. :func:`objective_matrix` returns them in minimisation form
-(``F = -sense * value``) for NSGA-II, always finite.
+Each :class:`Objective` turns per-episode statistics (:class:`EpisodeStats`)
+into one number per episode, with a *sense* (``+1`` maximise, ``-1``
+minimise), a unit and its own hypervolume reference point.
+:func:`objective_matrix` returns them in minimisation form
+(``F = -sense * value``) for NSGA-II, always finite, aggregated over each
+controller's trials.
 
 ============  =========  ======  ===================================================
 name          sense      unit    definition
@@ -15,6 +17,14 @@ progress      maximise   1       forward root travel / the reference's over the 
 energy        minimise   W       mean mechanical power Σ|τ·q̇| over alive time
 tracking      minimise   rad     RMS of (target - measured) over alive steps, all joints
 ============  =========  ======  ===================================================
+
+Per-step sums the backends accumulate are the table :data:`STEP_STATS`
+(name -> function of :class:`StepInputs`); an objective that needs a new
+statistic adds one entry there and reads ``stats.sums[name]``. Adding an
+objective is one :func:`register_objective` call::
+
+    register_objective(Objective("lateral", -1, "m", lambda xp, s, c: xp.abs(s.lateral_m),
+                                 worst=1e3, doc="sideways drift", hv_ref=lambda c: 1.0))
 """
 
 from __future__ import annotations
@@ -25,41 +35,76 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 
+class StepInputs(NamedTuple):
+    """What one control step offers the per-step statistics (batched ``[..., ·]``).
+
+    Attributes:
+      delta: corrections, rad. q_ref: reference targets, rad. q: measured
+      joint angles after the step, rad. tau: actuator forces, N·m.
+      qvel: joint velocities, rad/s. dt: control period, s.
+    """
+
+    delta: object
+    q_ref: object
+    q: object
+    tau: object
+    qvel: object
+    dt: float
+
+
+#: Per-step sums over alive steps: name -> ``fn(xp, StepInputs) -> float[...]``.
+STEP_STATS: dict[str, Callable] = {
+    "abs_correction_sum": lambda xp, s: xp.mean(xp.abs(s.delta), axis=-1),
+    "energy_j": lambda xp, s: xp.sum(xp.abs(s.tau * s.qvel), axis=-1) * s.dt,
+    "sq_tracking_sum": lambda xp, s: xp.mean((s.q_ref - s.q) ** 2, axis=-1),
+}
+
+
 class EpisodeStats(NamedTuple):
-    """Per-individual episode statistics (arrays of shape ``[...]``).
+    """Per-episode statistics (arrays of shape ``[...]``).
 
     Attributes:
       alive_steps: control steps completed before the fall (or all).
       fell: 1.0 if it fell.
       distance_m: forward (x) root travel until the fall or the end, m.
-      abs_correction_sum: Σ over alive steps of mean_j |δ_j|, rad.
-      energy_j: Σ |τ·q̇| dt over alive time, J.
-      sq_tracking_sum: Σ over alive steps of mean_j (q_target - q)^2, rad^2.
+      lateral_m: sideways (y, to the left) root travel, m.
+      heading_rad: the torso's heading at the end, relative to the start, rad.
+      sums: ``{name: float[...]}`` the :data:`STEP_STATS` over alive steps.
     """
 
     alive_steps: np.ndarray
     fell: np.ndarray
     distance_m: np.ndarray
-    abs_correction_sum: np.ndarray
-    energy_j: np.ndarray
-    sq_tracking_sum: np.ndarray
+    lateral_m: np.ndarray
+    heading_rad: np.ndarray
+    sums: dict
 
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeContext:
+    """What objectives may read besides the statistics: the full episode's
+    length ``n_steps`` of ``dt_s`` seconds, the reference's travel over it and
+    the controller's correction bound."""
+
     n_steps: int
     dt_s: float
     reference_distance_m: float
+    max_delta_rad: float
 
 
 @dataclasses.dataclass(frozen=True)
 class Objective:
+    """One objective: ``fn(xp, stats, ctx)`` in its natural ``sense`` and ``unit``;
+    ``worst`` replaces a non-finite value; ``hv_ref(ctx)`` is the hypervolume
+    reference in the natural unit (a value no useful controller is worse than)."""
+
     name: str
     sense: int  # +1 maximise, -1 minimise
     unit: str
-    fn: Callable  # (xp, stats, ctx) -> value
-    worst: float  # value given to a non-finite result
+    fn: Callable
+    worst: float
     doc: str
+    hv_ref: Callable = lambda ctx: 0.0
 
 
 def _alive(xp, s):
@@ -67,27 +112,40 @@ def _alive(xp, s):
     return xp.maximum(s.alive_steps + s.fell, 1)
 
 
-REGISTRY: dict[str, Objective] = {o.name: o for o in [
+REGISTRY: dict[str, Objective] = {}
+
+
+def register_objective(obj: Objective) -> Objective:
+    """Add ``obj`` to :data:`REGISTRY` (configs then name it in ``objectives``)."""
+    if obj.sense not in (1, -1):
+        raise ValueError("sense must be +1 or -1")
+    REGISTRY[obj.name] = obj
+    return obj
+
+
+for _o in [
     Objective("duration", +1, "1", lambda xp, s, c: s.alive_steps / c.n_steps, 0.0,
-              "fraction of the episode walked before falling"),
-    Objective("modification", -1, "rad", lambda xp, s, c: s.abs_correction_sum / _alive(xp, s),
-              1e3, "mean magnitude of the corrections"),
+              "fraction of the episode walked before falling", lambda c: 0.0),
+    Objective("modification", -1, "rad",
+              lambda xp, s, c: s.sums["abs_correction_sum"] / _alive(xp, s), 1e3,
+              "mean magnitude of the corrections", lambda c: c.max_delta_rad),
     Objective("progress", +1, "1",
               lambda xp, s, c: s.distance_m / max(c.reference_distance_m, 1e-6), -1e3,
-              "forward distance relative to the reference's"),
-    Objective("energy", -1, "W", lambda xp, s, c: s.energy_j / (_alive(xp, s) * c.dt_s), 1e6,
-              "mean mechanical power of the actuators"),
+              "forward distance relative to the reference's", lambda c: 0.0),
+    Objective("energy", -1, "W", lambda xp, s, c: s.sums["energy_j"] / (_alive(xp, s) * c.dt_s),
+              1e6, "mean mechanical power of the actuators", lambda c: 200.0),
     Objective("tracking", -1, "rad",
-              lambda xp, s, c: xp.sqrt(s.sq_tracking_sum / _alive(xp, s)), 1e3,
-              "RMS joint tracking error"),
-]}
+              lambda xp, s, c: xp.sqrt(s.sums["sq_tracking_sum"] / _alive(xp, s)), 1e3,
+              "RMS joint tracking error", lambda c: 1.0),
+]:
+    register_objective(_o)
 
 
 def check_names(names) -> tuple[str, ...]:
     from gaitevo.errors import ConfigError
     names = tuple(names)
     if not 1 <= len(names) <= 3:
-        raise ConfigError("objectives: choose one to three", "objectives")
+        raise ConfigError("objectives: choose one to three")
     for n in names:
         if n not in REGISTRY:
             raise ConfigError(f"objectives: unknown objective {n!r} (valid: {', '.join(REGISTRY)})")
@@ -97,7 +155,7 @@ def check_names(names) -> tuple[str, ...]:
 
 
 def objective_values(xp, stats: EpisodeStats, ctx: EpisodeContext, names) -> dict:
-    """Objective values in their natural sense and unit, finite."""
+    """Objective values per episode, in their natural sense and unit, finite."""
     out = {}
     for n in names:
         o = REGISTRY[n]
@@ -106,10 +164,37 @@ def objective_values(xp, stats: EpisodeStats, ctx: EpisodeContext, names) -> dic
     return out
 
 
-def objective_matrix(xp, stats: EpisodeStats, ctx: EpisodeContext, names):
-    """``float[..., k]`` in minimisation form: ``F = -sense * value``."""
+def aggregate_trials(xp, values, sense: int, how: str = "mean", q: float = 0.25):
+    r"""One value per controller from ``values[..., K]`` over its K trials.
+
+    ``mean``; ``min``: the worst trial (lowest if maximised, highest if
+    minimised); ``quantile``: the ``q``-quantile of the worst side (the
+    ``q``-quantile of a maximised objective, the ``1 - q``-quantile of a
+    minimised one), a robust lower bound that one lucky trial cannot lift.
+    """
+    if how == "mean" or values.shape[-1] == 1:
+        return xp.mean(values, axis=-1)
+    if how == "min":
+        return xp.min(values, axis=-1) if sense > 0 else xp.max(values, axis=-1)
+    return xp.quantile(values, q if sense > 0 else 1 - q, axis=-1)
+
+
+def objective_matrix(xp, stats: EpisodeStats, ctx: EpisodeContext, names, how: str = "mean",
+                     q: float = 0.25):
+    """``float[N, k]`` in minimisation form (``F = -sense * value``) from
+    stats of shape ``[N, K]`` (K trials each; ``[N]`` counts as one)."""
     vals = objective_values(xp, stats, ctx, names)
-    return xp.stack([-REGISTRY[n].sense * vals[n] for n in names], axis=-1)
+    cols = []
+    for n in names:
+        v = vals[n]
+        v = v[..., None] if v.ndim == 1 else v
+        cols.append(-REGISTRY[n].sense * aggregate_trials(xp, v, REGISTRY[n].sense, how, q))
+    return xp.stack(cols, axis=-1)
+
+
+def hv_reference(names, ctx: EpisodeContext) -> np.ndarray:
+    """The hypervolume reference point in minimisation form."""
+    return np.array([-REGISTRY[n].sense * REGISTRY[n].hv_ref(ctx) + 0.0 for n in names], np.float32)
 
 
 def natural_values(F: np.ndarray, names) -> np.ndarray:

@@ -20,6 +20,8 @@ import dataclasses
 
 import numpy as np
 
+from gaitevo.schema import param, require
+
 #: Hips and ankles in pitch (sagittal balance: the largest disturbances in
 #: walking) plus hip roll (frontal balance by shifting the pelvis and placing
 #: the swing foot; at the hip it moves the whole body, at the ankle only the
@@ -32,21 +34,21 @@ ACTIVATIONS = ("tanh", "relu", "elu", "sigmoid")
 
 @dataclasses.dataclass(frozen=True)
 class PolicyConfig:
-    """Controller shape.
+    """Controller shape (config section ``controller``)."""
 
-    Attributes:
-      hidden: hidden layer widths (``()`` for a linear controller).
-      activation: one of :data:`ACTIVATIONS`.
-      max_delta_rad: bound of each correction, radians.
-      joints: corrected robot joints (default :data:`DEFAULT_JOINTS`).
-      joint_errors: also observe (target - measured) of the corrected joints.
-    """
+    hidden: tuple[int, ...] = param((16,), "", "hidden layer widths ([] for a linear controller)")
+    activation: str = param("tanh", "", f"hidden activation: {', '.join(ACTIVATIONS)}")
+    max_delta_rad: float = param(0.3, "rad", "bound of each correction (tanh-scaled)")
+    joints: tuple[str, ...] = param(DEFAULT_JOINTS, "", "robot joints the controller corrects")
+    joint_errors: bool = param(False, "", "also observe (target - measured) of those joints")
 
-    hidden: tuple[int, ...] = (16,)
-    activation: str = "tanh"
-    max_delta_rad: float = 0.3
-    joints: tuple[str, ...] = DEFAULT_JOINTS
-    joint_errors: bool = False
+    def check(self):
+        require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")
+        require(0 < self.max_delta_rad <= 1.5, "max_delta_rad", "must be in (0, 1.5]")
+        require(all(1 <= h <= 4096 for h in self.hidden), "hidden", "widths must be in [1, 4096]")
+        require(len(self.hidden) <= 8, "hidden", "at most 8 hidden layers")
+        require(len(self.joints) >= 1, "joints", "at least one joint")
+        require(len(set(self.joints)) == len(self.joints), "joints", "a joint is listed twice")
 
 
 def layer_sizes(cfg: PolicyConfig, n_obs: int) -> list[int]:

@@ -2,7 +2,8 @@
 
 from gaitevo.reference.arrays import (Reference, ReferenceArrays, load_reference, save_reference,
                                       sha256_file)
-from gaitevo.reference.build import ReferenceOptions, build_reference, reference_from_cycle
+from gaitevo.reference.build import build_reference, reference_from_cycle
+from gaitevo.reference.options import ReferenceOptions
 
 __all__ = ["Reference", "ReferenceArrays", "load_reference", "save_reference", "sha256_file",
            "ReferenceOptions", "build_reference", "reference_from_cycle"]

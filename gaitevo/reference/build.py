@@ -25,45 +25,12 @@ import numpy as np
 
 from gaitevo.mocap.kinematics import Kinematics
 from gaitevo.reference.arrays import Reference, ReferenceArrays, sha256_file
+from gaitevo.reference.options import ReferenceOptions
 from gaitevo.reference.gait import flat_feet, foot_contacts, heel_strikes, stride_period
 from gaitevo.reference.retarget import apply_joint_map, human_channels
 from gaitevo.robot import RobotSpec
 
 CYCLE_SAMPLES = 240
-
-
-@dataclasses.dataclass(frozen=True)
-class ReferenceOptions:
-    """How a clip becomes reference arrays.
-
-    Attributes:
-      control_hz: control rate, Hz (one reference row per control step).
-      duration_s: episode length the arrays cover, s (looped as needed).
-      time_scale: ``"froude"`` or robot seconds per human second.
-      speed: playback speed multiplier applied on top of ``time_scale``.
-      ramp_in_s: seconds of blend from the mean pose into the gait (0: none).
-      limit_margin_rad: targets are clipped this far inside the joint limits.
-      contact_height_m: foot-contact height threshold for the capture.
-      sole_tilt: scale of the human soles' tilt from level (heel strike,
-        toe-off) given to the robot's soles: 1 as captured, 0 (default) always
-        level. A robot's foot is long for its ankle height, so the human's
-        toe-off pitch pushes its toes through the floor and it walks backwards.
-      symmetric: make the stride left-right symmetric (:func:`symmetrize`).
-      amplitude: scale of every joint's excursion from the stance pose (1: as
-        retargeted; less: shorter, lower steps, the expected root velocity
-        scaled alike).
-    """
-
-    control_hz: float = 50.0
-    duration_s: float = 20.0
-    time_scale: str | float = "froude"
-    speed: float = 1.0
-    ramp_in_s: float = 1.0
-    limit_margin_rad: float = 0.02
-    contact_height_m: float = 0.025
-    sole_tilt: float = 0.0
-    symmetric: bool = False
-    amplitude: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +50,11 @@ class GaitCycle:
     root_vel: np.ndarray
     stride_s: float
     leg_length_m: float
+
+    @property
+    def stride_length_m(self) -> float:
+        """Human stride length, m (mean forward speed times stride time)."""
+        return float(np.mean(self.root_vel[:, 0]) * self.stride_s)
 
 
 def _interp(t: np.ndarray, x: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -104,7 +76,11 @@ def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec, contact_height_m: f
                                   np.full(robot.n_joints, np.inf), 0.0)
     contact = foot_contacts(kin, contact_height_m)
     legs = np.stack([ch[f"{s}_{j}"] for s in "lr" for j in ("hip_pitch", "knee", "ankle_pitch")], 1)
-    period = stride_period(legs, fs)
+    try:
+        period = stride_period(legs, fs)
+    except ValueError as e:
+        from gaitevo.errors import InputFormatError
+        raise InputFormatError(str(e), kin.source) from None
     n = kin.n_frames
     strikes = [h for h in heel_strikes(contact[:, 0]) if h + period * fs < n - 1]
     t0 = strikes[0] / fs if strikes else 0.0
@@ -221,7 +197,7 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
                          meta: dict | None = None) -> Reference:
     """Loop a :class:`GaitCycle` into fixed-length robot reference arrays."""
     ratio = robot.leg_length_m / cycle.leg_length_m
-    s = np.sqrt(ratio) if opts.time_scale == "froude" else float(opts.time_scale)
+    s = np.sqrt(ratio) if opts.time_scale == "froude" else float(opts.time_scale_value)
     s = s / opts.speed
     stride_r = cycle.stride_s * s
     dt = 1.0 / opts.control_hz
@@ -243,7 +219,8 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
     else:
         alpha = np.ones((T, 1))
     q_start = stance_pose(cycle, robot)
-    q_h = q_start + alpha * opts.amplitude * (at(cycle.q) - q_start)
+    amp = opts.amplitude_for(cycle.stride_length_m, cycle.leg_length_m)
+    q_h = q_start + alpha * amp * (at(cycle.q) - q_start)
     lo = robot.joint_lower + opts.limit_margin_rad
     hi = robot.joint_upper - opts.limit_margin_rad
     q = np.clip(q_h, lo, hi)
@@ -251,7 +228,7 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
                for j, n in enumerate(robot.joint_names)}
     dq = np.gradient(q, dt, axis=0)
     root_vel = alpha * at(cycle.root_vel) * (ratio / s)
-    root_vel[:, :2] *= opts.amplitude
+    root_vel[:, :2] *= amp
     contact = np.where(alpha < 0.5, 1.0, (at(cycle.contact) > 0.5).astype(float))
     arrays = ReferenceArrays(
         q=q.astype(np.float32), dq=dq.astype(np.float32), phase=phase.astype(np.float32),
@@ -264,12 +241,12 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
         "control_hz": opts.control_hz, "duration_s": opts.duration_s,
         "time_scale": s, "time_scale_mode": str(opts.time_scale), "speed": opts.speed,
         "ramp_in_s": opts.ramp_in_s, "sole_tilt": opts.sole_tilt,
-        "symmetric": opts.symmetric, "amplitude": opts.amplitude, "stride_s_human": cycle.stride_s,
+        "symmetric": opts.symmetric, "amplitude": amp, "stride_s_human": cycle.stride_s,
         "stride_s": stride_r, "leg_length_m_human": cycle.leg_length_m,
         "leg_length_m_robot": robot.leg_length_m, "clipped_fraction": clipped,
         "stride_length_m": float(np.mean(cycle.root_vel[:, 0]) * cycle.stride_s * ratio
-                                 * opts.amplitude),
-        "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s * opts.amplitude),
+                                 * amp),
+        "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s * amp),
     })
     ref = Reference(arrays=arrays, q_human=q_h.astype(np.float32), meta=meta)
     meta["reference_distance_m"] = ref.distance_m()
@@ -289,15 +266,26 @@ def _drop_tpose(kin: Kinematics, jump_m: float = 0.05) -> tuple[Kinematics, int]
 
 
 def build_reference(paths: list[str | Path], robot: RobotSpec,
-                    opts: ReferenceOptions = ReferenceOptions(), bvh_unit="auto") -> Reference:
-    """Reference arrays from mocap files: ``[asf, amc]`` or ``[bvh]``."""
+                    opts: ReferenceOptions = ReferenceOptions()) -> Reference:
+    """Reference arrays from mocap files (``[asf, amc]``, ``[bvh]``): the
+    skeleton mapped by meaning, the gait cycle taken from the longest steady
+    walk (or ``opts.trim_s``), refused if it does not travel."""
     from gaitevo.mocap import load_kinematics
-    kin = load_kinematics(*paths, bvh_unit=bvh_unit)
+    from gaitevo.reference.walk import check_stride, trim_span, walk_span
+    kin = load_kinematics(*paths, bvh_unit=opts.bvh_unit_value, skeleton_map=opts.skeleton_map)
     kin, dropped = _drop_tpose(kin)
-    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m, opts.sole_tilt)
+    fs, source = kin.frame_rate_hz, kin.source
+    if opts.trim_s is not None:
+        a, b, walk = trim_span(opts.trim_s, kin.n_frames, fs, source)
+    else:
+        a, b, walk = walk_span(kin.root_position()[:, :2], fs, kin.leg_length_m(), source)
+    cycle, info = cycle_from_kinematics(kin.frames(a, b), robot, opts.contact_height_m,
+                                        opts.sole_tilt)
+    check_stride(info["stride_length_m_human"], cycle.stride_s, cycle.leg_length_m, source)
     if opts.symmetric:
         cycle = symmetrize(cycle, robot)
+    walk["walk_span_s"] = [dropped / fs + t for t in walk["walk_span_s"]]
     meta = {"source": [Path(p).name for p in paths],
             "source_sha256": {Path(p).name: sha256_file(p) for p in paths},
-            "dropped_leading_frames": dropped, **info}
+            "dropped_leading_frames": dropped, **info, **walk}
     return reference_from_cycle(cycle, robot, opts, meta)

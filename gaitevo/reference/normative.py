@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from gaitevo.reference.build import CYCLE_SAMPLES, GaitCycle, ReferenceOptions, reference_from_cycle
+from gaitevo.reference.build import CYCLE_SAMPLES, GaitCycle, reference_from_cycle
+from gaitevo.reference.options import ReferenceOptions
 from gaitevo.robot.joint_map import apply_joint_map
 from gaitevo.robot import RobotSpec
 

@@ -100,6 +100,31 @@ def sole_frames(kin: Kinematics, flat: np.ndarray, tilt: float = 1.0) -> dict[st
     return out
 
 
+def _frame_from(y: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Frames ``[T, 3, 3]`` with z along ``up``, y along ``y`` made orthogonal to it."""
+    z = _unit(up)
+    y = _unit(y - np.sum(y * z, axis=-1, keepdims=True) * z)
+    return np.stack([np.cross(y, z), y, z], axis=2)
+
+
+def trunk_frames(kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+    """Pelvis and chest frames ``[T, 3, 3]`` (x forward, y left, z up) from the
+    skeleton's geometry, not its bone rotations (whose rest orientations differ
+    between conventions): the pelvis's y runs from the right hip to the left, its
+    z from the hips' midpoint up to the chest; the chest's y runs from the right
+    shoulder to the left, its z up the chest segment to the neck."""
+    seg, c = kin.seg, kin.canonical
+    hips = kin.start[:, seg("l_thigh")], kin.start[:, seg("r_thigh")]
+    chest0 = kin.start[:, seg("chest")]
+    Fp = _frame_from(hips[0] - hips[1], chest0 - 0.5 * (hips[0] + hips[1]))
+    neck = kin.start[:, c["neck"]] if "neck" in c else kin.end[:, seg("chest")]
+    up = neck - chest0
+    short = np.linalg.norm(up, axis=-1) < 1e-6  # a chest of no length: up from the hips
+    up[short] = (neck - 0.5 * (hips[0] + hips[1]))[short]
+    Ft = _frame_from(kin.start[:, seg("l_upperarm")] - kin.start[:, seg("r_upperarm")], up)
+    return Fp, Ft
+
+
 def human_channels(kin: Kinematics, flat: np.ndarray | None = None,
                    sole_tilt: float = 1.0) -> dict[str, np.ndarray]:
     """Anatomical joint angles per frame.
@@ -116,7 +141,7 @@ def human_channels(kin: Kinematics, flat: np.ndarray | None = None,
       ``{channel: float[T]}`` radians, for every name in :data:`CHANNELS`.
     """
     seg = kin.seg
-    Fp = kin.rot[:, seg("pelvis")]
+    Fp, Ft = trunk_frames(kin)
     soles = sole_frames(kin, flat, sole_tilt) if flat is not None else None
     # With soles, the legs hang from the pelvis's level heading frame, so the
     # robot's pelvis stays level over flat soles (the capture's pelvic tilt
@@ -162,11 +187,11 @@ def human_channels(kin: Kinematics, flat: np.ndarray | None = None,
         out[f"{side}_knee"] = knee
         out[f"{side}_ankle_pitch"] = foot_pitch
         out[f"{side}_ankle_roll"] = ankle_roll
-    Ft = kin.rot[:, seg("torso")]
     waist = matrix_to_euler(np.einsum("tji,tjk->tik", Fp, Ft), "ZYX")
     out["waist_yaw"], out["waist_pitch"], out["waist_roll"] = waist[:, 0], waist[:, 1], waist[:, 2]
-    neck = matrix_to_euler(np.einsum("tji,tjk->tik", Ft, kin.rot[:, seg("head")]), "ZYX")
-    out["neck_yaw"], out["neck_pitch"] = neck[:, 0], neck[:, 1]
+    hd = _in(Ft, _unit(kin.end[:, seg("head")] - kin.start[:, seg("head")]))
+    out["neck_yaw"] = np.zeros(len(hd))  # a direction has no twist; the head's turn is left out
+    out["neck_pitch"] = np.arctan2(hd[:, 0], hd[:, 2])
     for side in ("l", "r"):
         ua, fa = seg(f"{side}_upperarm"), seg(f"{side}_forearm")
         a = _in(Ft, _unit(kin.end[:, ua] - kin.start[:, ua]))

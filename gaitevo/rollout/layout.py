@@ -12,7 +12,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from gaitevo.robot import RobotSpec
+from gaitevo.robot import RobotSpec, touch_sensors
 
 
 @dataclasses.dataclass(frozen=True)
@@ -24,6 +24,7 @@ class ModelLayout:
       qvel_joint: ``int[J]`` qvel address of each actuated joint.
       torso_body: body id whose height and tilt decide a fall.
       root_body: body id of the free-floating root.
+      root_qpos: qpos address of the root's free joint (x, y, z, quaternion).
       quat, gyro, acc: ``int[4] / int[3] / int[3]`` sensordata addresses.
       touch: ``int[2]`` sensordata addresses of (left, right) foot touch.
       weight_n: robot weight, N (normalises foot forces).
@@ -34,6 +35,7 @@ class ModelLayout:
     qvel_joint: np.ndarray
     torso_body: int
     root_body: int
+    root_qpos: int
     quat: np.ndarray
     gyro: np.ndarray
     acc: np.ndarray
@@ -59,13 +61,17 @@ class ModelLayout:
         feet = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f) for f in spec.feet}
         pair_geoms = set(model.pair_geom1.tolist() + model.pair_geom2.tolist())
         foot_geoms = [g for g in pair_geoms if model.geom_bodyid[g] in feet]
+        if not foot_geoms:  # no explicit pairs: the feet's colliding geoms
+            foot_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in feet
+                          and (model.geom_contype[g] or model.geom_conaffinity[g])]
         return cls(
             qpos_joint=np.array([model.jnt_qposadr[j] for j in joints]),
             qvel_joint=np.array([model.jnt_dofadr[j] for j in joints]),
             torso_body=int(torso), root_body=int(root),
+            root_qpos=int(model.jnt_qposadr[model.body_jntadr[root]]),
             quat=sensor(spec.imu["quat"], 4), gyro=sensor(spec.imu["gyro"], 3),
             acc=sensor(spec.imu["accelerometer"], 3),
-            touch=np.concatenate([sensor(spec.foot_touch[0], 1), sensor(spec.foot_touch[1], 1)]),
+            touch=np.concatenate([sensor(n, 1) for n in touch_sensors(spec)]),
             weight_n=float(model.body_subtreemass[root] * -model.opt.gravity[2]),
             foot_geoms=np.array(sorted(foot_geoms)))
 
@@ -81,8 +87,18 @@ def initial_qpos(model: mujoco.MjModel, layout: ModelLayout, q0: np.ndarray) -> 
     qpos[layout.qpos_joint] = q0
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
-    g = layout.foot_geoms
-    lowest = np.min(data.geom_xpos[g, 2] - model.geom_size[g, 0])
-    root_qpos = model.jnt_qposadr[model.body_jntadr[layout.root_body]]
-    qpos[root_qpos + 2] -= lowest
+    lowest = min(_lowest_point(model, data, g) for g in layout.foot_geoms)
+    qpos[layout.root_qpos + 2] -= lowest
     return qpos
+
+
+def _lowest_point(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
+    """Height of the lowest point of geom ``g`` (sphere, capsule or box), m."""
+    z, size = data.geom_xpos[g, 2], model.geom_size[g]
+    R = data.geom_xmat[g].reshape(3, 3)
+    t = model.geom_type[g]
+    if t == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(z - np.abs(R[2]) @ size)
+    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return float(z - size[0] - size[1] * abs(R[2, 2]))
+    return float(z - size[0])

@@ -1,113 +1,122 @@
 r"""Episode logic written once over an array namespace (numpy or jax.numpy).
 
 The MJX backend calls these with ``jax.numpy``, the native backend with
-``numpy``, so the fall test, observations, controller and objectives cannot
+``numpy``, so the fall test, the statistics and the episode settings cannot
 drift apart between the two.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
+
+from gaitevo.objectives import STEP_STATS, StepInputs
+from gaitevo.rollout.perturb import PerturbConfig
+from gaitevo.schema import finite, param, require
+
+AGGREGATES = ("mean", "min", "quantile")
 
 
 @dataclasses.dataclass(frozen=True)
 class FallConfig:
-    """A fall: torso below ``height_frac`` of its start height, or its up axis
-    tilted more than ``tilt_rad`` from vertical, or a non-finite state; and,
-    with ``max_lag_m``, falling behind: forward root travel :math:`x` short of
-    the reference's expected travel :math:`x_r(t)` by more than
-    ``max_lag_m + max_lag_frac * x_r(t)`` (a robot that stands or shuffles is
-    not walking the reference; ``max_lag_frac`` lets a slower walk go on).
+    r"""When an episode ends early (config ``episode.fall``).
 
-    Attributes:
-      height_frac: fraction of the initial torso height (dimensionless).
-      tilt_rad: maximum torso tilt, radians.
-      max_lag_m: allowed lag behind the reference, m (``inf``: none).
-      max_lag_frac: allowed lag as a fraction of the reference's travel so far.
+    A fall: torso below ``height_frac`` of its start height, or its up axis
+    tilted more than ``tilt_rad`` from vertical, or a non-finite state; and
+    falling behind: forward root travel :math:`x` short of the reference's
+    expected travel :math:`x_r(t)` by more than
+    ``max_lag_m + max_lag_frac * x_r(t)``. The last is the distance guard:
+    a robot that stands, shuffles or walks away sideways is not walking the
+    reference, however long it stays up; ``max_lag_frac`` is the share of the
+    reference's pace a walker may give up.
     """
 
-    height_frac: float = 0.7
-    tilt_rad: float = 0.8
-    max_lag_m: float = float("inf")
-    max_lag_frac: float = 0.0
+    height_frac: float = param(0.7, "", "a fall: torso below this share of its start height")
+    tilt_rad: float = param(0.8, "rad", "a fall: torso tilted this far from vertical")
+    max_lag_m: float = param(math.inf, "m", "a fall: this far behind the paced reference "
+                             "(.inf: no distance guard)", allow_inf=True)
+    max_lag_frac: float = param(0.0, "", "share of the reference's travel a walker may lag "
+                                "on top of max_lag_m")
+
+    def check(self):
+        require(finite(self.height_frac) and 0 < self.height_frac < 1, "height_frac",
+                "must be in (0, 1)")
+        require(finite(self.tilt_rad) and 0 < self.tilt_rad < math.pi, "tilt_rad",
+                "must be in (0, pi)")
+        require(self.max_lag_m > 0, "max_lag_m", "must be > 0 (.inf: no limit)")
+        require(finite(self.max_lag_frac) and 0 <= self.max_lag_frac < 1, "max_lag_frac",
+                "must be in [0, 1)")
 
 
-def fallen(xp, torso_z, torso_z0, up_z, finite, cfg: FallConfig, lag_m=None):
+@dataclasses.dataclass(frozen=True)
+class EpisodeConfig:
+    """One evaluation of one controller (config ``episode``), identical for
+    both backends. Each controller is scored on ``trials`` episodes; within a
+    generation every controller sees the same ``trials`` worlds (common random
+    numbers), drawn anew each generation from the run's key."""
+
+    duration_s: float = param(20.0, "s", "episode length (at most the reference's)",
+                              max_value=3600.0)
+    fall: FallConfig = FallConfig()
+    perturb: PerturbConfig = PerturbConfig()
+    trials: int = param(1, "", "episodes per controller and generation", max_value=1024)
+    aggregate: str = param("mean", "", "how the trials' walking times make the duration "
+                           "objective: mean, min or quantile")
+    aggregate_q: float = param(0.25, "", "the quantile, for aggregate: quantile")
+
+    def check(self):
+        require(finite(self.duration_s) and self.duration_s > 0, "duration_s", "must be > 0")
+        require(1 <= self.trials <= 1024, "trials", "must be in [1, 1024]")
+        require(self.aggregate in AGGREGATES, "aggregate", f"one of {', '.join(AGGREGATES)}")
+        require(finite(self.aggregate_q) and 0 <= self.aggregate_q <= 1, "aggregate_q",
+                "must be in [0, 1]")
+
+
+def fallen(xp, torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None):
     """Boolean fall test; works elementwise on batches.
 
     Args:
       torso_z: torso height now, m. torso_z0: at the start, m.
       up_z: z component of the torso's up axis (cos of its tilt).
-      finite: whether the whole state is finite.
+      finite_state: whether the whole state is finite.
       lag_m: ``(1 - max_lag_frac) * x_r(t) - x``, m (only used with a finite
         ``cfg.max_lag_m``; ``Problem.pace_x[t]`` is its first term).
     """
     low = torso_z < cfg.height_frac * torso_z0
     tilted = up_z < np.cos(cfg.tilt_rad)
-    out = low | tilted | ~finite | ~xp.isfinite(torso_z) | ~xp.isfinite(up_z)
+    out = low | tilted | ~finite_state | ~xp.isfinite(torso_z) | ~xp.isfinite(up_z)
     if lag_m is not None and np.isfinite(cfg.max_lag_m):
         out = out | ~(lag_m <= cfg.max_lag_m)
     return out
 
 
-def fallen_np(torso_z, torso_z0, up_z, finite, cfg: FallConfig) -> bool:
-    return bool(fallen(np, np.asarray(torso_z), torso_z0, np.asarray(up_z), np.asarray(finite),
-                       cfg))
+def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig) -> bool:
+    return bool(fallen(np, np.asarray(torso_z), torso_z0, np.asarray(up_z),
+                       np.asarray(finite_state), cfg))
 
 
-@dataclasses.dataclass(frozen=True)
-class EpisodeConfig:
-    """One episode, identical for both backends.
+def stats_zero(xp, shape=()) -> dict:
+    """The per-step sums of :data:`gaitevo.objectives.STEP_STATS`, all zero."""
+    return {k: xp.zeros(shape) for k in STEP_STATS}
 
-    Attributes:
-      duration_s: episode length, s (at most the reference's).
-      fall: fall thresholds.
-      init_noise_rad: std of Gaussian noise on the initial joint angles, rad.
-      sensor_noise: std of Gaussian noise added to the normalised observation.
-      friction_range: per-episode floor/foot friction scale, uniform in [lo, hi].
-      mass_range: per-episode scale of every body mass, uniform in [lo, hi].
-      push_n: horizontal push on the torso, N (0: none), applied for ``push_s``
-        seconds every ``push_every_s`` seconds, in a random direction per push.
+
+def stats_update(xp, sums: dict, alive, inputs: StepInputs) -> dict:
+    """Add one control step's statistics where ``alive`` (before the step).
+
+    Every term is zeroed where not alive or not finite, so a blow-up adds nothing.
     """
-
-    duration_s: float = 20.0
-    fall: FallConfig = FallConfig()
-    init_noise_rad: float = 0.0
-    sensor_noise: float = 0.0
-    friction_range: tuple[float, float] = (1.0, 1.0)
-    mass_range: tuple[float, float] = (1.0, 1.0)
-    push_n: float = 0.0
-    push_s: float = 0.1
-    push_every_s: float = 2.0
-
-    @property
-    def randomised(self) -> bool:
-        return self.friction_range != (1.0, 1.0) or self.mass_range != (1.0, 1.0)
+    a = alive.astype(inputs.delta.dtype)
+    out = {}
+    for k, fn in STEP_STATS.items():
+        x = fn(xp, inputs)
+        out[k] = sums[k] + a * xp.where(xp.isfinite(x), x, 0.0)
+    return out
 
 
-def stats_update(xp, st, alive, delta, q_ref, q, tau, qvel, dt):
-    """Accumulate one control step's statistics where ``alive`` (before the step).
-
-    ``st`` is ``(abs_correction_sum, energy_j, sq_tracking_sum)``; every term
-    is zeroed where not alive or not finite, so a blow-up adds nothing.
-    """
-    a = alive.astype(delta.dtype)
-
-    def clean(x):
-        return xp.where(xp.isfinite(x), x, 0.0)
-
-    corr = clean(xp.mean(xp.abs(delta), axis=-1))
-    power = clean(xp.sum(xp.abs(tau * qvel), axis=-1))
-    track = clean(xp.mean((q_ref - q) ** 2, axis=-1))
-    return (st[0] + a * corr, st[1] + a * power * dt, st[2] + a * track)
-
-
-def push_force(xp, t_s, direction_rad, cfg: EpisodeConfig):
-    """Horizontal push ``[..., 2]`` (N) at time ``t_s``; ``direction_rad`` per push index."""
-    k = xp.floor(t_s / cfg.push_every_s).astype(int)  # t_s is one time for the batch
-    on = (t_s - k * cfg.push_every_s < cfg.push_s) & (k > 0)
-    ang = direction_rad[..., xp.clip(k, 0, direction_rad.shape[-1] - 1)]
-    f = cfg.push_n * on
-    return xp.stack([f * xp.cos(ang), f * xp.sin(ang)], axis=-1)
+def root_pose(xp, qpos, adr: int):
+    """``(x, y, yaw)`` of the free root at qpos address ``adr`` (batched over ``[...]``)."""
+    w, x, y, z = (qpos[..., adr + 3 + i] for i in range(4))
+    yaw = xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return qpos[..., adr], qpos[..., adr + 1], yaw

@@ -10,7 +10,7 @@ import numpy as np
 from gaitevo.objectives import EpisodeContext
 from gaitevo.policy import PolicyConfig, n_obs, n_params
 from gaitevo.reference.arrays import Reference
-from gaitevo.robot import RobotSpec, load_model
+from gaitevo.robot import PhysicsConfig, RobotSpec, load_model
 from gaitevo.rollout.layout import ModelLayout, initial_qpos
 from gaitevo.rollout.logic import EpisodeConfig
 
@@ -20,7 +20,7 @@ class Problem:
     """Static description of one evaluation problem (no per-individual state).
 
     Attributes:
-      n_steps: control steps per episode. substeps: physics steps per control step.
+      n_steps: control steps of a full episode. substeps: physics steps per control step.
       corrected: ``int[K]`` joint indices the controller corrects.
       qpos0: ``float[nq]`` start state (reference's first pose, feet on the floor).
       ctrl_lo, ctrl_hi: ``float[J]`` actuator control ranges, rad.
@@ -50,6 +50,10 @@ class Problem:
         return self.reference.control_dt
 
     @property
+    def episode_s(self) -> float:
+        return self.n_steps * self.dt
+
+    @property
     def pace_x(self) -> np.ndarray:
         """``float[n_steps]``: ``(1 - max_lag_frac) * ref_x``; the lag that
         :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the
@@ -58,27 +62,29 @@ class Problem:
 
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
-                 policy: PolicyConfig = PolicyConfig(), solver: str = "auto",
-                 iterations: int | None = None, ls_iterations: int | None = None) -> Problem:
+                 policy: PolicyConfig = PolicyConfig(), physics: PhysicsConfig = PhysicsConfig(),
+                 backend: str | None = None) -> Problem:
+    """Resolve everything an episode needs; ``backend`` decides ``solver: auto``."""
     from gaitevo.errors import ConfigError
     if tuple(reference.joint_names) != spec.joint_names:
         raise ConfigError(f"reference was made for joints of {reference.meta.get('robot')!r}, "
                           f"not robot {spec.name!r}")
-    model = load_model(spec, solver=solver, iterations=iterations, ls_iterations=ls_iterations)
+    model = load_model(spec, physics, backend)
     layout = ModelLayout.build(spec, model)
     dt = reference.control_dt
     substeps = int(round(dt / model.opt.timestep))
     if substeps < 1 or abs(substeps * model.opt.timestep - dt) > 1e-6:
-        raise ConfigError(f"control period {dt} s is not a multiple of the physics timestep "
-                          f"{model.opt.timestep} s")
+        raise ConfigError(f"control period {dt:g} s is not a multiple of the physics timestep "
+                          f"{model.opt.timestep:g} s")
     n_steps = int(round(episode.duration_s / dt))
     if not 1 <= n_steps <= reference.n_steps:
-        raise ConfigError(f"episode.duration_s={episode.duration_s} is outside the reference's "
-                          f"{reference.n_steps * dt:g} s")
+        raise ConfigError(f"episode.duration_s: {episode.duration_s:g} s is outside the "
+                          f"reference's {reference.n_steps * dt:g} s")
     corrected = spec.joint_index(policy.joints)
     k = n_obs(len(corrected), policy.joint_errors)
     ctx = EpisodeContext(n_steps=n_steps, dt_s=dt,
-                         reference_distance_m=reference.distance_m(n_steps))
+                         reference_distance_m=reference.distance_m(n_steps),
+                         max_delta_rad=policy.max_delta_rad)
     return Problem(spec=spec, model=model, layout=layout, reference=reference, episode=episode,
                    policy=policy, n_steps=n_steps, substeps=substeps, corrected=corrected,
                    qpos0=initial_qpos(model, layout, reference.arrays.q[0]),

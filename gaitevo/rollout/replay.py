@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from gaitevo.reference.arrays import Reference
-from gaitevo.robot import RobotSpec, load_model
+from gaitevo.robot import PhysicsConfig, RobotSpec, load_model
 from gaitevo.rollout.layout import ModelLayout, initial_qpos
 from gaitevo.rollout.logic import FallConfig, fallen_np
 
@@ -21,6 +21,7 @@ class ReplayResult:
     distance_m: float  # forward (x) root travel until the fall or the end
     reference_distance_m: float
     frames: list | None  # RGB frames when rendering
+    frame_dt_s: float = 0.0  # simulated time between frames (the video's real-time rate)
 
 
 def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
@@ -32,7 +33,7 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     A video goes on ``continue_after_fall_s`` past the fall (only the feet collide
     with the floor, so a fallen body would then sink through it).
     """
-    model = load_model(spec, solver=solver)
+    model = load_model(spec, PhysicsConfig(solver=solver), backend="native")
     layout = ModelLayout.build(spec, model)
     data = mujoco.MjData(model)
     data.qpos[:] = initial_qpos(model, layout, ref.arrays.q[0])
@@ -43,9 +44,9 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     z0 = data.xpos[layout.torso_body, 2]
     frames = [] if render else None
     renderer = None
+    every = max(1, int(round(1.0 / (fps * dt))))
     if render:
         renderer = mujoco.Renderer(model, height=height, width=width)
-        every = max(1, int(round(1.0 / (fps * dt))))
     fall_t = None
     x0 = data.qpos[0]
     x_fall = None
@@ -72,4 +73,5 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     return ReplayResult(fell=fall_t is not None, fall_time_s=fall_t,
                         duration_s=fall_t if fall_t is not None else n * dt,
                         distance_m=float(x_end - x0),
-                        reference_distance_m=ref.distance_m(n), frames=frames)
+                        reference_distance_m=ref.distance_m(n), frames=frames,
+                        frame_dt_s=every * dt)

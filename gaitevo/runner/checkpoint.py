@@ -1,17 +1,28 @@
-"""Checkpoints with orbax-checkpoint, and a lock so one process owns a run directory.
+"""Checkpoints with orbax-checkpoint, checksummed, and a lock so one process owns a run.
 
-A checkpoint at generation ``g`` holds the whole algorithm state (a pytree of
-arrays), the run's PRNG key data and, as JSON, the generation counter and the
-metrics so far. orbax writes each step to a temporary folder and renames it
-when complete, so a process killed mid-write leaves no step that looks
-finished; :meth:`Checkpointer.restore_latest` also falls back, with a warning,
-to an older step when the newest cannot be read.
+A checkpoint at generation ``g`` holds the whole run state (a pytree of
+arrays: the algorithm's state and the curriculum's horizon) and, as JSON, the
+generation counter and the metrics so far. orbax writes each step to a
+temporary folder and renames it when complete, so a process killed mid-write
+leaves no step that looks finished. orbax does not checksum the data, so once
+a step is final gaitevo records the SHA-256 of each of its files in
+``checkpoints.sha256/<g>.json`` and checks them before restoring:
+:meth:`Checkpointer.restore_latest` treats a step whose files do not match
+(or that has no digest, or that orbax cannot read, or that holds NaN) as
+corrupt, moves it to ``checkpoints.corrupt/`` with one warning, and falls back
+to the previous one.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import fcntl
+import gc
+import hashlib
+import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -20,10 +31,24 @@ import jax
 import numpy as np
 
 from gaitevo.errors import GaitevoError
+from gaitevo.schema import param, require
+
+
+@dataclasses.dataclass(frozen=True)
+class CheckpointConfig:
+    """Config section ``checkpoint``."""
+
+    every: int = param(5, "", "generations between checkpoints")
+    max_to_keep: int = param(2, "", "checkpoints kept (older ones deleted)")
+
+    def check(self):
+        require(1 <= self.every <= 10**6, "every", "must be >= 1")
+        require(1 <= self.max_to_keep <= 1000, "max_to_keep", "must be in [1, 1000]")
 
 
 class RunLock:
-    """Exclusive advisory lock on ``RUN_DIR/.lock`` (released when the process dies)."""
+    """Exclusive advisory lock on ``RUN_DIR/.lock`` (released when the process dies;
+    the file is removed on a clean exit)."""
 
     def __init__(self, run_dir: Path):
         self.path = Path(run_dir) / ".lock"
@@ -45,8 +70,51 @@ class RunLock:
         return self
 
     def __exit__(self, *exc):
+        with contextlib.suppress(OSError):
+            self.path.unlink()
         fcntl.flock(self.fd, fcntl.LOCK_UN)
         os.close(self.fd)
+
+
+def is_locked(run_dir: Path) -> int | None:
+    """The pid of a live process holding ``run_dir``'s lock, or ``None``."""
+    path = Path(run_dir) / ".lock"
+    if not path.exists():
+        return None
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        text = os.pread(fd, 32, 0).decode(errors="replace").strip()
+        return int(text) if text.isdigit() else -1
+    else:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    out = {}
+    for f in sorted(p for p in folder.rglob("*") if p.is_file()):
+        h = hashlib.sha256()
+        with open(f, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        out[str(f.relative_to(folder))] = h.hexdigest()
+    return out
+
+
+@contextlib.contextmanager
+def _quiet_unraisable():
+    """Swallow 'Exception ignored in <coroutine ...>' noise from a failed orbax read."""
+    old = sys.unraisablehook
+    sys.unraisablehook = lambda *_: None
+    try:
+        yield
+    finally:
+        gc.collect()
+        sys.unraisablehook = old
 
 
 class Checkpointer:
@@ -54,6 +122,7 @@ class Checkpointer:
         import orbax.checkpoint as ocp
         self.ocp = ocp
         self.dir = Path(directory).resolve()
+        self.sums = self.dir.parent / (self.dir.name + ".sha256")
         self.mgr = ocp.CheckpointManager(
             self.dir, options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True))
 
@@ -65,46 +134,72 @@ class Checkpointer:
         if hook and int(hook) == int(generation):  # test hook: die mid-write
             os.kill(os.getpid(), 9)
         self.mgr.wait_until_finished()
+        self._record(int(generation))
+
+    def _record(self, step: int) -> None:
+        self.sums.mkdir(exist_ok=True)
+        tmp = self.sums / f"{step}.json.tmp"
+        tmp.write_text(json.dumps(_digest(self.dir / str(step))))
+        os.replace(tmp, self.sums / f"{step}.json")
+        live = {str(s) for s in self.steps()}
+        for f in self.sums.glob("*.json"):
+            if f.stem not in live:
+                f.unlink(missing_ok=True)
 
     def steps(self) -> list[int]:
         return sorted(self.mgr.all_steps())
 
+    def verify(self, step: int) -> str | None:
+        """``None`` if step's files match their recorded digest, else what is wrong."""
+        f = self.sums / f"{step}.json"
+        if not f.exists():
+            return "no digest (written before it finished?)"
+        try:
+            want = json.loads(f.read_text())
+        except (OSError, ValueError):
+            return "its digest file is unreadable"
+        got = _digest(self.dir / str(step))
+        bad = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+        return None if not bad else f"checksum mismatch in {bad[0]}"
+
     def restore_latest(self, abstract_state):
-        """``(generation, state, meta)`` of the newest readable step, or ``None``."""
+        """``(generation, state, meta)`` of the newest sound step, or ``None``."""
         ocp = self.ocp
         bad = []
         for step in reversed(self.steps()):
-            try:
-                r = self.mgr.restore(step, args=ocp.args.Composite(
-                    state=ocp.args.StandardRestore(abstract_state), meta=ocp.args.JsonRestore()))
-                state = r.state
-                # Reject silently damaged arrays (a checkpoint must be finite where
-                # the state was; NaN never enters one, see NSGA2.tell).
-                leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(state)
-                          if hasattr(x, "dtype") and np.issubdtype(np.asarray(x).dtype, np.floating)]
-                if any(np.isnan(x).any() for x in leaves):
-                    raise ValueError("NaN in restored state")
-                self._set_aside(bad)
-                return step, state, r.meta
-            except Exception as e:  # noqa: BLE001 - any unreadable step: try an older one
-                print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unreadable "
-                      f"({type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}); "
-                      "falling back to the previous one", file=sys.stderr)
-                bad.append(step)
+            why = self.verify(step)
+            if why is None:
+                try:
+                    with _quiet_unraisable():
+                        r = self.mgr.restore(step, args=ocp.args.Composite(
+                            state=ocp.args.StandardRestore(abstract_state),
+                            meta=ocp.args.JsonRestore()))
+                    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(r.state)
+                              if hasattr(x, "dtype") and np.issubdtype(np.asarray(x).dtype,
+                                                                        np.floating)]
+                    if any(np.isnan(x).any() for x in leaves):
+                        raise ValueError("NaN in restored state")
+                    self._set_aside(bad)
+                    return step, r.state, r.meta
+                except Exception as e:  # noqa: BLE001 - any unreadable step: try an older one
+                    why = f"{type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}"
+            print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unusable ({why}); "
+                  "falling back to the previous one", file=sys.stderr)
+            bad.append(step)
         self._set_aside(bad)
         return None
 
     def _set_aside(self, steps) -> None:
-        """Move unreadable steps to ``checkpoints.corrupt/`` (kept, not deleted)."""
+        """Move unusable steps to ``checkpoints.corrupt/`` (kept, not deleted)."""
         if not steps:
             return
-        import shutil
         aside = self.dir.parent / (self.dir.name + ".corrupt")
         aside.mkdir(exist_ok=True)
         for step in steps:
             src = self.dir / str(step)
             if src.exists():
                 shutil.move(str(src), str(aside / f"{step}-{int(time.time())}"))
+            (self.sums / f"{step}.json").unlink(missing_ok=True)
         self.mgr.reload()
 
     def close(self):

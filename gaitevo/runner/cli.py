@@ -1,23 +1,31 @@
-"""CLI commands of the runner: run, resume (sweep, export, evaluate join them)."""
+"""CLI commands of the runner: run, resume, sweep, export, evaluate, config."""
 
 from __future__ import annotations
+
+import json
+
+
+def _summary(res) -> str:
+    last = res.last
+    return (f"{res.run_dir}: generation {res.generation}, front of {len(res.F)}, "
+            f"HV {last['hypervolume']:.4f}, best {last['best_duration_s']:.2f} s walked, "
+            f"{last['best_distance_m']:.2f} m, heading {last['best_heading_deg']:+.1f} deg")
 
 
 def cmd_run(a) -> int:
     from gaitevo.runner.run import run
     res = run(a.config, out=a.out, overrides=a.set or (), progress=not a.quiet)
-    last = res.history[-1]
-    print(f"{res.run_dir}: generation {res.generation}, front of {len(res.F)}, "
-          f"HV {last['hypervolume']:.4f}, best duration {last['best_duration_s']:.2f} s")
+    print(_summary(res))
+    if a.export:
+        from gaitevo.runner.export import export
+        export(res.run_dir, video=True)
     return 0
 
 
 def cmd_resume(a) -> int:
     from gaitevo.runner.run import resume
     res = resume(a.run_dir, generations=a.generations, progress=not a.quiet)
-    last = res.history[-1]
-    print(f"{res.run_dir}: generation {res.generation}, front of {len(res.F)}, "
-          f"HV {last['hypervolume']:.4f}, best duration {last['best_duration_s']:.2f} s")
+    print(_summary(res))
     return 0
 
 
@@ -27,24 +35,86 @@ def cmd_sweep(a) -> int:
     return 0
 
 
+def cmd_export(a) -> int:
+    from gaitevo.runner.export import export
+    export(a.run_dir, solutions=a.solution, video=not a.no_video)
+    return 0
+
+
+def cmd_evaluate(a) -> int:
+    from gaitevo.runner.evaluate import evaluate, parse_perturb, summary_line
+    perturb = parse_perturb(a.perturb) if a.perturb is not None else None
+    res = evaluate(a.run_dir, a.solution, native=a.native, perturb=perturb, trials=a.trials,
+                   seed=a.seed)
+    print(json.dumps(res) if a.json else summary_line(res))
+    return 0
+
+
+def cmd_config(a) -> int:
+    from gaitevo.runner.shipped import config_path, shipped
+    if a.action == "list":
+        for name, path in shipped().items():
+            first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines()
+                          if ln.startswith("#")), "")
+            print(f"{name:28s} {first}")
+    elif a.action == "show":
+        print(config_path(a.name or "default").read_text(), end="")
+    else:
+        from gaitevo.runner.config import Config
+        from gaitevo.schema import describe
+        for key, unit, doc, default in describe(Config):
+            print(f"{key:34s} {unit:4s} {json.dumps(default)[:24]:24s} {doc}")
+    return 0
+
+
 def add_run_commands(sub) -> None:
-    p = sub.add_parser("run", help="run an experiment from a config file")
-    p.add_argument("config", help="YAML config (configs/default.yaml)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
-    p.add_argument("--out", help="run directory (default output_dir/name)")
+    from gaitevo.cli import sub_parser
+    p = sub_parser(sub, "run", "evolve controllers for a config (a file or a shipped name)",
+                   "  gaitevo run default\n"
+                   "  gaitevo run configs/qrio_cmu35.yaml --set backend=native --set seed=1\n")
+    p.add_argument("config", help="config file, or a shipped config's name (gaitevo config list)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config key (repeatable; gaitevo config keys lists them)")
+    p.add_argument("--out", help="run folder (default: output_dir/name)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--export", action="store_true", help="export the front when done")
     p.set_defaults(func=cmd_run)
-    r = sub.add_parser("resume", help="continue a run from its newest checkpoint")
-    r.add_argument("run_dir")
-    r.add_argument("--generations", type=int, help="run up to this many generations in all")
-    r.add_argument("--quiet", action="store_true")
+    r = sub_parser(sub, "resume", "continue a run from its newest checkpoint",
+                   "  gaitevo resume runs/default --generations 60\n")
+    r.add_argument("run_dir", help="a run folder")
+    r.add_argument("--generations", type=int, help="run up to this many generations in all "
+                   "(default: the config's)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_resume)
-    s = sub.add_parser("sweep", help="run a grid/zip of configs (resumable)")
-    s.add_argument("sweep", help="sweep YAML (configs/sweep_example.yaml)")
-    s.add_argument("--out", help="sweep directory (default output_dir/<sweep name>)")
+    s = sub_parser(sub, "sweep", "run a grid/zip of configs (resumable)",
+                   "  gaitevo sweep configs/sweep_example.yaml --out runs/sweep\n")
+    s.add_argument("sweep", help="sweep file (configs/sweep_example.yaml)")
+    s.add_argument("--out", help="sweep folder (default: output_dir/<sweep name>)")
     s.set_defaults(func=cmd_sweep)
-    try:
-        from gaitevo.runner.export import add_export_commands
-    except ImportError:
-        return
-    add_export_commands(sub)
+    e = sub_parser(sub, "export", "write a run's front tables, plots, motions and videos",
+                   "  gaitevo export runs/default\n  gaitevo export runs/default --solution 0\n")
+    e.add_argument("run_dir", help="a finished run folder")
+    e.add_argument("--solution", type=int, action="append",
+                   help="front index to export (repeatable; default: best and least-modified)")
+    e.add_argument("--no-video", action="store_true", help="skip the mp4 videos")
+    e.set_defaults(func=cmd_export)
+    v = sub_parser(sub, "evaluate", "re-simulate one front solution, optionally perturbed",
+                   "  gaitevo evaluate runs/default --solution 0 --native\n"
+                   "  gaitevo evaluate runs/default --solution 0 --native --perturb push=10 "
+                   "--trials 50\n")
+    v.add_argument("run_dir", help="a finished run folder")
+    v.add_argument("--solution", type=int, required=True, help="index into the front")
+    v.add_argument("--native", action="store_true", help="native MuJoCo instead of MJX")
+    v.add_argument("--perturb", help="exactly these perturbations: push=N or LO:HI, push_s, "
+                   "push_every, noise, init (rad), friction, mass, motor (scales or LO:HI), "
+                   "com (m), delay (p); default: the run's own")
+    v.add_argument("--trials", type=int, default=1, help="independent worlds")
+    v.add_argument("--seed", type=int, default=0, help="offset of the evaluation worlds' seed")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.set_defaults(func=cmd_evaluate)
+    c = sub_parser(sub, "config", "list or show the shipped configs, or every config key",
+                   "  gaitevo config list\n  gaitevo config show qrio_cmu35\n"
+                   "  gaitevo config keys\n")
+    c.add_argument("action", choices=("list", "show", "keys"), help="what to print")
+    c.add_argument("name", nargs="?", help="a shipped config (for show)")
+    c.set_defaults(func=cmd_config)

@@ -1,8 +1,15 @@
-"""Experiment configuration: plain frozen dataclasses, read from YAML and validated.
+"""The experiment config: the stages' own dataclasses nested in :class:`Config`, read from YAML.
 
-Every key has a type, a default and (where it matters) a range; units are in
-the names. ``load_config`` reports the first problem as one line naming the
-key and, for a misspelt key, the closest valid one::
+There is one schema. ``Config.reference`` *is* the
+:class:`~gaitevo.reference.ReferenceOptions` the reference builder takes,
+``Config.episode`` the :class:`~gaitevo.rollout.EpisodeConfig` both backends
+simulate, ``Config.algorithm`` the algorithm's own config class (chosen by
+``algorithm.name`` from :data:`gaitevo.evo.ALGORITHMS`), and so on; each field
+carries its unit and description (``gaitevo config keys``) and each dataclass
+checks itself (:func:`gaitevo.schema.validate`).
+
+:func:`load_config` reports the first problem as one line naming the file
+and the key and, for a misspelt key, the closest valid one::
 
     configs/x.yaml: unknown key 'episode.duraton_s' (did you mean 'episode.duration_s'?)
 
@@ -15,194 +22,117 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import os
 import typing
 from pathlib import Path
 
 import yaml
 
-from gaitevo.errors import ConfigError, read_yaml_mapping
-from gaitevo.policy.mlp import ACTIVATIONS, DEFAULT_JOINTS
-
-ALGORITHMS = ("nsga2", "cmaes", "openes", "snes", "random")
-
-
-@dataclasses.dataclass(frozen=True)
-class ReferenceCfg:
-    """``files``: empty for the built-in normative gait, one ``.npz`` reference,
-    one ``.bvh``, or ``[ASF, AMC]`` (relative paths: from the config's folder)."""
-
-    files: tuple[str, ...] = ()
-    control_hz: float = 50.0
-    duration_s: float = 20.0
-    time_scale: str = "froude"  # "froude" or a number: robot s per human s
-    speed: float = 1.0
-    ramp_in_s: float = 1.0
-    sole_tilt: float = 0.0  # 0: soles kept level; 1: the human's heel strikes and toe-offs
-    amplitude: float = 1.0  # scale of the joints' excursions from the stance pose
-    symmetric: bool = False  # mirror-average the stride (removes the capture's left-right asymmetry)
-
-
-@dataclasses.dataclass(frozen=True)
-class ControllerCfg:
-    hidden: tuple[int, ...] = (16,)
-    activation: str = "tanh"
-    max_delta_rad: float = 0.3
-    joints: tuple[str, ...] = DEFAULT_JOINTS
-    joint_errors: bool = False
-
-
-@dataclasses.dataclass(frozen=True)
-class EpisodeCfg:
-    duration_s: float = 4.0
-    fall_height_frac: float = 0.7
-    fall_tilt_rad: float = 0.8
-    fall_max_lag_m: float | None = None  # also a fall: this far behind the reference (m) ...
-    fall_max_lag_frac: float = 0.0  # ... plus this fraction of the reference's travel so far
-    init_noise_rad: float = 0.0
-    sensor_noise: float = 0.0
-    friction_range: tuple[float, float] = (1.0, 1.0)
-    mass_range: tuple[float, float] = (1.0, 1.0)
-    push_n: float = 0.0
-
-
-@dataclasses.dataclass(frozen=True)
-class AlgorithmCfg:
-    """NSGA-II settings, and the single-objective baselines' (``weights`` of
-    the weighted sum of the objectives in minimisation form, ``es_sigma``,
-    ``learning_rate``). ``islands > 1`` (NSGA-II only) splits the population
-    into that many sub-populations evolved side by side in one batch, with
-    the best ``migrants`` of each moving to the next every ``migrate_every``
-    generations (:mod:`gaitevo.evo.islands`)."""
-
-    name: str = "nsga2"
-    weight_bound: float = 3.0
-    init_sigma: float = 0.3
-    eta_c: float = 15.0
-    p_crossover: float = 0.9
-    mutation: str = "gaussian"
-    sigma: float = 0.02
-    p_mutation: float = 0.1
-    eta_m: float = 20.0
-    weights: tuple[float, ...] = (1.0, 1.0)
-    es_sigma: float = 0.1
-    learning_rate: float = 0.05
-    islands: int = 1
-    migrate_every: int = 10  # generations
-    migrants: int = 2  # per island and migration
-
-
-@dataclasses.dataclass(frozen=True)
-class PhysicsCfg:
-    solver: str = "auto"  # auto | newton | cg
-    iterations: int | None = None
-    ls_iterations: int | None = None
-
-
-@dataclasses.dataclass(frozen=True)
-class CheckpointCfg:
-    every: int = 5  # generations between checkpoints
-    max_to_keep: int = 2
+from gaitevo.errors import ConfigError
+from gaitevo.evo import ALGORITHMS, AlgorithmConfig, NSGA2Config, config_class
+from gaitevo.objectives import REGISTRY as OBJECTIVES
+from gaitevo.policy.mlp import PolicyConfig
+from gaitevo.reference.options import ReferenceOptions
+from gaitevo.robot import PhysicsConfig
+from gaitevo.rollout.curriculum import CurriculumConfig
+from gaitevo.rollout.engine import BACKENDS
+from gaitevo.rollout.logic import EpisodeConfig
+from gaitevo.runner.checkpoint import CheckpointConfig
+from gaitevo.yamlio import read_yaml_mapping
+from gaitevo.schema import finite, param, require, validate
 
 
 @dataclasses.dataclass(frozen=True)
 class Config:
-    name: str = "default"
-    robot: str = "qrio"
-    reference: ReferenceCfg = ReferenceCfg()
-    controller: ControllerCfg = ControllerCfg()
-    episode: EpisodeCfg = EpisodeCfg()
-    objectives: tuple[str, ...] = ("duration", "modification")
-    algorithm: AlgorithmCfg = AlgorithmCfg()
-    population: int = 32
-    generations: int = 20
-    time_limit_s: float | None = None  # stop at the first checkpoint past this wall time (s, per invocation)
-    seed: int = 0
-    backend: str = "auto"  # auto | mjx | native
-    microbatch: int | None = None
-    physics: PhysicsCfg = PhysicsCfg()
-    checkpoint: CheckpointCfg = CheckpointCfg()
-    output_dir: str = "runs"
+    """A run: what to walk, with which robot, controller, search and budget."""
+
+    name: str = param("default", "", "run name (the run folder under output_dir)")
+    robot: str = param("qrio", "", "built-in robot, robot YAML, MJCF path or menagerie:NAME")
+    reference: ReferenceOptions = ReferenceOptions()
+    controller: PolicyConfig = PolicyConfig()
+    episode: EpisodeConfig = EpisodeConfig()
+    curriculum: CurriculumConfig = CurriculumConfig()
+    objectives: tuple[str, ...] = param(("duration", "modification"), "",
+                                        "one to three of gaitevo.objectives.REGISTRY")
+    algorithm: AlgorithmConfig = NSGA2Config()
+    population: int = param(32, "", "controllers per generation (even)", max_value=2**24)
+    generations: int = param(20, "", "generations in all (resume can extend)", max_value=10**7)
+    time_limit_s: float | None = param(None, "s", "stop at the first checkpoint past this "
+                                       "wall time, per invocation (null: none)")
+    seed: int = param(0, "", "the run's random seed, 0 <= seed < 2**63")
+    backend: str = param("auto", "", "auto (mjx with a GPU, else native), mjx or native")
+    microbatch: int | None = param(None, "", "MJX: episodes per chunk on each device, for "
+                                   "device-count-independent numbers (null: all at once)")
+    physics: PhysicsConfig = PhysicsConfig()
+    checkpoint: CheckpointConfig = CheckpointConfig()
+    output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
+
+    def check(self):
+        require(self.name and "/" not in self.name and self.name not in (".", ".."), "name",
+                "a folder name (no '/')")
+        require(4 <= self.population <= 2**24 and self.population % 2 == 0, "population",
+                "must be even and >= 4")
+        require(0 <= self.generations <= 10**7, "generations", "must be >= 0")
+        require(self.time_limit_s is None or (finite(self.time_limit_s) and self.time_limit_s > 0),
+                "time_limit_s", "must be > 0 (or null)")
+        require(0 <= self.seed < 2**63, "seed", "must be an integer in [0, 2**63)")
+        require(self.backend in BACKENDS, "backend", "must be auto, mjx or native")
+        require(self.microbatch is None or 1 <= self.microbatch <= 2**24, "microbatch",
+                "must be >= 1 (or null)")
+        require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")
+        for o in self.objectives:
+            require(o in OBJECTIVES, "objectives",
+                    f"unknown objective {o!r} (valid: {', '.join(OBJECTIVES)})")
+        require(len(set(self.objectives)) == len(self.objectives), "objectives", "listed twice")
+        require(self.episode.duration_s <= self.reference.duration_s + 1e-9, "episode.duration_s",
+                f"must be <= reference.duration_s ({self.reference.duration_s:g})")
+        a = self.algorithm
+        if isinstance(a, NSGA2Config):
+            n = self.population // a.islands
+            require(self.population % a.islands == 0 and n % 2 == 0 and n >= 4,
+                    "algorithm.islands",
+                    f"must split population {self.population} into even islands of >= 4")
+            require(a.islands == 1 or a.migrants < n // 2, "algorithm.migrants",
+                    "must be >= 0 and less than half an island")
+        if hasattr(a, "weights"):
+            require(len(a.weights) == len(self.objectives), "algorithm.weights",
+                    f"one weight per objective ({len(self.objectives)})")
 
 
-def _check(cond, key, msg):
-    if not cond:
-        raise ConfigError(f"{key}: {msg}")
-
-
-def validate(c: Config) -> Config:
-    from gaitevo.objectives import REGISTRY
-    _check(c.population >= 4 and c.population % 2 == 0, "population", "must be even and >= 4")
-    _check(c.generations >= 0, "generations", "must be >= 0")
-    _check(c.time_limit_s is None or c.time_limit_s > 0, "time_limit_s", "must be > 0 (or null)")
-    _check(c.backend in ("auto", "mjx", "native"), "backend", "must be auto, mjx or native")
-    _check(c.microbatch is None or c.microbatch >= 1, "microbatch", "must be >= 1")
-    _check(1 <= len(c.objectives) <= 3, "objectives", "choose one to three")
-    for o in c.objectives:
-        _check(o in REGISTRY, "objectives",
-               f"unknown objective {o!r} (valid: {', '.join(REGISTRY)})")
-    _check(len(set(c.objectives)) == len(c.objectives), "objectives", "listed twice")
-    r = c.reference
-    _check(r.control_hz > 0, "reference.control_hz", "must be > 0")
-    _check(r.duration_s > 0, "reference.duration_s", "must be > 0")
-    _check(r.speed > 0, "reference.speed", "must be > 0")
-    _check(r.ramp_in_s >= 0, "reference.ramp_in_s", "must be >= 0")
-    _check(0 <= r.sole_tilt <= 1, "reference.sole_tilt", "must be in [0, 1]")
-    _check(0 < r.amplitude <= 1.5, "reference.amplitude", "must be in (0, 1.5]")
-    if r.time_scale != "froude":
-        try:
-            _check(float(r.time_scale) > 0, "reference.time_scale", "must be > 0")
-        except ValueError:
-            raise ConfigError("reference.time_scale: 'froude' or a number") from None
-    _check(len(r.files) <= 2, "reference.files", "at most two files (ASF and AMC)")
-    k = c.controller
-    _check(k.activation in ACTIVATIONS, "controller.activation", f"one of {', '.join(ACTIVATIONS)}")
-    _check(0 < k.max_delta_rad <= 1.5, "controller.max_delta_rad", "must be in (0, 1.5]")
-    _check(all(h >= 1 for h in k.hidden), "controller.hidden", "widths must be >= 1")
-    _check(len(k.joints) >= 1, "controller.joints", "at least one joint")
-    e = c.episode
-    _check(e.duration_s > 0, "episode.duration_s", "must be > 0")
-    _check(e.duration_s <= r.duration_s, "episode.duration_s",
-           f"must be <= reference.duration_s ({r.duration_s:g})")
-    _check(0 < e.fall_height_frac < 1, "episode.fall_height_frac", "must be in (0, 1)")
-    _check(0 < e.fall_tilt_rad < 3.2, "episode.fall_tilt_rad", "must be in (0, pi)")
-    _check(e.fall_max_lag_m is None or e.fall_max_lag_m > 0, "episode.fall_max_lag_m",
-           "must be > 0 (or null: no limit)")
-    _check(0 <= e.fall_max_lag_frac < 1, "episode.fall_max_lag_frac", "must be in [0, 1)")
-    for name in ("friction_range", "mass_range"):
-        lo, hi = getattr(e, name)
-        _check(0 < lo <= hi, f"episode.{name}", "must be 0 < lo <= hi")
-    a = c.algorithm
-    _check(a.name in ALGORITHMS, "algorithm.name", f"one of {', '.join(ALGORITHMS)}")
-    _check(a.mutation in ("gaussian", "polynomial"), "algorithm.mutation",
-           "gaussian or polynomial")
-    _check(0 <= a.p_crossover <= 1, "algorithm.p_crossover", "must be in [0, 1]")
-    _check(0 <= a.p_mutation <= 1, "algorithm.p_mutation", "must be in [0, 1]")
-    _check(a.weight_bound > 0, "algorithm.weight_bound", "must be > 0")
-    _check(a.islands >= 1 and c.population % a.islands == 0
-           and (c.population // a.islands) % 2 == 0 and c.population // a.islands >= 4,
-           "algorithm.islands", f"must split population {c.population} into even islands of >= 4")
-    _check(a.islands == 1 or a.name == "nsga2", "algorithm.islands", "only for nsga2")
-    _check(a.migrate_every >= 1, "algorithm.migrate_every", "must be >= 1")
-    _check(a.islands == 1 or 0 <= a.migrants < c.population // a.islands // 2,
-           "algorithm.migrants", "must be >= 0 and less than half an island")
-    _check(a.sigma > 0 and a.es_sigma > 0, "algorithm.sigma", "must be > 0")
-    _check(len(a.weights) == len(c.objectives), "algorithm.weights",
-           f"one weight per objective ({len(c.objectives)})")
-    _check(c.physics.solver in ("auto", "newton", "cg"), "physics.solver", "auto, newton or cg")
-    _check(c.checkpoint.every >= 1, "checkpoint.every", "must be >= 1")
-    _check(c.checkpoint.max_to_keep >= 1, "checkpoint.max_to_keep", "must be >= 1")
-    return c
+# ------------------------------------------------------------------ loader
 
 
 def _fields(cls):
     hints = typing.get_type_hints(cls)
-    return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+    return {f.name: (hints[f.name], f) for f in dataclasses.fields(cls)}
 
 
-def _convert(value, tp, key):
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
+def _number(value, tp, key, meta):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "an integer" if tp is int else "a number"
+        raise ConfigError(f"{key}: expected {kind}, got {value!r}")
+    if tp is int and not isinstance(value, int):
+        raise ConfigError(f"{key}: expected an integer, got {value!r}")
+    if tp is float:
+        if math.isnan(value) or (math.isinf(value) and not meta.get("allow_inf")):
+            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
+        value = float(value)
+    top = meta.get("max_value")
+    if top is not None and value > top:
+        raise ConfigError(f"{key}: {value:g} is more than {top:g}")
+    if tp is int and not -2**63 <= value < 2**63:
+        raise ConfigError(f"{key}: {value} is out of range")
+    return value
+
+
+def _convert(value, tp, key, meta=None):
+    meta = meta or {}
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if isinstance(tp, type) and issubclass(tp, AlgorithmConfig):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
+        return _build(config_class(str(value.get("name", tp.name))), value, key + ".")
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
@@ -210,28 +140,23 @@ def _convert(value, tp, key):
     if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
         if value is None and type(None) in args:
             return None
-        inner = [a for a in args if a is not type(None)][0]
-        return _convert(value, inner, key)
+        return _convert(value, [a for a in args if a is not type(None)][0], key, meta)
     if origin is tuple:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
             raise ConfigError(f"{key}: expected a list, got {type(value).__name__} {value!r}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+            if len(value) > 10_000:
+                raise ConfigError(f"{key}: {len(value)} values; at most 10,000")
+            return tuple(_convert(v, args[0], f"{key}[{i}]", meta) for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
-        return tuple(_convert(v, t, f"{key}[{i}]") for i, (v, t) in enumerate(zip(value, args)))
+        return tuple(_convert(v, t, f"{key}[{i}]", meta) for i, (v, t) in enumerate(zip(value, args)))
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{key}: expected true or false, got {value!r}")
         return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
-        return float(value)
+    if tp in (int, float):
+        return _number(value, tp, key, meta)
     if tp is str:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return str(value)
@@ -241,13 +166,17 @@ def _convert(value, tp, key):
     raise ConfigError(f"{key}: unsupported type")  # pragma: no cover
 
 
-def _all_keys(cls, prefix=""):
+def all_keys(cls=Config, prefix="") -> list[str]:
+    """Every dotted key of the schema (every registered algorithm's, too)."""
     out = []
-    for name, tp in _fields(cls).items():
+    for name, (tp, _) in _fields(cls).items():
         out.append(prefix + name)
-        if dataclasses.is_dataclass(tp):
-            out += _all_keys(tp, prefix + name + ".")
-    return out
+        if isinstance(tp, type) and issubclass(tp, AlgorithmConfig):
+            for entry in ALGORITHMS.values():
+                out += all_keys(entry.config, prefix + name + ".")
+        elif dataclasses.is_dataclass(tp):
+            out += all_keys(tp, prefix + name + ".")
+    return sorted(set(out))
 
 
 def _build(cls, raw: dict, prefix: str = ""):
@@ -256,10 +185,11 @@ def _build(cls, raw: dict, prefix: str = ""):
     for k, v in raw.items():
         full = prefix + str(k)
         if k not in fields:
-            close = difflib.get_close_matches(full, _all_keys(Config), n=1, cutoff=0.5)
+            close = difflib.get_close_matches(full, all_keys(), n=1, cutoff=0.5)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise ConfigError(f"unknown key {full!r}{hint}")
-        kwargs[k] = _convert(v, fields[k], full)
+        tp, f = fields[k]
+        kwargs[k] = _convert(v, tp, full, f.metadata)
     return cls(**kwargs)
 
 
@@ -282,9 +212,38 @@ def apply_overrides(raw: dict, overrides) -> dict:
     return raw
 
 
-def config_from_dict(raw: dict, where: str | None = None, overrides=()) -> Config:
-    raw = apply_overrides(dict(raw or {}), overrides)
+def _paths(raw: dict, base: Path) -> dict:
+    """``reference.files`` (and a robot given as a path) resolved against ``base``,
+    with ``~`` and environment variables expanded; names like ``cmu:35_01``
+    and built-in robots stay as they are."""
+    ref = raw.get("reference")
+    if isinstance(ref, dict) and isinstance(ref.get("files"), list):
+        ref["files"] = [_path(f, base) for f in ref["files"]]
+    if isinstance(raw.get("robot"), str):
+        raw["robot"] = _path(raw["robot"], base, must_exist=True)
+    return raw
+
+
+def _path(f, base: Path, must_exist: bool = False):
+    if not isinstance(f, str) or ":" in f.split("/")[0]:
+        return f  # a name (cmu:35_01, menagerie:...) or not a string (the loader says)
+    p = Path(os.path.expandvars(f)).expanduser()
+    if p.is_absolute():
+        return str(p)
+    q = base / p
+    if must_exist and not q.exists():
+        return f  # a built-in name
+    return str(q.resolve())
+
+
+def config_from_dict(raw: dict, where: str | None = None, overrides=(),
+                     base: Path | None = None) -> Config:
+    """A validated :class:`Config` from plain data; relative paths in ``raw``
+    resolve against ``base`` and those in ``overrides`` against the working folder."""
+    raw = _paths(dict(raw or {}), base or Path.cwd())
     try:
+        over = _paths(apply_overrides({}, overrides), Path.cwd())
+        raw = _merge(raw, over)
         return validate(_build(Config, raw))
     except ConfigError as e:
         if where:
@@ -292,14 +251,18 @@ def config_from_dict(raw: dict, where: str | None = None, overrides=()) -> Confi
         raise
 
 
+def _merge(a: dict, b: dict) -> dict:
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def load_config(path: str | os.PathLike, overrides=()) -> Config:
-    """Read, override, validate and resolve (reference paths made absolute)."""
+    """Read, override and validate a config file (reference paths made absolute)."""
     path = Path(path)
     raw = read_yaml_mapping(path, ConfigError, "config")
-    cfg = config_from_dict(raw, str(path), overrides)
-    files = tuple(str((path.parent / f).resolve()) if not Path(f).is_absolute() else f
-                  for f in cfg.reference.files)
-    return dataclasses.replace(cfg, reference=dataclasses.replace(cfg.reference, files=files))
+    return config_from_dict(raw, str(path), overrides, base=path.parent)
 
 
 def to_dict(cfg) -> dict:

@@ -1,287 +1,220 @@
-"""``gaitevo export`` and ``gaitevo evaluate``: read a run directory, re-simulate, write results.
+"""``gaitevo export``: a run's front as tables, plots, motions and videos.
 
-Export writes ``RUN_DIR/export/``:
+Export writes ``RUN_DIR/export/`` (into a temporary folder first, renamed when
+complete, so a failed export leaves the previous one intact), and refuses a
+run that a live process still holds:
 
 * ``front.csv`` / ``front.json`` / ``front.npz``: one row per front solution,
-  objectives in their own sense and unit plus diagnostics (duration in s,
-  fell, distance, reference distance, mean correction, energy) from a native
-  MuJoCo re-simulation; ``front.npz`` also holds the weights.
+  every column with its unit: what the run scored (``run_*``) and a native
+  MuJoCo re-simulation in the run's episode settings (walking time, fell,
+  distance, heading, sideways drift, mean correction, energy, share of trials
+  walked). ``front.json`` also holds the generation and the resolved config;
+  ``front.npz`` the weights.
 * per chosen solution ``K``: ``joints_K.csv`` (time, reference and achieved
-  joint angles), ``solution_K.amc`` with ``robot.asf`` (CMU-viewer playable),
-  ``joints_K.png`` and ``video_K.mp4``.
+  joint angles in rad), ``solution_K.amc`` with ``robot.asf`` (120 Hz, CMU
+  viewers), ``solution_K.bvh`` (Blender, bvhio), ``joints_K.png`` and
+  ``video_K.mp4`` at real time.
 * ``front.png``, ``hypervolume.png``.
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
+import os
+import shutil
 import sys
 from pathlib import Path
 
-import jax
 import numpy as np
 
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import REGISTRY, natural_values
-from gaitevo.reference import load_reference
-from gaitevo.rollout import make_evaluator, pick_backend
-from gaitevo.rollout.native_backend import NativeRunner
-from gaitevo.runner.config import load_config
+from gaitevo.rollout import make_evaluator
+from gaitevo.runner.checkpoint import is_locked
+from gaitevo.runner.config import to_dict
+from gaitevo.runner.evaluate import RunFiles, eval_key, open_run
 from gaitevo.runner.run import make_problem_from
 
-EVAL_KEY = 2**20
+UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
+VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
 
 
-@dataclasses.dataclass
-class RunFiles:
-    run_dir: Path
-    cfg: object
-    ref: object
-    X: np.ndarray
-    F: np.ndarray
+def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = False,
+             fps: int = VIDEO_FPS):
+    """Native re-simulation of one controller ``params[1, P]`` in the first of
+    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``."""
+    import dataclasses
 
-
-def open_run(run_dir) -> RunFiles:
-    run_dir = Path(run_dir)
-    for f in ("config.yaml", "reference.npz", "front.npz"):
-        if not (run_dir / f).exists():
-            raise GaitevoError(f"not a finished gaitevo run (no {f})", run_dir)
-    cfg = load_config(run_dir / "config.yaml")
-    ref = load_reference(run_dir / "reference.npz")
-    try:
-        with np.load(run_dir / "front.npz") as z:
-            X, F = z["X"], z["F"]
-    except Exception as e:  # noqa: BLE001
-        raise GaitevoError(f"front.npz unreadable ({type(e).__name__})", run_dir) from None
-    return RunFiles(run_dir, cfg, ref, X, F)
-
-
-def perturbed_config(cfg, perturb: dict):
-    """Episode changes for ``--perturb push=N,noise=S,friction=F,mass=M,init=R``."""
-    e = cfg.episode
-    changes = {}
-    for k, v in perturb.items():
-        if k == "push":
-            changes["push_n"] = float(v)
-        elif k == "noise":
-            changes["sensor_noise"] = float(v)
-        elif k == "friction":
-            changes["friction_range"] = (float(v), float(v))
-        elif k == "mass":
-            changes["mass_range"] = (float(v), float(v))
-        elif k == "init":
-            changes["init_noise_rad"] = float(v)
-        else:
-            raise GaitevoError(f"--perturb: unknown key {k!r} (push, noise, friction, mass, init)")
-    return dataclasses.replace(cfg, episode=dataclasses.replace(e, **changes))
-
-
-def parse_perturb(text: str | None) -> dict:
-    out = {}
-    for item in filter(None, (text or "").split(",")):
-        if "=" not in item:
-            raise GaitevoError(f"--perturb: expected key=value, got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            float(v)
-        except ValueError:
-            raise GaitevoError(f"--perturb {k}: {v!r} is not a number") from None
-        out[k.strip()] = v
-    return out
-
-
-def simulate(cfg, ref, params: np.ndarray, seed: int = 0, record: bool = False,
-             render: bool = False, fps: int = 30):
-    """Native re-simulation of ``params[n, P]``: stats, and for row 0 the
-    trajectory (``qpos[T, nq]``) and video frames when asked."""
-    pb = make_problem_from(cfg, ref)
-    runner = NativeRunner(pb, len(params))
+    from gaitevo.rollout.engine import trial_keys
+    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
+    cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=1))
+    pb = make_problem_from(cfg, ref, "native")
+    ev = make_evaluator(pb, cfg.objectives, "native")
     traj, frames = [], []
-    renderer = None
-    if render:
-        import mujoco
-
-        try:
-            renderer = mujoco.Renderer(pb.model, 360, 480)
-        except Exception as e:  # no OpenGL here: keep the tables, plots and AMC
-            print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
-                  "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
-            renderer = None
-        every = max(1, int(round(1.0 / (fps * pb.dt))))
-        data = None
+    renderer = _renderer(pb.model) if render else None
+    every = max(1, int(round(1.0 / (fps * pb.dt))))
+    data = [None]
 
     def on_step(t, r, alive):
-        nonlocal data
-        if record:
+        if record and alive[0]:
             traj.append(r.qpos[0].copy())
         if renderer is not None and t % every == 0:
-            data = r.batch.get_data(0, data)
             import mujoco
-            mujoco.mj_forward(pb.model, data)
-            renderer.update_scene(data, camera="track")
+            data[0] = r.batch.get_data(0, data[0])
+            mujoco.mj_forward(pb.model, data[0])
+            renderer.update_scene(data[0], camera="track")
             frames.append(renderer.render().copy())
 
-    st = runner.run(np.asarray(params), seed=seed,
-                    on_step=on_step if (record or render) else None)
+    st = ev.host_stats(np.asarray(params[:1], np.float32), None, keys=first,
+                       on_step=on_step if (record or render) else None)
     if renderer is not None:
         renderer.close()
-    return pb, st, np.array(traj), frames
+    return pb, st, np.array(traj), frames, every * pb.dt
 
 
-def front_rows(files: RunFiles, native: bool = True):
-    """Objectives and diagnostics of every front solution (re-simulated)."""
+def _renderer(model):
+    import mujoco
+    try:
+        return mujoco.Renderer(model, 360, 480)
+    except Exception as e:  # noqa: BLE001 - no OpenGL here: keep the tables, plots and motions
+        print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
+              "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
+        return None
+
+
+def front_rows(files: RunFiles) -> list[dict]:
+    """The run's scores and a native re-simulation of every front solution."""
     cfg = files.cfg
-    pb = make_problem_from(cfg, files.ref)
-    ev = make_evaluator(pb, cfg.objectives, "native" if native else pick_backend("auto"),
-                        cfg.microbatch)
-    F, diag = ev(files.X, jax.random.fold_in(jax.random.key(cfg.seed), EVAL_KEY))
+    pb = make_problem_from(cfg, files.ref, "native")
+    ev = make_evaluator(pb, cfg.objectives, "native")
+    _, d = ev(files.X, eval_key(cfg))
+    run_vals = natural_values(files.F, cfg.objectives)
     rows = []
-    vals = natural_values(F, cfg.objectives)
     for k in range(len(files.X)):
         row = {"solution": k}
         for j, name in enumerate(cfg.objectives):
-            row[name] = float(vals[k, j])
-        row.update({"duration_s": float(diag["duration_s"][k]), "fell": bool(diag["fell"][k]),
-                    "distance_m": float(diag["distance_m"][k]),
+            o = REGISTRY[name]
+            v = float(run_vals[k, j])
+            if name == "duration":
+                row["run_walking_time_s"] = v * pb.episode_s
+            else:
+                row[f"run_{name}_{o.unit if o.unit != '1' else 'ratio'}"] = v
+        row.update({"duration_s": float(d["duration_s"][k].mean()),
+                    "fell": bool(d["fell"][k].max() > 0),
+                    "distance_m": float(d["distance_m"][k].mean()),
                     "reference_distance_m": float(pb.context.reference_distance_m),
-                    "mean_correction_rad": float(diag["mean_correction_rad"][k]),
-                    "energy_j": float(diag["energy_j"][k])})
+                    "heading_deg": float(d["heading_deg"][k].mean()),
+                    "lateral_m": float(d["lateral_m"][k].mean()),
+                    "mean_correction_rad": float(d["mean_correction_rad"][k].mean()),
+                    "energy_j": float(d["energy_j"][k].mean()),
+                    "walk_share": float(np.mean(d["fell"][k] == 0))})
         rows.append(row)
-    return rows, F
+    return rows
 
 
 def choose(rows) -> list[int]:
-    """The best walker (longest, then least correction) and the least-modified one."""
-    best = max(rows, key=lambda r: (r["duration_s"], -r["mean_correction_rad"]))["solution"]
+    """The best walker (longest, then farthest, then least correction) and the
+    least-modified one."""
+    best = max(rows, key=lambda r: (r["duration_s"], r["distance_m"],
+                                    -r["mean_correction_rad"]))["solution"]
     least = min(rows, key=lambda r: r["mean_correction_rad"])["solution"]
     return sorted({best, least})
 
 
-def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
-    from gaitevo.runner.amc_export import write_amc, write_asf
-    from gaitevo.viz.plots import plot_curve, plot_front, plot_joint_curves
-    files = open_run(run_dir)
+def _tables(out: Path, files: RunFiles, rows: list[dict]) -> None:
     cfg = files.cfg
-    out = files.run_dir / "export"
-    out.mkdir(exist_ok=True)
-    rows, F = front_rows(files)
     with open(out / "front.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    (out / "front.json").write_text(json.dumps({"objectives": list(cfg.objectives),
-                                                "solutions": rows}, indent=1))
+    units = {k: UNITS.get(k.rsplit("_", 1)[-1], "") for k in rows[0]}
+    (out / "front.json").write_text(json.dumps({
+        "generation": files.generation, "objectives": list(cfg.objectives),
+        "episode_s": cfg.episode.duration_s, "units": units, "config": to_dict(cfg),
+        "solutions": rows}, indent=1))
     np.savez(out / "front.npz", X=files.X, F=files.F,
              **{k: np.array([r[k] for r in rows]) for k in rows[0]})
-    labels = [f"{n} ({REGISTRY[n].unit})" for n in cfg.objectives]
-    vals = np.array([[r[n] for n in cfg.objectives] for r in rows])
-    if vals.shape[1] >= 2:
-        # The front as the run scored it; where native MuJoCo disagrees (a run
-        # on MJX), its re-simulation of each point too.
-        run_vals = natural_values(files.F, cfg.objectives)
-        others = ({} if np.allclose(run_vals, vals, atol=1e-6)
-                  else {"native re-simulation": vals[:, :2]})
-        plot_front(out / "front.png", run_vals[:, :2], labels[:2], others=others,
-                   title=f"{cfg.name}: Pareto front", front_label="Pareto front (the run)")
-    metrics = [json.loads(line) for line in (files.run_dir / "metrics.jsonl").read_text().splitlines()]
-    g = [m["generation"] for m in metrics]
-    plot_curve(out / "hypervolume.png", g, {"hypervolume": [m["hypervolume"] for m in metrics]},
-               "generation", "hypervolume", title=cfg.name)
-    chosen = choose(rows) if solutions is None else list(solutions)
-    for k in chosen:
+
+
+def _plots(out: Path, files: RunFiles, rows: list[dict]) -> None:
+    from gaitevo.viz.plots import plot_curve, plot_front
+    cfg = files.cfg
+    if "duration" in cfg.objectives and "modification" in cfg.objectives:
+        run = np.array([[r["run_walking_time_s"], r["run_modification_rad"]] for r in rows])
+        sim = np.array([[r["duration_s"], r["mean_correction_rad"]] for r in rows])
+        others = {} if np.allclose(run, sim, atol=1e-6) else {"native re-simulation": sim}
+        plot_front(out / "front.png", run, ("walking time (s) →  better",
+                                            "mean correction (rad) ↓ better"),
+                   others=others, title=f"{cfg.name}: Pareto front (generation "
+                   f"{files.generation})", front_label="Pareto front (the run)")
+    metrics = [json.loads(line)
+               for line in (files.run_dir / "metrics.jsonl").read_text().splitlines()]
+    plot_curve(out / "hypervolume.png", [m["generation"] for m in metrics],
+               {"hypervolume": [m["hypervolume"] for m in metrics]}, "generation",
+               "hypervolume ↑ better", title=cfg.name)
+
+
+def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool) -> object:
+    from gaitevo.runner.motion_export import write_amc, write_bvh
+    from gaitevo.viz.plots import plot_joint_curves
+    pb, st, traj, frames, frame_dt = simulate(files.cfg, files.ref, files.X[k:k + 1],
+                                              record=True, render=video)
+    T = len(traj)
+    t = (np.arange(T) + 1) * pb.dt
+    q = traj[:, pb.layout.qpos_joint]
+    qref = files.ref.arrays.q[:T]
+    names = files.ref.joint_names
+    with open(out / f"joints_{k}.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s"] + [f"ref_{n}_rad" for n in names]
+                   + [f"achieved_{n}_rad" for n in names])
+        for i in range(T):
+            w.writerow([f"{t[i]:.4f}"] + [f"{v:.6f}" for v in qref[i]]
+                       + [f"{v:.6f}" for v in q[i]])
+    write_amc(out / f"solution_{k}.amc", pb.model, traj, pb.dt)
+    write_bvh(out / f"solution_{k}.bvh", pb.model, traj, pb.dt)
+    plot_joint_curves(out / f"joints_{k}.png", t, names, {"reference": qref, "achieved": q},
+                      title=f"solution {k}: walked {row['duration_s']:.2f} s, "
+                            f"{row['distance_m']:.2f} m", max_seconds=3.0)
+    if video and frames:
+        from gaitevo.viz.video import write_video
+        write_video(out / f"video_{k}.mp4", frames, fps=1.0 / frame_dt)
+    return pb
+
+
+def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
+    """Write ``RUN_DIR/export/`` (module docstring); returns its path."""
+    from gaitevo.runner.motion_export import write_asf
+    files = open_run(run_dir)
+    pid = is_locked(files.run_dir)
+    if pid is not None:
+        raise GaitevoError(f"the run is live (gaitevo process {pid} holds it); export it when "
+                           "it has finished or stopped", files.run_dir)
+    chosen = None if solutions is None else list(solutions)
+    for k in chosen or ():
         if not 0 <= k < len(files.X):
             raise GaitevoError(f"--solution {k}: the front has {len(files.X)} solutions")
-    pb = None
-    for k in chosen:
-        pb, st, traj, frames = simulate(cfg, files.ref, files.X[k:k + 1],
-                                        seed=0, record=True, render=video)
-        T = len(traj)
-        t = (np.arange(T) + 1) * pb.dt
-        q = traj[:, pb.layout.qpos_joint]
-        qref = files.ref.arrays.q[:T]
-        with open(out / f"joints_{k}.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            names = files.ref.joint_names
-            w.writerow(["time_s"] + [f"ref_{n}" for n in names] + [f"achieved_{n}" for n in names])
-            for i in range(T):
-                w.writerow([f"{t[i]:.4f}"] + [f"{v:.6f}" for v in qref[i]] + [f"{v:.6f}" for v in q[i]])
-        write_amc(out / f"solution_{k}.amc", pb.model, traj)
-        plot_joint_curves(out / f"joints_{k}.png", t, files.ref.joint_names,
-                          {"reference": qref, "achieved": q},
-                          title=f"solution {k}: walked {rows[k]['duration_s']:.2f} s",
-                          max_seconds=3.0)
-        if video and frames:
-            from gaitevo.viz.video import write_video
-            write_video(out / f"video_{k}.mp4", frames)
-    if pb is not None:
-        write_asf(out / "robot.asf", pb.model, cfg.robot)
+    out = files.run_dir / "export"
+    tmp = files.run_dir / f"export.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        rows = front_rows(files)
+        _tables(tmp, files, rows)
+        _plots(tmp, files, rows)
+        chosen = choose(rows) if chosen is None else chosen
+        pb = None
+        for k in chosen:
+            pb = _solution(tmp, files, k, rows[k], video)
+        if pb is not None:
+            write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
+        old = files.run_dir / f"export.old-{os.getpid()}"
+        if out.exists():
+            os.replace(out, old)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     log(f"wrote {out}: front of {len(rows)}, solutions {chosen}")
     return out
-
-
-def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None = None,
-             trials: int = 1, seed: int = 0) -> dict:
-    files = open_run(run_dir)
-    if not 0 <= solution < len(files.X):
-        raise GaitevoError(f"--solution {solution}: the front has {len(files.X)} solutions")
-    cfg = perturbed_config(files.cfg, perturb or {})
-    pb = make_problem_from(cfg, files.ref)
-    # Without --native: MJX where there is a GPU, else native MuJoCo anyway.
-    ev = make_evaluator(pb, cfg.objectives, "native" if native else pick_backend("auto"),
-                        cfg.microbatch)
-    # Trials are copies of the solution; each gets its own key (noise, pushes,
-    # randomised friction and masses differ), the deterministic parts are equal.
-    X = np.repeat(files.X[solution:solution + 1], trials, axis=0)
-    key = jax.random.fold_in(jax.random.key(cfg.seed + seed), EVAL_KEY)
-    F, d = ev(X, key)
-    walked = ~d["fell"].astype(bool)
-    out = {"solution": solution, "backend": ev.backend, "trials": trials,
-           "duration_s": float(d["duration_s"].mean()), "fell": bool(d["fell"][0]),
-           "distance_m": float(d["distance_m"].mean()),
-           "reference_distance_m": float(pb.context.reference_distance_m),
-           "mean_correction_rad": float(d["mean_correction_rad"].mean()),
-           "episode_s": float(pb.n_steps * pb.dt), "walk_share": float(walked.mean()),
-           "perturb": {k: float(v) for k, v in (perturb or {}).items()}}
-    return out
-
-
-def cmd_export(a) -> int:
-    export(a.run_dir, solutions=a.solution, video=not a.no_video)
-    return 0
-
-
-def cmd_evaluate(a) -> int:
-    res = evaluate(a.run_dir, a.solution, native=a.native, perturb=parse_perturb(a.perturb),
-                   trials=a.trials)
-    if a.json:
-        print(json.dumps(res))
-    else:
-        if res["trials"] > 1:
-            state = f"mean of {res['trials']} trials"
-        else:
-            state = "fell" if res["fell"] else "walked the whole episode"
-        print(f"solution {res['solution']} ({res['backend']}): {state}: "
-              f"{res['duration_s']:.2f} of {res['episode_s']:.2f} s, "
-              f"{res['distance_m']:.2f} m of the reference's {res['reference_distance_m']:.2f} m, "
-              f"mean correction {res['mean_correction_rad']:.4f} rad"
-              + (f", {100 * res['walk_share']:.0f}% of {res['trials']} trials walked"
-                 if res["trials"] > 1 else ""))
-    return 0
-
-
-def add_export_commands(sub) -> None:
-    e = sub.add_parser("export", help="write front tables, plots, AMC and videos of a run")
-    e.add_argument("run_dir")
-    e.add_argument("--solution", type=int, action="append", help="solution index (repeatable)")
-    e.add_argument("--no-video", action="store_true")
-    e.set_defaults(func=cmd_export)
-    v = sub.add_parser("evaluate", help="re-simulate one front solution")
-    v.add_argument("run_dir")
-    v.add_argument("--solution", type=int, required=True, help="index into the front")
-    v.add_argument("--native", action="store_true", help="native MuJoCo instead of MJX")
-    v.add_argument("--perturb", help="push=N,noise=S,friction=F,mass=M,init=RAD")
-    v.add_argument("--trials", type=int, default=1, help="independent trials (robustness)")
-    v.add_argument("--json", action="store_true", help="print one JSON object")
-    v.set_defaults(func=cmd_evaluate)

@@ -12,6 +12,11 @@ reference:
   sole_tilt: 0.0
   amplitude: 0.5
   symmetric: true
+  limit_margin_rad: 0.02
+  contact_height_m: 0.025
+  trim_s: null
+  skeleton_map: null
+  bvh_unit: auto
 controller:
   hidden:
   - 16
@@ -27,19 +32,23 @@ controller:
   joint_errors: false
 episode:
   duration_s: 20.0
-  fall_height_frac: 0.7
-  fall_tilt_rad: 0.8
-  fall_max_lag_m: 0.3
-  fall_max_lag_frac: 0.2
-  init_noise_rad: 0.0
-  sensor_noise: 0.0
-  friction_range:
-  - 1.0
-  - 1.0
-  mass_range:
-  - 1.0
-  - 1.0
-  push_n: 0.0
+  fall:
+    height_frac: 0.7
+    tilt_rad: 0.8
+    max_lag_m: 0.3
+    max_lag_frac: 0.2
+  perturb:
+    push_n:
+    - 0.0
+    - 0.0
+    sensor_noise: 0.0
+    init_noise_rad: 0.0
+    friction:
+    - 1.0
+    - 1.0
+    mass:
+    - 1.0
+    - 1.0
 objectives:
 - duration
 - modification
@@ -53,11 +62,7 @@ algorithm:
   sigma: 0.02
   p_mutation: 0.1
   eta_m: 20.0
-  weights:
-  - 1.0
-  - 1.0
-  es_sigma: 0.1
-  learning_rate: 0.05
+  ranking: xla
 population: 128
 generations: 300
 seed: 3
@@ -67,6 +72,7 @@ physics:
   solver: newton
   iterations: null
   ls_iterations: null
+  timestep_s: null
 checkpoint:
   every: 25
   max_to_keep: 2

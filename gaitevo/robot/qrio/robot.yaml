@@ -1,5 +1,6 @@
 # gaitevo robot description: an MJCF plus what gaitevo needs to know about it.
-# Another robot: copy this file next to its MJCF and point `--robot` at it.
+# Another robot: a folder beside this one with its own robot.yaml, or a copy of this file
+# named <mjcf stem>.gaitevo.yaml next to an MJCF given as --robot path/to/scene.xml.
 name: qrio
 mjcf: qrio.xml
 root_body: pelvis          # body with the free joint

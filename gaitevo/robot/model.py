@@ -1,0 +1,136 @@
+"""Compile a robot's MJCF for gaitevo: physics options, touch sensors, visuals, ranges.
+
+:func:`load_model` edits the MJCF through ``mujoco.MjSpec`` (the file itself is
+never changed): the solver and its iterations from :class:`PhysicsConfig`;
+auto-reset off (a blow-up must show as NaN, and so as a fall); actuator control
+ranges set to the joint ranges where those come from the robot YAML; touch
+sensors on boxes fitted to each foot's contact geoms (``foot_touch: auto``);
+and, with ``visual_proxies``, thin capsules from each body to its children so
+that a model without visual geometry shows in videos (no mass, no contacts).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from gaitevo.robot.spec import RobotSpec
+from gaitevo.schema import param, require
+
+AUTO_TOUCH = ("gaitevo_l_touch", "gaitevo_r_touch")
+SOLVERS = ("auto", "newton", "cg")
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo settings (config ``physics``); null keeps the MJCF's value."""
+
+    solver: str = param("auto", "", "auto (Newton; CG for MJX without a GPU), newton or cg")
+    iterations: int | None = param(None, "", "constraint solver iterations", max_value=1000)
+    ls_iterations: int | None = param(None, "", "line-search iterations", max_value=1000)
+    timestep_s: float | None = param(None, "s", "physics step (the control period must be a "
+                                     "multiple of it)")
+
+    def check(self):
+        require(self.solver in SOLVERS, "solver", "auto, newton or cg")
+        for k in ("iterations", "ls_iterations"):
+            v = getattr(self, k)
+            require(v is None or 1 <= v <= 1000, k, "must be an integer in [1, 1000] (or null)")
+        t = self.timestep_s
+        require(t is None or 1e-4 <= t <= 0.05, "timestep_s", "must be in [1e-4, 0.05] s")
+
+
+def touch_sensors(spec: RobotSpec) -> tuple[str, str]:
+    return spec.foot_touch or AUTO_TOUCH
+
+
+def _contact_geoms(mspec, body):
+    """Geoms of ``body`` and its descendants that can touch the floor."""
+    out = [g for g in body.geoms if g.contype or g.conaffinity]
+    for child in body.bodies:
+        out += _contact_geoms(mspec, child)
+    return out
+
+
+def _add_touch(mspec, spec: RobotSpec):
+    import mujoco
+    for side, body_name, sensor in zip("lr", spec.feet, AUTO_TOUCH):
+        body = mspec.body(body_name)
+        geoms = [g for g in _contact_geoms(mspec, body) if g.type == mujoco.mjtGeom.mjGEOM_BOX]
+        if not geoms:
+            raise ValueError(f"foot {body_name!r} has no box contact geoms for foot_touch: auto")
+        lo = np.min([np.asarray(g.pos) - np.asarray(g.size) for g in geoms], axis=0)
+        hi = np.max([np.asarray(g.pos) + np.asarray(g.size) for g in geoms], axis=0)
+        lo -= 0.003  # margin: contacts on the boxes' faces lie inside
+        hi += 0.003
+        body.add_site(name=f"gaitevo_{side}_sole", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      pos=(lo + hi) / 2, size=(hi - lo) / 2, group=5)
+        mspec.add_sensor(type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                         objname=f"gaitevo_{side}_sole", name=sensor)
+
+
+def _add_proxies(mspec):
+    import mujoco
+
+    def walk(body):
+        for child in body.bodies:
+            end = np.asarray(child.pos, dtype=float)
+            if np.linalg.norm(end) > 1e-3:
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *end],
+                              size=[0.012, 0, 0], contype=0, conaffinity=0, group=1, mass=0,
+                              rgba=[0.55, 0.6, 0.7, 1])
+            walk(child)
+
+    for top in mspec.worldbody.bodies:
+        walk(top)
+
+
+def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
+               backend: str | None = None):
+    """The robot's ``mujoco.MjModel`` with gaitevo's edits (module docstring).
+
+    ``backend`` (``"mjx"``, ``"native"`` or ``None``) decides what ``solver:
+    auto`` means (:func:`resolve_solver`).
+    """
+    import mujoco
+    mspec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
+    if spec.foot_touch is None:
+        _add_touch(mspec, spec)
+    if spec.visual_proxies:
+        _add_proxies(mspec)
+    model = mspec.compile()
+    model.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON,
+                        "cg": mujoco.mjtSolver.mjSOL_CG}[resolve_solver(physics.solver, backend)]
+    if physics.iterations is not None:
+        model.opt.iterations = physics.iterations
+    if physics.ls_iterations is not None:
+        model.opt.ls_iterations = physics.ls_iterations
+    if physics.timestep_s is not None:
+        model.opt.timestep = physics.timestep_s
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    if spec.range_from_yaml:
+        model.actuator_ctrlrange[:] = np.stack([spec.joint_lower, spec.joint_upper], axis=1)
+        model.actuator_ctrllimited[:] = 1
+    return model
+
+
+def resolve_solver(solver: str, backend: str | None = None) -> str:
+    """The constraint solver ``"auto"`` stands for: Newton, except for MJX on a
+    machine without GPU (CG: MJX's Newton can freeze in LAPACK Cholesky on
+    small CPUs). Native MuJoCo always gets Newton, so ``evaluate --native`` on
+    a laptop re-simulates a GPU run with the solver it was evolved with.
+    ``backend=None`` (not known yet): CG without a GPU."""
+    if solver != "auto":
+        return solver
+    if backend == "native":
+        return "newton"
+    return "newton" if _has_gpu() else "cg"
+
+
+def _has_gpu() -> bool:
+    try:
+        import jax
+        return any(d.platform == "gpu" for d in jax.devices())
+    except Exception:  # pragma: no cover - no jax backend at all
+        return False

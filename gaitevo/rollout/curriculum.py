@@ -1,0 +1,69 @@
+r"""A curriculum over episode length and perturbation strength (pure functions).
+
+Early in a run every controller falls within seconds, so simulating the full
+episode wastes nothing but also learns nothing past the first fall; later,
+what separates walkers is the whole episode. The curriculum starts with a
+horizon of ``start_s`` seconds and multiplies it by ``grow`` (up to the full
+episode) in the generation after at least ``share`` of the controllers
+evaluated have walked the whole current horizon. Perturbations scale with it:
+at horizon :math:`h` of :math:`H` steps, by
+:math:`s = p_0 + (1 - p_0)\,(h - h_0)/(H - h_0)` (``p_0 = perturb_start``), so
+they reach full strength with the full episode.
+
+The horizon is part of the run's state (checkpointed, so resume is exact) and
+is logged per generation (``horizon_s``, ``perturb_scale`` in metrics.csv).
+Objectives are always measured against the full episode (a duration of
+:math:`h/H` at most while the horizon is :math:`h`), so scores from different
+horizons stay comparable and a longer horizon can only raise them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+
+from gaitevo.schema import finite, param, require
+
+
+@dataclasses.dataclass(frozen=True)
+class CurriculumConfig:
+    """Config section ``curriculum`` (``start_s: null`` turns it off)."""
+
+    start_s: float | None = param(None, "s", "first horizon (null: full episodes from the start)")
+    grow: float = param(1.5, "", "horizon factor at each step of the curriculum")
+    share: float = param(0.1, "", "share of the controllers that must walk the whole horizon")
+    perturb_start: float = param(1.0, "", "perturbation strength at the first horizon "
+                                 "(grows to 1 with the horizon)")
+
+    def check(self):
+        require(self.start_s is None or (finite(self.start_s) and self.start_s > 0), "start_s",
+                "must be > 0 s (or null)")
+        require(finite(self.grow) and 1 < self.grow <= 100, "grow", "must be in (1, 100]")
+        require(finite(self.share) and 0 < self.share <= 1, "share", "must be in (0, 1]")
+        require(finite(self.perturb_start) and 0 <= self.perturb_start <= 1, "perturb_start",
+                "must be in [0, 1]")
+
+
+def initial_horizon(cfg: CurriculumConfig, n_steps: int, dt: float) -> int:
+    """The first horizon in control steps."""
+    if cfg.start_s is None:
+        return n_steps
+    return int(min(n_steps, max(1, round(cfg.start_s / dt))))
+
+
+def next_horizon(cfg: CurriculumConfig, horizon, reached_share, n_steps: int):
+    """The next generation's horizon (int32) from the share that reached this one."""
+    if cfg.start_s is None:
+        return jnp.asarray(horizon, jnp.int32)
+    grown = jnp.minimum(jnp.ceil(horizon * cfg.grow), n_steps).astype(jnp.int32)
+    return jnp.where(reached_share >= cfg.share, grown, horizon).astype(jnp.int32)
+
+
+def perturb_scale(cfg: CurriculumConfig, horizon, n_steps: int, dt: float):
+    """Perturbation strength in ``[0, 1]`` at ``horizon``."""
+    if cfg.start_s is None:
+        return jnp.ones((), jnp.float32)
+    h0 = initial_horizon(cfg, n_steps, dt)
+    frac = jnp.clip((horizon - h0) / max(n_steps - h0, 1), 0.0, 1.0)
+    return (cfg.perturb_start + (1 - cfg.perturb_start) * frac).astype(jnp.float32)

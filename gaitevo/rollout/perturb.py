@@ -1,0 +1,158 @@
+r"""Per-episode perturbations: what is drawn, from which key, and how much.
+
+One episode's world is a :class:`Draw`, sampled by :func:`draw` from the
+episode's key alone, so the MJX and the native backend simulate the very same
+pushes, noise and randomised physics (the native backend gets the draws as
+arrays, the MJX backend samples them inside its jitted episode):
+
+* pushes: ``k = 1, 2, ...`` every ``push_every_s``; push ``k`` starts at
+  :math:`k\,T_{every} + u_k J` (``J`` = ``push_jitter_s``, :math:`u_k \sim U(0,1)`)
+  and lasts ``push_s``; its force is horizontal, of magnitude
+  :math:`U(F_{lo}, F_{hi})` in a direction :math:`U(0, 2\pi)`, on the torso.
+* sensor noise: :math:`o_t \leftarrow o_t + \sigma_o\,\epsilon_t` on the
+  normalised observation, :math:`\epsilon_t = N(0, I)` from ``fold_in(k_obs, t)``.
+* initial joint noise: :math:`q_0 \leftarrow q_0 + \sigma_q\,N(0, I)` (rad).
+* friction: every geom's sliding friction times one :math:`U(lo, hi)`.
+* link masses: body ``b``'s mass and inertia times :math:`U(lo, hi)`, drawn
+  per body; its centre of mass moved by :math:`N(0, \sigma_c^2 I)` (m).
+* motor strength: each position actuator's gain :math:`k_p` (and its force
+  limit) times :math:`U(lo, hi)`, per actuator.
+* action latency: with probability ``delay_p`` the episode applies every
+  target one control step late.
+
+A curriculum scales all of them by ``scale`` in ``[0, 1]``: magnitudes and
+standard deviations times ``scale``, ranges shrunk towards 1 (or towards
+their lower end for forces).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from gaitevo.schema import finite, param, require
+
+
+@dataclasses.dataclass(frozen=True)
+class PerturbConfig:
+    """What each episode's world may do to the walker (config ``episode.perturb``)."""
+
+    push_n: tuple[float, float] = param((0.0, 0.0), "N", "range of each push's force")
+    push_s: float = param(0.1, "s", "length of a push")
+    push_every_s: float = param(2.0, "s", "interval between pushes (the first at this time)")
+    push_jitter_s: float = param(0.0, "s", "each push starts up to this much late (uniform)")
+    sensor_noise: float = param(0.0, "", "std of noise on the normalised observation")
+    init_noise_rad: float = param(0.0, "rad", "std of noise on the initial joint angles")
+    friction: tuple[float, float] = param((1.0, 1.0), "", "range of the friction scale")
+    mass: tuple[float, float] = param((1.0, 1.0), "", "range of each link's mass scale")
+    com_m: float = param(0.0, "m", "std of each link's centre-of-mass offset")
+    motor_strength: tuple[float, float] = param((1.0, 1.0), "", "range of each motor's kp scale")
+    delay_p: float = param(0.0, "", "probability of one control step of action latency")
+
+    def check(self):
+        lo, hi = self.push_n
+        require(finite(lo, hi) and 0 <= lo <= hi <= 1e4, "push_n", "must be 0 <= lo <= hi <= 1e4")
+        require(finite(self.push_s) and 0 < self.push_s <= 10, "push_s", "must be in (0, 10]")
+        require(finite(self.push_every_s) and self.push_s < self.push_every_s <= 1e3,
+                "push_every_s", "must be longer than push_s (and at most 1000)")
+        require(finite(self.push_jitter_s) and 0 <= self.push_jitter_s
+                <= self.push_every_s - self.push_s, "push_jitter_s",
+                "must be in [0, push_every_s - push_s]")
+        require(finite(self.sensor_noise) and 0 <= self.sensor_noise <= 10, "sensor_noise",
+                "must be in [0, 10]")
+        require(finite(self.init_noise_rad) and 0 <= self.init_noise_rad <= 1, "init_noise_rad",
+                "must be in [0, 1]")
+        require(finite(self.com_m) and 0 <= self.com_m <= 0.1, "com_m", "must be in [0, 0.1]")
+        require(finite(self.delay_p) and 0 <= self.delay_p <= 1, "delay_p", "must be in [0, 1]")
+        for name in ("friction", "mass", "motor_strength"):
+            lo, hi = getattr(self, name)
+            require(finite(lo, hi) and 0 < lo <= hi <= 10, name, "must be 0 < lo <= hi <= 10")
+
+    @property
+    def pushes(self) -> bool:
+        return self.push_n[1] > 0
+
+    @property
+    def model_varies(self) -> bool:
+        """Whether an episode's physics model differs from the robot's own."""
+        return (self.friction != (1.0, 1.0) or self.mass != (1.0, 1.0) or self.com_m > 0
+                or self.motor_strength != (1.0, 1.0))
+
+
+class Draw(NamedTuple):
+    """One episode's perturbations (arrays; batched ``[E, ...]`` for E episodes).
+
+    Attributes:
+      init_dq: ``float[J]`` initial joint offsets, rad.
+      friction: ``float[]`` friction scale.
+      mass: ``float[nbody]`` mass (and inertia) scale per body.
+      com: ``float[nbody, 3]`` centre-of-mass offset per body, m (body frame).
+      kp: ``float[nu]`` actuator gain scale.
+      push_t0: ``float[P]`` start of each push, s.
+      push_f: ``float[P, 2]`` horizontal force of each push, N.
+      delay: ``bool[]`` whether targets apply one control step late.
+      k_obs: key of the sensor noise (``fold_in(k_obs, t)`` at step ``t``).
+      obs_scale: ``float[]`` sensor noise std (the curriculum's share of it).
+    """
+
+    init_dq: jax.Array
+    friction: jax.Array
+    mass: jax.Array
+    com: jax.Array
+    kp: jax.Array
+    push_t0: jax.Array
+    push_f: jax.Array
+    delay: jax.Array
+    k_obs: jax.Array
+    obs_scale: jax.Array
+
+
+def n_pushes(cfg: PerturbConfig, episode_s: float) -> int:
+    """How many push slots an episode of ``episode_s`` seconds has."""
+    return int(episode_s / cfg.push_every_s) + 1
+
+
+def _range(key, shape, lo_hi, scale, toward_low: bool = False):
+    """``U(lo, hi)`` shrunk by ``scale`` towards 1 (or towards ``lo``)."""
+    lo, hi = lo_hi
+    u = jax.random.uniform(key, shape)
+    if toward_low:
+        return scale * (lo + u * (hi - lo))
+    lo_s, hi_s = 1 + scale * (lo - 1), 1 + scale * (hi - 1)
+    return lo_s + u * (hi_s - lo_s)
+
+
+def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episode_s: float,
+         scale=1.0) -> Draw:
+    """The perturbations of one episode from its ``key`` (jit- and vmap-able)."""
+    k = jax.random.split(key, 10)
+    P = n_pushes(cfg, episode_s)
+    scale = jnp.asarray(scale, jnp.float32)
+    slot = jnp.arange(1, P + 1, dtype=jnp.float32) * cfg.push_every_s
+    t0 = slot + cfg.push_jitter_s * jax.random.uniform(k[0], (P,))
+    mag = _range(k[1], (P,), cfg.push_n, scale, toward_low=True)
+    ang = jax.random.uniform(k[2], (P,), maxval=2 * jnp.pi)
+    return Draw(
+        init_dq=scale * cfg.init_noise_rad * jax.random.normal(k[3], (n_joints,)),
+        friction=_range(k[4], (), cfg.friction, scale),
+        mass=_range(k[5], (n_body,), cfg.mass, scale),
+        com=scale * cfg.com_m * jax.random.normal(k[6], (n_body, 3)),
+        kp=_range(k[7], (n_act,), cfg.motor_strength, scale),
+        push_t0=t0, push_f=jnp.stack([mag * jnp.cos(ang), mag * jnp.sin(ang)], axis=-1),
+        delay=jax.random.uniform(k[8], ()) < cfg.delay_p * scale,
+        k_obs=k[9], obs_scale=scale * cfg.sensor_noise)
+
+
+def push_force(xp, t_s, push_t0, push_f, push_s: float):
+    """Horizontal force ``[..., 2]`` (N) at time ``t_s``: the sum of the pushes
+    whose window ``[t0, t0 + push_s)`` holds it (numpy or jax.numpy)."""
+    on = (t_s >= push_t0) & (t_s < push_t0 + push_s)
+    return xp.sum(xp.where(on[..., None], push_f, 0.0), axis=-2)
+
+
+def obs_noise(k_obs, t, n_obs: int):
+    """Sensor noise of step ``t``: ``N(0, I)`` of shape ``[n_obs]`` (before ``obs_scale``)."""
+    return jax.random.normal(jax.random.fold_in(k_obs, t), (n_obs,))

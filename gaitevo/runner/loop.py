@@ -1,0 +1,228 @@
+r"""The one generation step, ``Engine.step(states, g)``, for a run or a sweep group.
+
+A *member* is one run (its config, algorithm, key and curriculum); a solo run
+is a group of one. Generation ``g`` of every member draws from
+``split(fold_in(key(seed), g), 3)`` = (ask, episodes, tell) keys, so how a run
+is cut into chunks (checkpoints, a crash, a resume) never changes a number, and
+a member of a sweep group gets exactly its solo run's keys. Each generation:
+
+1. every member asks its algorithm for ``N`` controllers;
+2. all members' :math:`N K` episodes run as one batch
+   (:meth:`gaitevo.rollout.Evaluator.episodes`: MJX split over every device,
+   or the native batch on host threads), each member with its own trial keys,
+   horizon and perturbation scale;
+3. each member aggregates its objectives over the K trials, tells its
+   algorithm, moves its curriculum and records its metrics row.
+
+Ask and tell are jitted (compiled once, called once per generation); between
+them the evaluator runs the batch (MJX programs on every device, or the native
+batch on host threads). The host sees every generation's metrics and wall time
+as it ends (progress bar, ``metrics.jsonl``), and no program holds a host
+callback, so JAX's persistent compilation cache keeps them all.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from gaitevo.evo import hypervolume, make_algorithm
+from gaitevo.objectives import aggregate_trials, hv_reference, objective_matrix
+from gaitevo.policy import init_params
+from gaitevo.rollout import curriculum as C
+from gaitevo.rollout.engine import Evaluator, episode_keys
+from gaitevo.rollout.problem import Problem
+
+
+class RunState(NamedTuple):
+    """What a checkpoint holds of one run (a pytree)."""
+
+    algo: Any  # the algorithm's state (X, F, rank, generation, ...)
+    horizon: jax.Array  # int32[]: the curriculum's episode horizon, control steps
+    best: jax.Array  # float32[4]: best walker so far: duration_s, distance_m, heading_deg,
+    #                  share of its trials walked to the horizon
+
+
+ROW_KEYS = ("hypervolume", "best_duration_s", "best_distance_m", "best_heading_deg",
+            "best_walk_share", "front_size", "horizon_s", "perturb_scale", "physics_steps")
+
+
+@dataclasses.dataclass
+class Member:
+    cfg: Any  # Config
+    algo: Any
+    key: jax.Array
+    hv_ref: jax.Array
+
+
+def initial_population(cfg, pb: Problem) -> np.ndarray:
+    """``float32[N, P]``: the no-correction controller and Gaussian neighbours of it."""
+    rng = np.random.default_rng(cfg.seed)
+    base = init_params(pb.policy, pb.n_obs, rng)
+    a = cfg.algorithm
+    X = base + a.init_sigma * rng.normal(size=(cfg.population, pb.n_params))
+    X[0] = base  # the "no correction" controller is always in the first population
+    return np.clip(X, -a.weight_bound, a.weight_bound).astype(np.float32)
+
+
+def make_member(cfg, pb: Problem) -> Member:
+    return Member(cfg=cfg, algo=make_algorithm(cfg.algorithm, cfg.population, pb.n_params),
+                  key=jax.random.key(cfg.seed),
+                  hv_ref=jnp.asarray(hv_reference(cfg.objectives, pb.context)))
+
+
+def _best(prev, st, dur_s, h):
+    """The best walker so far: longest aggregated walk, then farthest (mean)."""
+    dist = st.distance_m.mean(-1)
+    score = dur_s + 1e-3 * jnp.tanh(dist)
+    i = jnp.argmax(score)
+    walked = jnp.mean((st.fell[i] == 0) & (st.alive_steps[i] >= h))
+    cand = jnp.stack([dur_s[i], dist[i], jnp.mean(st.heading_rad[i]) * 180 / jnp.pi, walked])
+    better = score[i] > prev[0] + 1e-3 * jnp.tanh(prev[1])
+    return jnp.where(better, cand.astype(jnp.float32), prev)
+
+
+class Engine:
+    """The generation step for a group of members that share one :class:`Problem`
+    and one :class:`Evaluator`: a jitted ask, the evaluator's batch, a jitted tell."""
+
+    def __init__(self, members: list[Member], evaluator: Evaluator):
+        self.members, self.ev, self.pb = members, evaluator, evaluator.problem
+        self.cur = members[0].cfg.curriculum
+        self._ask = jax.jit(self.ask)
+        self._tell = jax.jit(self.tell)
+        self._init = jax.jit(self.init)
+        self._inputs0 = jax.jit(self.inputs0)
+
+    # --------------------------------------------------------------- pieces
+    def _batch(self, Xs, kes, horizons):
+        """The group's episodes: controllers ``Xs`` (one array per member), each
+        repeated K times, in its member's worlds, horizons and perturbation scales."""
+        pb, K = self.pb, self.pb.episode.trials
+        sizes = [x.shape[0] for x in Xs]
+        X = jnp.concatenate([jnp.repeat(x, K, axis=0) for x in Xs])
+        keys = jnp.concatenate([episode_keys(k, n, K) for k, n in zip(kes, sizes)])
+        h = jnp.concatenate([jnp.full(n * K, hh, jnp.int32) for n, hh in zip(sizes, horizons)])
+        scale = jnp.concatenate([jnp.full(n * K, C.perturb_scale(self.cur, hh, pb.n_steps,
+                                                                 pb.dt)) for n, hh in
+                                 zip(sizes, horizons)])
+        return X, keys, h, scale
+
+    def _split(self, st):
+        """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]``."""
+        K, out, at = self.pb.episode.trials, [], 0
+        for m in self.members:
+            n = m.cfg.population
+            out.append(jax.tree_util.tree_map(lambda a, a0=at, n=n: a[a0:a0 + n * K].reshape(
+                n, K), st))
+            at += n * K
+        return out
+
+    def _score(self, m: Member, st, horizon, prev_best):
+        pb, e = self.pb, self.pb.episode
+        F = objective_matrix(jnp, st, pb.context, m.cfg.objectives, e.aggregate, e.aggregate_q)
+        dur = aggregate_trials(jnp, st.alive_steps, +1, e.aggregate, e.aggregate_q)
+        best = _best(prev_best, st, dur * pb.dt, horizon)
+        reached = jnp.mean(dur >= horizon - 0.5)
+        return F, best, reached
+
+    def _row(self, m: Member, s: RunState, st) -> dict:
+        pb = self.pb
+        F = s.algo.F
+        return {"hypervolume": hypervolume(F, m.hv_ref), "best_duration_s": s.best[0],
+                "best_distance_m": s.best[1], "best_heading_deg": s.best[2],
+                "best_walk_share": s.best[3],
+                "front_size": jnp.sum(s.algo.rank == 0).astype(jnp.int32),
+                "horizon_s": s.horizon * pb.dt,
+                "perturb_scale": C.perturb_scale(self.cur, s.horizon, pb.n_steps, pb.dt),
+                "physics_steps": self._physics_steps(st)}
+
+    def _physics_steps(self, st):
+        """Physics steps this member's episodes took (mjx: its lanes all run until
+        the last of them stops; native: each until it stops)."""
+        run = (st.alive_steps + st.fell).astype(jnp.float32)
+        n = run.max() * run.size if self.ev.backend == "mjx" else run.sum()
+        return n * self.pb.substeps
+
+    @staticmethod
+    def _keys(m: Member, g):
+        return jax.random.split(jax.random.fold_in(m.key, g), 3)  # ask, episodes, tell
+
+    # ----------------------------------------------------------- generations
+    def ask(self, states, g):
+        """Every member's candidates and the group's episode batch (jitted)."""
+        keys = [self._keys(m, g) for m in self.members]
+        asked = [m.algo.ask(k[0], s.algo) for m, s, k in zip(self.members, states, keys)]
+        Xs = tuple(x for x, _ in asked)
+        batch = self._batch(Xs, [k[1] for k in keys], [s.horizon for s in states])
+        return Xs, tuple(a for _, a in asked), batch
+
+    def tell(self, states, Xs, asked, stats, g):
+        """Every member's selection, curriculum and metrics row (jitted)."""
+        new, rows = [], []
+        for m, s, X, a, st in zip(self.members, states, Xs, asked, self._split(stats)):
+            F, best, reached = self._score(m, st, s.horizon, s.best)
+            a = m.algo.tell(a, X, F, self._keys(m, g)[2])
+            h = C.next_horizon(self.cur, s.horizon, reached, self.pb.n_steps)
+            new.append(RunState(a, h, best))
+            rows.append(self._row(m, RunState(a, s.horizon, best), st))
+        return tuple(new), tuple(rows)
+
+    def inputs0(self, X0s):
+        """Generation 0's episode batch: the first populations at the first horizon."""
+        pb = self.pb
+        h0 = jnp.int32(C.initial_horizon(self.cur, pb.n_steps, pb.dt))
+        return self._batch(list(X0s), [self._keys(m, 0)[1] for m in self.members],
+                           [h0] * len(X0s))
+
+    def init(self, X0s, stats):
+        """Generation 0's states and rows from its evaluated first populations."""
+        pb = self.pb
+        h0 = jnp.int32(C.initial_horizon(self.cur, pb.n_steps, pb.dt))
+        new, rows = [], []
+        for m, X, st in zip(self.members, X0s, self._split(stats)):
+            F, best, reached = self._score(m, st, h0, jnp.full(4, -1.0, jnp.float32))
+            a = m.algo.init(X, F, self._keys(m, 0)[2])
+            new.append(RunState(a, C.next_horizon(self.cur, h0, reached, pb.n_steps), best))
+            rows.append(self._row(m, RunState(a, h0, best), st))
+        return tuple(new), tuple(rows)
+
+    def step(self, states, g: int):
+        """Generation ``g``: ``(states, rows)``."""
+        g = jnp.int32(g)
+        Xs, asked, batch = self._ask(states, g)
+        return self._tell(states, Xs, asked, self.ev.episodes(*batch), g)
+
+    def run_initial(self, X0s):
+        X0s = tuple(jnp.asarray(x) for x in X0s)
+        return self._init(X0s, self.ev.episodes(*self._inputs0(X0s)))
+
+    def abstract_states(self):
+        """States of the right shapes and types, for orbax's restore (no simulation)."""
+        def make():
+            out = []
+            for m in self.members:
+                X = jnp.zeros((m.cfg.population, self.pb.n_params), jnp.float32)
+                F = jnp.zeros((m.cfg.population, len(m.cfg.objectives)), jnp.float32)
+                out.append(RunState(m.algo.init(X, F, jax.random.key(0)), jnp.int32(0),
+                                    jnp.zeros(4, jnp.float32)))
+            return tuple(out)
+        return jax.eval_shape(make)
+
+
+def rows_to_host(rows, generations, wall_s) -> list[dict]:
+    """Metrics rows as plain Python, one per generation (``rows`` stacked or single)."""
+    out = []
+    arr = {k: np.atleast_1d(np.asarray(v)) for k, v in rows.items()}
+    for i, g in enumerate(generations):
+        r = {"generation": int(g)}
+        for k in ROW_KEYS:
+            v = arr[k][i]
+            r[k] = int(v) if k in ("front_size",) else float(v)
+        r["wall_s"] = float(wall_s[i])
+        out.append(r)
+    return out

@@ -1,0 +1,30 @@
+"""The configs that ship with gaitevo (package data), run by name or by path.
+
+``gaitevo run default`` and ``gaitevo run configs/default.yaml`` are the same
+run from a clone; an installed wheel has only the name. ``gaitevo config list``
+and ``gaitevo config show NAME`` print them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gaitevo.errors import ConfigError
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+def shipped() -> dict[str, Path]:
+    """Shipped config names -> files."""
+    return {p.stem: p for p in sorted(CONFIGS.glob("*.yaml"))}
+
+
+def config_path(name_or_path) -> Path:
+    """A config file from a path, or a shipped config's name (``default``)."""
+    p = Path(name_or_path).expanduser()
+    if p.exists() or p.suffix in (".yaml", ".yml") or "/" in str(name_or_path):
+        return p
+    if str(name_or_path) in shipped():
+        return shipped()[str(name_or_path)]
+    raise ConfigError(f"no config {str(name_or_path)!r}: not a file, and not one of the shipped "
+                      f"configs ({', '.join(shipped())})")

@@ -1,0 +1,125 @@
+#!/usr/bin/env python
+"""Walker benchmark: captures x robots x seeds, default settings, a time budget per run.
+
+For every combination it runs ``gaitevo run`` with the built-in defaults (only the
+capture, the robot and the seed named; ``--set`` adds more), stopping at the first
+checkpoint after a 20 s walker appears (``stop_at_walker``) or at the budget, then
+re-simulates the run's longest walker in native MuJoCo. One table (capture, robot, seed,
+time and generation of the first 20 s walker, distance / reference distance, heading
+drift, mean correction) and a JSON file::
+
+    python scripts/bench_walkers.py --budget 900 --seeds 0 1 2 --json bench_walkers.json
+    python scripts/bench_walkers.py --captures cmu:35_01 --robots op3 --budget 900
+
+Native backend on a CPU; MJX where JAX sees a GPU (``--backend`` overrides).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CAPTURES = {
+    "35_01": "cmu:35_01",
+    "02_01": "cmu:02_01",
+    "16_15": "data:more/16_15.amc",
+    "sfu_0007": "data:more/0007_Walking001.bvh",
+    "bandai_1": "data:more/dataset-1_walk_normal_001.bvh",
+    "bandai_2": "data:more/dataset-2_walk_normal_001.bvh",
+}
+ROBOTS = {"qrio": "qrio", "op3": str(Path(__file__).resolve().parents[2] / "shared" / "robots"
+                                     / "robotis_op3" / "scene.xml")}
+
+
+def files_of(capture: str) -> list[str]:
+    if capture.endswith(".amc"):  # its ASF beside it: subject number before the '_'
+        stem = Path(capture).name.split("_")[0]
+        return [capture.rsplit("/", 1)[0] + f"/{stem}.asf", capture]
+    return [capture]
+
+
+def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
+    import gaitevo
+    from gaitevo.runner.evaluate import evaluate
+    name = f"{Path(capture).stem.replace(':', '_')}_{Path(robot).stem}_s{seed}"
+    cfg = {"name": name, "robot": robot, "reference": {"files": files_of(capture)},
+           "seed": seed, "backend": backend, "time_limit_s": budget_s, "generations": 100000,
+           "stop_at_walker": True, "checkpoint": {"every": 2}}
+    t0 = time.perf_counter()
+    res = gaitevo.run("default", out=root / name, overrides=[f"{k}={v}" for k, v in
+                                                            _flatten(cfg)] + list(sets),
+                      progress=False)
+    wall = time.perf_counter() - t0
+    ep = res.config.episode.duration_s
+    first = next((r for r in res.history if r["best_duration_s"] >= ep - 1e-6), None)
+    ev = evaluate(res.run_dir, 0, native=True)
+    return {"capture": capture, "robot": Path(robot).stem, "seed": seed,
+            "walker": first is not None, "first_walker_s": first["wall_s"] if first else None,
+            "first_walker_generation": first["generation"] if first else None,
+            "run_wall_s": wall, "generations": res.generation,
+            "native_duration_s": ev["duration_s"], "native_fell": ev["fell"],
+            "distance_m": ev["distance_m"], "reference_distance_m": ev["reference_distance_m"],
+            "distance_ratio": ev["distance_m"] / max(ev["reference_distance_m"], 1e-9),
+            "heading_deg": ev["heading_deg"], "lateral_m": ev["lateral_m"],
+            "mean_correction_rad": ev["mean_correction_rad"]}
+
+
+def _flatten(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", json.dumps(v)
+
+
+def table(rows) -> str:
+    head = (f"{'capture':34s} {'robot':5s} {'seed':>4s} {'walker at (s)':>13s} {'gen':>5s} "
+            f"{'dist/ref':>8s} {'heading':>8s} {'corr (rad)':>10s}")
+    out = [head]
+    for r in rows:
+        at = f"{r['first_walker_s']:.0f}" if r["walker"] else f"none ({r['run_wall_s']:.0f})"
+        gen = str(r["first_walker_generation"]) if r["walker"] else str(r["generations"])
+        out.append(f"{r['capture']:34s} {r['robot']:5s} {r['seed']:4d} {at:>13s} {gen:>5s} "
+                   f"{r['distance_ratio']:8.2f} {r['heading_deg']:+8.1f} "
+                   f"{r['mean_correction_rad']:10.4f}")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--captures", nargs="+", default=list(CAPTURES.values()),
+                   help="capture names or paths (default: every walk in ../shared/mocap)")
+    p.add_argument("--robots", nargs="+", default=["qrio"], help="qrio, op3 or paths")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0])
+    p.add_argument("--budget", type=float, default=900.0, help="seconds per run")
+    p.add_argument("--backend", default="auto", help="auto, native or mjx")
+    p.add_argument("--set", action="append", default=[], help="more config overrides")
+    p.add_argument("--out", help="keep the run folders here (default: a temporary folder)")
+    p.add_argument("--json", help="write the rows here")
+    a = p.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(a.out or tmp)
+        for robot in a.robots:
+            for capture in a.captures:
+                for seed in a.seeds:
+                    rows.append(one(capture, ROBOTS.get(robot, robot), seed, a.budget,
+                                    a.backend, a.set, root))
+                    print(table(rows[-1:]).splitlines()[1], file=sys.stderr, flush=True)
+    import platform
+    import jax
+    info = {"machine": platform.node(), "processor": platform.processor(),
+            "cpus": __import__("os").cpu_count(), "jax_devices": [str(d) for d in jax.devices()],
+            "budget_s": a.budget, "sets": a.set}
+    print(table(rows))
+    if a.json:
+        Path(a.json).write_text(json.dumps({"info": info, "rows": rows}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

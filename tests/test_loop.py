@@ -1,0 +1,75 @@
+"""The one generation loop: sharded over every device on every generation, the same
+front on 4 devices as on 1, and a sweep member (noise, randomised physics) equal to its
+solo run."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def _run(out, *sets, env=None):
+    args = [sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out", str(out),
+            "--quiet"]
+    for s in sets:
+        args += ["--set", s]
+    r = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=850,
+                       env=dict(os.environ, **(env or {})))
+    assert r.returncode == 0, r.stderr[-3000:]
+    with np.load(out / "front.npz") as z:
+        front = (z["X"], z["F"])
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    return front, rows
+
+
+def test_mjx_run_on_4_devices_equals_1_device_bit_for_bit(tmp_path):
+    """`gaitevo run`, MJX backend, 6 generations: the episodes of every generation are
+    sharded over the 4 fake CPU devices (microbatch fixes the chunk each device runs),
+    and fronts and metrics equal the 1-device run's exactly."""
+    sets = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3",
+            "checkpoint.every=3", "microbatch=2", "episode.perturb.sensor_noise=0.05"]
+    out = {}
+    for n in (1, 4):
+        env = {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n}",
+               "JAX_PLATFORMS": "cpu"}
+        out[n] = _run(tmp_path / f"d{n}", *sets, env=env)
+    (X1, F1), rows1 = out[1]
+    (X4, F4), rows4 = out[4]
+    np.testing.assert_array_equal(X1, X4)
+    np.testing.assert_array_equal(F1, F4)
+    keys = ("hypervolume", "best_duration_s", "best_distance_m", "front_size")
+    assert [[r[k] for k in keys] for r in rows1] == [[r[k] for k in keys] for r in rows4]
+    assert len(rows1) == 7
+
+
+def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
+    """Members of one group run in one batch, each in its own worlds: with sensor
+    noise, initial-joint noise, pushes and randomised friction and masses on, K = 2
+    trials, a member's front is its solo run's."""
+    noisy = ["episode.perturb.sensor_noise=0.05", "episode.perturb.init_noise_rad=0.01",
+             "episode.perturb.friction=[0.8,1.2]", "episode.perturb.mass=[0.9,1.1]",
+             "episode.perturb.push_n=[0,5]", "episode.perturb.push_every_s=0.5",
+             "episode.trials=2"]
+    common = ["generations=3", "episode.duration_s=1.0", "backend=native", "population=8",
+              "checkpoint.every=3"]
+    sweep = tmp_path / "s.yaml"
+    sets = "\n".join(f"  {s.split('=')[0]}: {s.split('=', 1)[1]}" for s in noisy + common)
+    sweep.write_text(f"base: {ROOT / 'configs' / 'default.yaml'}\nset:\n{sets}\n"
+                     "zip:\n  seed: [0, 1]\n")
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out",
+                        str(tmp_path / "sw")], cwd=ROOT, capture_output=True, text=True,
+                       timeout=850)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "group of 2 run(s)" in r.stdout
+    (Xs, Fs), _ = _run(tmp_path / "solo", *noisy, *common, "seed=1")
+    with np.load(tmp_path / "sw" / "seed=1" / "front.npz") as z:
+        np.testing.assert_array_equal(z["X"], Xs)
+        np.testing.assert_array_equal(z["F"], Fs)
+    with np.load(tmp_path / "sw" / "seed=0" / "front.npz") as z:
+        assert not np.array_equal(z["X"], Xs)  # the other member: its own run
