@@ -12,10 +12,30 @@ from gaitevo.viz.video import ensure_gl as _ensure_gl
 
 _ensure_gl()  # before anything imports MuJoCo, which reads MUJOCO_GL once
 
-__version__ = "0.1.0"
+from importlib import metadata as _metadata
+
+try:
+    __version__ = _metadata.version("gaitevo")
+except _metadata.PackageNotFoundError:  # pragma: no cover - a source tree not installed
+    __version__ = "0.2.0"
 
 
-def run(config, **kwargs):
-    """Run an experiment from a config (path, dict or Config); see :mod:`gaitevo.runner`."""
+def run(config, out=None, overrides=(), progress: bool = True):
+    """Run an experiment; returns a :class:`~gaitevo.runner.result.RunResult`.
+
+    Args:
+      config: a config file, a shipped config's name (``"default"``), a dict or a
+        :class:`~gaitevo.runner.config.Config`.
+      out: the run folder (default ``output_dir/name``).
+      overrides: ``"key=value"`` strings, as ``--set`` takes them.
+      progress: show a progress bar.
+    """
     from gaitevo.runner.run import run as _run
-    return _run(config, **kwargs)
+    return _run(config, out=out, overrides=overrides, progress=progress)
+
+
+def load_run(path):
+    """A run folder read back: the front in natural units, ``simulate(k)``,
+    ``video(k, path)``, ``export()``; see :mod:`gaitevo.runner.result`."""
+    from gaitevo.runner.result import load_run as _load
+    return _load(path)

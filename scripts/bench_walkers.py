@@ -48,7 +48,7 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
     name = f"{Path(capture).stem.replace(':', '_')}_{Path(robot).stem}_s{seed}"
     cfg = {"name": name, "robot": robot, "reference": {"files": files_of(capture)},
            "seed": seed, "backend": backend, "time_limit_s": budget_s, "generations": 100000,
-           "stop_at_walker": True, "checkpoint": {"every": 2}}
+           "stop_at_walker": True, "export": False, "checkpoint": {"every": 2}}
     t0 = time.perf_counter()
     res = gaitevo.run("default", out=root / name, overrides=[f"{k}={v}" for k, v in
                                                             _flatten(cfg)] + list(sets),

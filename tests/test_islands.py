@@ -57,9 +57,9 @@ def test_run_with_islands_resumes_exactly(tmp_path):
     isl = ["--set", "algorithm.islands=2", "--set", "algorithm.migrants=1",
            "--set", "algorithm.migrate_every=2"]
     full, part = tmp_path / "full", tmp_path / "part"
-    r = cli("run", "configs/default.yaml", "--out", str(full), *SMALL, *isl)
+    r = cli("run", "configs/smoke.yaml", "--out", str(full), *SMALL, *isl)
     assert r.returncode == 0, r.stderr[-3000:]
-    r = cli("run", "configs/default.yaml", "--out", str(part), *SMALL, *isl,
+    r = cli("run", "configs/smoke.yaml", "--out", str(part), *SMALL, *isl,
             "--set", "generations=3")
     assert r.returncode == 0, r.stderr[-3000:]
     r = cli("resume", str(part), "--generations", "6", "--quiet")
@@ -69,7 +69,7 @@ def test_run_with_islands_resumes_exactly(tmp_path):
     X, F = front(full)
     assert len(X) >= 1 and np.asarray(non_dominated_rank(jnp.asarray(F))).max() == 0
     assert len(np.unique(X, axis=0)) == len(X)  # distinct controllers only
-    r = cli("run", "configs/default.yaml", "--out", str(tmp_path / "bad"), *SMALL,
+    r = cli("run", "configs/smoke.yaml", "--out", str(tmp_path / "bad"), *SMALL,
             "--set", "algorithm.islands=3")
     assert r.returncode == 2 and "algorithm.islands" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1

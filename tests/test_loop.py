@@ -15,7 +15,7 @@ pytestmark = pytest.mark.timeout(900)
 
 
 def _run(out, *sets, env=None):
-    args = [sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out", str(out),
+    args = [sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out", str(out),
             "--quiet"]
     for s in sets:
         args += ["--set", s]

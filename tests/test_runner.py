@@ -55,7 +55,7 @@ def test_bad_config_one_line(tmp_path, capsys, text, needle):
 
 
 def test_set_override_errors(tmp_path, capsys):
-    cfg = ROOT / "configs" / "default.yaml"
+    cfg = ROOT / "configs" / "smoke.yaml"
     assert main(["run", str(cfg), "--set", "episode.duration_s=abc", "--out", str(tmp_path)]) == 2
     assert "episode.duration_s: expected a number, got 'abc'" in capsys.readouterr().err
     assert main(["run", str(cfg), "--set", "episod.duration_s=1", "--out", str(tmp_path)]) == 2
@@ -67,7 +67,7 @@ def test_set_override_errors(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def full_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("full") / "run"
-    r = cli("run", "configs/default.yaml", "--out", str(out), *SMALL)
+    r = cli("run", "configs/smoke.yaml", "--out", str(out), *SMALL)
     assert r.returncode == 0, r.stderr[-3000:]
     return out
 
@@ -98,7 +98,7 @@ def test_run_directory_layout(full_run):
 
 def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
     out = tmp_path / "run"
-    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out",
+    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out",
                           str(out), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     t0 = time.time()
@@ -119,7 +119,7 @@ def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
 
 def test_resume_after_sigkill_during_checkpoint_write(tmp_path, full_run):
     out = tmp_path / "run"
-    r = cli("run", "configs/default.yaml", "--out", str(out), *SMALL,
+    r = cli("run", "configs/smoke.yaml", "--out", str(out), *SMALL,
             env={"GAITEVO_TEST_KILL_IN_SAVE": "4"})
     assert r.returncode == -signal.SIGKILL
     r = cli("resume", str(out), "--quiet")
@@ -155,7 +155,7 @@ def test_second_process_refuses(tmp_path, full_run):
 
 def test_run_refuses_to_overwrite(full_run, capsys):
     before = (full_run / "front.npz").read_bytes()
-    assert main(["run", "configs/default.yaml", "--out", str(full_run), "--quiet"]) == 2
+    assert main(["run", "configs/smoke.yaml", "--out", str(full_run), "--quiet"]) == 2
     assert "already holds a run" in capsys.readouterr().err
     assert (full_run / "front.npz").read_bytes() == before
 
@@ -275,10 +275,10 @@ def test_mjx_backend_runs_chunks_on_device(tmp_path):
     # The three processes compile the same chunk; they share the session's
     # persistent XLA cache (JAX_COMPILATION_CACHE_DIR, set in conftest.py).
     full = tmp_path / "full"
-    r = cli("run", "configs/default.yaml", "--out", str(full), "--set", "generations=4", *common)
+    r = cli("run", "configs/smoke.yaml", "--out", str(full), "--set", "generations=4", *common)
     assert r.returncode == 0, r.stderr[-3000:]
     part = tmp_path / "part"
-    r = cli("run", "configs/default.yaml", "--out", str(part), "--set", "generations=2", *common)
+    r = cli("run", "configs/smoke.yaml", "--out", str(part), "--set", "generations=2", *common)
     assert r.returncode == 0, r.stderr[-3000:]
     r = cli("resume", str(part), "--generations", "4", "--quiet")
     assert r.returncode == 0, r.stderr[-3000:]

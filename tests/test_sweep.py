@@ -32,7 +32,7 @@ zip:
     # A member of a shared program gives what a run of its own gives.
     member = out / "population=8,seed=1"
     solo = tmp_path / "solo"
-    r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out",
+    r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out",
                          str(solo), "--quiet", "--set", "generations=4", "--set",
                          "episode.duration_s=1.0", "--set", "backend=native", "--set",
                          "population=8", "--set", "seed=1", "--set", "checkpoint.every=2"],

@@ -1,26 +1,24 @@
-# The built-in default: normative adult gait on the QRIO-sized robot, sized to
-# finish in a few minutes on 2 CPU cores (native backend there).
+# The built-in default: a normative adult gait (no capture file needed) on the
+# QRIO-sized robot, sized for 2 CPU cores: it stops at the first controller that
+# walks the whole 20 s episode (a few minutes) and exports the front, its plots
+# and a video of that walker. Every setting not named here is gaitevo's default,
+# the same defaults any capture gets (gaitevo config keys lists them).
 name: default
 robot: qrio
 reference:
-  files: []            # empty: the built-in normative gait (no external file)
-  duration_s: 20.0
-  ramp_in_s: 1.0
-controller:
-  hidden: [16]
-  max_delta_rad: 0.3
+  files: []            # empty: the built-in normative gait
 episode:
-  duration_s: 4.0
-objectives: [duration, modification]
+  duration_s: 20.0
+curriculum:
+  start_s: 2.0         # early generations simulate 2 s, not 20: every controller falls soon anyway
 algorithm:
   name: nsga2
-  sigma: 0.02
-  p_mutation: 0.1
-population: 64
-generations: 30
-seed: 0
-backend: auto
+  es: snes             # half of each generation's candidates from SNES on the walking time:
+                       # NSGA-II alone spends most of them on the short-walk end of the front
+population: 128
+generations: 400
+time_limit_s: 600
+stop_at_walker: true
+export: true
 checkpoint:
   every: 5
-  max_to_keep: 2
-output_dir: runs

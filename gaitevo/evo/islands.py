@@ -100,7 +100,7 @@ class Islands:
         X = X.at[:, -k:].set(jnp.roll(X[:, :k], 1, axis=0))
         F = F.at[:, -k:].set(jnp.roll(F[:, :k], 1, axis=0))
         Xs, Fs, r, cd = jax.vmap(lambda x, f: survive(x, f, self.n, self.impl))(X, F)
-        return NSGA2State(Xs, Fs, r, cd, islands.generation)
+        return NSGA2State(Xs, Fs, r, cd, islands.generation, islands.es)
 
     def tell(self, state: IslandState, X, F, key=None) -> IslandState:
         isl = jax.vmap(self.inner.tell)(state.islands, self._split(X), self._split(F))

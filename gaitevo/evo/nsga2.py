@@ -22,6 +22,7 @@ import jax.numpy as jnp
 
 from gaitevo.evo.base import AlgorithmConfig, register_algorithm
 from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_distance
+from gaitevo.evo.es_offspring import STRATEGIES, ESOffspring
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
 from gaitevo.evo.ranking import _clean, non_dominated_rank, rank_2d_sorted, stable_lexsort
@@ -53,6 +54,12 @@ class NSGA2Config(AlgorithmConfig):
     migrants: int = param(2, "", "individuals each island sends per migration")
     ranking: str = param("xla", "", "front peeling: xla (portable), or the GPU kernels pallas, "
                          "chain or auto (probed once at start-up; opt-in)")
+    es: str = param("none", "", "a share of each generation's candidates from an evolution "
+                    "strategy on a duration-first weighted sum: none, snes or cmaes")
+    es_share: float = param(0.5, "", "that share (es other than none)")
+    es_sigma: float = param(0.1, "", "the strategy's initial step size (weight units)")
+    es_weights: tuple[float, ...] = param((), "", "its weights of the objectives in "
+                                          "minimisation form (empty: 1, then 0.1 each)")
 
     def check(self):
         super().check()
@@ -69,6 +76,12 @@ class NSGA2Config(AlgorithmConfig):
         require(0 <= self.migrants <= 10**6, "migrants", "must be >= 0")
         require(self.ranking in ("xla", "pallas", "chain", "auto"), "ranking",
                 "xla, pallas, chain or auto")
+        require(self.es in STRATEGIES, "es", ", ".join(STRATEGIES))
+        require(finite(self.es_share) and 0 < self.es_share < 1, "es_share",
+                "must be in (0, 1)")
+        require(finite(self.es_sigma) and 0 < self.es_sigma <= 10, "es_sigma",
+                "must be in (0, 10]")
+        require(all(finite(w) for w in self.es_weights), "es_weights", "finite numbers")
 
 
 class NSGA2State(NamedTuple):
@@ -77,6 +90,7 @@ class NSGA2State(NamedTuple):
     rank: jax.Array  # int32[N]
     crowd: jax.Array  # float[N]
     generation: jax.Array  # int32[]
+    es: object = None  # the evolution strategy's state (algorithm.es), or None
 
 
 def survive(X, F, n: int, impl: str = "xla"):
@@ -114,16 +128,31 @@ class NSGA2:
         self.cfg, self.pop_size, self.n_dims, self.lo, self.hi = cfg, pop_size, n_dims, lo, hi
         # The ranking's kernels are probed here, once, outside any trace.
         self.impl = impl if impl is not None else resolve_ranking(cfg.ranking, 2 * pop_size)
+        self.n_es = 0 if cfg.es == "none" else 2 * max(1, int(round(cfg.es_share * pop_size / 2)))
+        self.es = ESOffspring(cfg, self.n_es, n_dims, lo, hi) if self.n_es else None
 
     def init(self, X, F, key=None) -> NSGA2State:
-        """State from an evaluated first population (``key`` unused)."""
+        """State from an evaluated first population (``key``: the strategy's, if any)."""
         X, F = jnp.asarray(X), jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
         rank = non_dominated_rank(F)
-        return NSGA2State(X, F, rank, crowding_distance(F, rank), jnp.int32(0))
+        es = None
+        if self.n_es:
+            es = self.es.init(
+                jax.random.key(0) if key is None else key, X, F)
+        return NSGA2State(X, F, rank, crowding_distance(F, rank), jnp.int32(0), es)
 
     def ask(self, key, state: NSGA2State):
-        """``(offspring[N, D], state)``: tournament, SBX, mutation."""
-        c, N = self.cfg, self.pop_size
+        """``(offspring[N, D], state)``: tournament, SBX, mutation (and the
+        strategy's samples in the last rows, with ``algorithm.es``)."""
+        if self.n_es:
+            ka, ke = jax.random.split(key)
+            kids, state = self._ask_ga(ka, state, self.pop_size - self.n_es)
+            X_es, es = self.es.ask(ke, state.es)
+            return jnp.concatenate([kids, X_es]), state._replace(es=es)
+        return self._ask_ga(key, state, self.pop_size)
+
+    def _ask_ga(self, key, state: NSGA2State, N: int):
+        c = self.cfg
         kt, kx, km = jax.random.split(key, 3)
         idx = binary_tournament(kt, state.rank, state.crowd, N)
         p = state.X[idx]
@@ -139,10 +168,14 @@ class NSGA2:
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = jnp.where(jnp.isnan(F), jnp.inf, F)
+        es = state.es
+        if self.n_es:
+            k = jax.random.key(0) if key is None else key
+            es = self.es.tell(k, es, X[-self.n_es:], F[-self.n_es:])
         Xa = jnp.concatenate([state.X, X])
         Fa = jnp.concatenate([state.F, F])
         Xs, Fs, r, cd = survive(Xa, Fa, self.pop_size, self.impl)
-        return NSGA2State(Xs, Fs, r, cd, state.generation + 1)
+        return NSGA2State(Xs, Fs, r, cd, state.generation + 1, es)
 
 
 def resolve_ranking(impl: str, n_points: int) -> str:

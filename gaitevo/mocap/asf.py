@@ -138,14 +138,26 @@ class _Lines:
         return s
 
 
+#: No number in a capture file is larger than this (lengths in file units, angles in
+#: degrees): anything beyond is a damaged file, not a measurement.
+MAX_ABS = 1e6
+
+
 def _floats(lines: _Lines, tokens: list[str], n: int | None, what: str) -> np.ndarray:
+    """Numbers of one line: each finite and within :data:`MAX_ABS`."""
     if n is not None and len(tokens) < n:
         raise lines.error(f"{what}: expected {n} numbers, got {len(tokens)}")
     try:
-        return np.array([float(t) for t in (tokens if n is None else tokens[:n])])
+        vals = np.array([float(t) for t in (tokens if n is None else tokens[:n])])
     except ValueError:
         bad = next(t for t in tokens if not _is_float(t))
         raise lines.error(f"{what}: {bad!r} is not a number") from None
+    bad = ~np.isfinite(vals) | (np.abs(vals) > MAX_ABS)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise lines.error(f"{what}: {tokens[k]!r} is not a finite number of at most "
+                          f"{MAX_ABS:g}")
+    return vals
 
 
 def _is_float(t: str) -> bool:
@@ -171,6 +183,7 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
     hierarchy: dict[str, str] = {}
     section = None
     saw_bonedata = False
+    saw_units = False
     while True:
         s = L.next()
         if s is None:
@@ -194,8 +207,10 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
         if section == "units":
             if tok[0] == "length":
                 length_unit = float(_floats(L, tok[1:], 1, "units length")[0])
-                if length_unit <= 0:
-                    raise L.error("units length must be positive")
+                if not 1e-3 <= length_unit <= 1e3:
+                    raise L.error(f"units length {length_unit:g} is not a length unit "
+                                  "(CMU's is 0.45: one unit = 0.0254/0.45 m)")
+                saw_units = True
             elif tok[0] == "angle":
                 if len(tok) < 2 or tok[1].lower() not in ("deg", "rad"):
                     raise L.error("units angle must be 'deg' or 'rad'")
@@ -220,6 +235,10 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
         raise InputFormatError("no :bonedata section (is this an ASF file?)", path)
     if not hierarchy:
         raise InputFormatError("no :hierarchy section", path)
+    if not saw_units:
+        from gaitevo.errors import warn
+        warn(f"{path}: no ':units length' line; lengths are read as inches (length 1.0), "
+             "CMU files give 0.45")
 
     unit_m = INCH_M / length_unit
     ang = np.pi / 180.0 if angle_unit == "deg" else 1.0
@@ -278,6 +297,9 @@ def _read_bonedata(L: _Lines) -> list[dict]:
             for field in ("name", "direction", "length"):
                 if cur[field] is None:
                     raise InputFormatError(f"bone has no {field}", L.path, cur["line"])
+            if cur["length"] > 0 and not np.linalg.norm(cur["direction"]) > 1e-9:
+                raise InputFormatError(f"bone {cur['name']!r} has length {cur['length']:g} "
+                                       "but direction 0 0 0", L.path, cur["line"])
             n_rot = sum(d in _ROT_DOFS for d in cur["dofs"])
             if cur["limits"] and len(cur["limits"]) != len(cur["dofs"]):
                 raise L.error(f"bone {cur['name']!r}: {len(cur['limits'])} limits for "
@@ -297,6 +319,8 @@ def _read_bonedata(L: _Lines) -> list[dict]:
             cur["direction"] = _floats(L, tok[1:], 3, "direction")
         elif key == "length":
             cur["length"] = float(_floats(L, tok[1:], 1, "length")[0])
+            if cur["length"] < 0:
+                raise L.error(f"bone length {cur['length']:g} is negative")
         elif key == "axis":
             cur["axis"] = _floats(L, tok[1:], 3, "axis")
             cur["axis_order"] = _axis_order(L, tok[4] if len(tok) > 4 else "XYZ")

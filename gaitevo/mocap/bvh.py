@@ -137,12 +137,15 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
         n_frames = int(s.split(":", 1)[1])
     except ValueError:
         raise L.error("'Frames:' needs an integer") from None
+    if not 0 <= n_frames <= 10**7:
+        raise L.error(f"'Frames: {n_frames}' is not a frame count")
     s = L.next()
     if s is None or not s.lower().startswith("frame time:"):
         raise L.error("expected 'Frame Time: T'")
     frame_time = float(_floats(L, s.split(":", 1)[1].split(), 1, "Frame Time")[0])
-    if not frame_time > 0:
-        raise L.error("Frame Time must be positive")
+    if not 1e-4 <= frame_time <= 1.0:
+        raise L.error(f"Frame Time {frame_time:g} s is not a capture's (0.0001 to 1 s a frame; "
+                      "120 Hz is 0.00833)")
     rows = []
     while True:
         s = L.next()

@@ -60,4 +60,22 @@ def load_kinematics(*paths, bvh_unit="auto", skeleton_map: str | None = None) ->
         from gaitevo.mocap.kinematics import guess_unit
         unit = guess_unit(kin) if bvh_unit == "auto" else float(bvh_unit)
         kin = kin.scaled(unit)
+    return check_lengths(kin)
+
+
+def check_lengths(kin: Kinematics) -> Kinematics:
+    """Refuse a skeleton whose legs have no length or whose links are not a human's."""
+    import numpy as np
+    leg = kin.leg_length_m()
+    seg = np.linalg.norm(kin.rest_end - kin.rest_start, axis=1) if kin.rest_start is not None \
+        else np.linalg.norm(kin.end[0] - kin.start[0], axis=1)
+    if not (np.isfinite(leg) and 0.1 <= leg <= 3.0):
+        raise InputFormatError(f"the legs are {leg:.3g} m long (hip to ankle); a person's are "
+                               "0.3 to 1.2 m (wrong units, or bone lengths of 0?)", kin.source)
+    if not np.all(np.isfinite(seg)) or seg.max() > 5 * leg:
+        i = int(np.nanargmax(np.where(np.isfinite(seg), seg, np.inf)))
+        raise InputFormatError(f"segment {kin.names[i]!r} is {seg[i]:.3g} m long, over five "
+                               f"legs ({leg:.2f} m each): a damaged skeleton", kin.source)
+    if not (np.all(np.isfinite(kin.start)) and np.all(np.isfinite(kin.rot))):
+        raise InputFormatError("the motion has non-finite positions", kin.source)
     return kin

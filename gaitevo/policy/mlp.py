@@ -38,9 +38,11 @@ class PolicyConfig:
 
     hidden: tuple[int, ...] = param((16,), "", "hidden layer widths ([] for a linear controller)")
     activation: str = param("tanh", "", f"hidden activation: {', '.join(ACTIVATIONS)}")
-    max_delta_rad: float = param(0.3, "rad", "bound of each correction (tanh-scaled)")
+    max_delta_rad: float = param(0.5, "rad", "bound of each correction (tanh-scaled)")
     joints: tuple[str, ...] = param(DEFAULT_JOINTS, "", "robot joints the controller corrects")
     joint_errors: bool = param(False, "", "also observe (target - measured) of those joints")
+    heading: bool = param(False, "", "also observe the torso's yaw from the start (to hold "
+                          "a course)")
 
     def check(self):
         require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")

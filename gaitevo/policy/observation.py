@@ -1,9 +1,12 @@
 r"""Controller inputs, normalised to about unit scale (numpy or jax.numpy).
 
 ``o = [roll/0.5, pitch/0.5, gyro/4, touch_L/W, touch_R/W, sin 2πφ, cos 2πφ,
-(q_target - q)/0.2 ...]`` with roll and pitch of the torso IMU (radians),
+(yaw/0.5,) (q_target - q)/0.2 ...]`` with roll and pitch of the torso IMU (radians),
 its angular velocity (rad/s), foot normal forces over the robot's weight
-``W`` (N) and the gait phase ``φ``. Non-finite readings become 0.
+``W`` (N), the gait phase ``φ``, with ``heading`` the IMU's yaw from the start
+(the robot starts facing +x, so a walker can hold its course) and with
+``joint_errors`` the corrected joints' tracking errors. Non-finite readings
+become 0.
 """
 
 from __future__ import annotations
@@ -14,8 +17,11 @@ JOINT_ERROR_SCALE_RAD = 0.2
 N_BASE_OBS = 9
 
 
-def n_obs(n_corrected: int, joint_errors: bool) -> int:
-    return N_BASE_OBS + (n_corrected if joint_errors else 0)
+HEADING_SCALE_RAD = 0.5
+
+
+def n_obs(n_corrected: int, joint_errors: bool, heading: bool = False) -> int:
+    return N_BASE_OBS + (n_corrected if joint_errors else 0) + int(heading)
 
 
 def roll_pitch(xp, quat):
@@ -26,11 +32,19 @@ def roll_pitch(xp, quat):
     return xp.stack([roll, pitch], axis=-1)
 
 
-def observe(xp, quat, gyro, touch, weight_n, phase, joint_error=None):
+def yaw(xp, quat):
+    """Yaw (radians) of a ``w, x, y, z`` quaternion, ``[..., 4] -> [...]``."""
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def observe(xp, quat, gyro, touch, weight_n, phase, joint_error=None, heading: bool = False):
     """Assemble ``float[..., n_obs]`` from raw sensor readings."""
     parts = [roll_pitch(xp, quat) / ROLL_PITCH_SCALE_RAD, gyro / GYRO_SCALE_RADPS,
              touch / weight_n,
              xp.stack([xp.sin(2 * xp.pi * phase), xp.cos(2 * xp.pi * phase)], axis=-1)]
+    if heading:
+        parts.append(yaw(xp, quat)[..., None] / HEADING_SCALE_RAD)
     if joint_error is not None:
         parts.append(joint_error / JOINT_ERROR_SCALE_RAD)
     o = xp.concatenate([xp.broadcast_to(p, parts[0].shape[:-1] + p.shape[-1:]) for p in parts],

@@ -155,6 +155,51 @@ def symmetrize(cycle: GaitCycle, robot: RobotSpec) -> GaitCycle:
     return dataclasses.replace(cycle, q=q, contact=c, root_vel=v)
 
 
+def _channels(robot: RobotSpec) -> dict:
+    """channel -> (joint index, joint map entry)."""
+    chan = {}
+    for j, name in enumerate(robot.joint_names):
+        e = robot.joint_map.get(name)
+        if e is not None and e.channel:
+            chan[e.channel] = (j, e)
+    return chan
+
+
+def _legs(chan) -> list[str]:
+    return [s for s in "lr" if all(f"{s}_{k}" in chan for k in ("hip_pitch", "knee",
+                                                                  "ankle_pitch"))]
+
+
+def _stance_mean(cycle: GaitCycle, chan, c: str, side: str) -> float:
+    """Channel ``c``'s mean over the stance phase of leg ``side`` (channel space)."""
+    j, e = chan[c]
+    w = cycle.contact[:, 0 if side == "l" else 1]
+    w = w if w.sum() > 0 else np.ones_like(w)
+    return float((np.sum(w * cycle.q[:, j]) / w.sum() - e.offset) / (e.sign * e.scale))
+
+
+def crouch(cycle: GaitCycle, robot: RobotSpec) -> tuple[np.ndarray, float]:
+    r"""``(offset[J], c)``: the knee flexion ``c`` that brings the gait's stance
+    knee up to the robot's ``stance_knee_rad``, as joint offsets: knee ``+c``, hip
+    and ankle pitch ``-c/2`` each, so the thigh tilts forward over the foot, the
+    sole stays where it was and the trunk upright. Small robots balance far better
+    on bent knees (a straight knee is a singular, stiff leg); captures differ in
+    how bent theirs are (CMU's about 26 degrees in stance, Bandai-Namco's 19, the
+    normative gait's 12), and the robot's preference should not depend on that."""
+    chan = _channels(robot)
+    legs = _legs(chan)
+    out = np.zeros(robot.n_joints)
+    if not legs or robot.stance_knee_rad <= 0:
+        return out, 0.0
+    knee = np.mean([_stance_mean(cycle, chan, f"{s}_knee", s) for s in legs])
+    c = max(0.0, robot.stance_knee_rad - knee)
+    for s in legs:
+        for k, v in (("knee", c), ("hip_pitch", -c / 2), ("ankle_pitch", -c / 2)):
+            j, e = chan[f"{s}_{k}"]
+            out[j] = e.sign * e.scale * v
+    return out, float(c)
+
+
 def stance_pose(cycle: GaitCycle, robot: RobotSpec) -> np.ndarray:
     """A symmetric standing pose with both soles flat, taken from the cycle, ``float[J]``.
 
@@ -166,23 +211,11 @@ def stance_pose(cycle: GaitCycle, robot: RobotSpec) -> np.ndarray:
     robot started in them falls over backwards within a second.)
     """
     q = cycle.q.mean(0)
-    chan = {}
-    for j, name in enumerate(robot.joint_names):
-        e = robot.joint_map.get(name)
-        if e is not None and e.channel:
-            chan[e.channel] = (j, e)
-
-    def channel_mean(c, side):
-        j, e = chan[c]
-        w = cycle.contact[:, 0 if side == "l" else 1]
-        w = w if w.sum() > 0 else np.ones_like(w)
-        return (np.sum(w * cycle.q[:, j]) / w.sum() - e.offset) / (e.sign * e.scale)
-
-    legs = [s for s in "lr" if all(f"{s}_{k}" in chan for k in ("hip_pitch", "knee",
-                                                                    "ankle_pitch"))]
+    chan = _channels(robot)
+    legs = _legs(chan)
     if legs:
-        hip = np.mean([channel_mean(f"{s}_hip_pitch", s) for s in legs])
-        knee = np.mean([channel_mean(f"{s}_knee", s) for s in legs])
+        hip = np.mean([_stance_mean(cycle, chan, f"{s}_hip_pitch", s) for s in legs])
+        knee = np.mean([_stance_mean(cycle, chan, f"{s}_knee", s) for s in legs])
         values = {"hip_pitch": hip, "knee": knee, "ankle_pitch": -(hip + knee),
                   "hip_yaw": 0.0, "hip_roll": 0.0, "ankle_roll": 0.0}
         for s in "lr":
@@ -220,7 +253,8 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
         alpha = np.ones((T, 1))
     q_start = stance_pose(cycle, robot)
     amp = opts.amplitude_for(cycle.stride_length_m, cycle.leg_length_m)
-    q_h = q_start + alpha * amp * (at(cycle.q) - q_start)
+    bend, bend_rad = crouch(cycle, robot)
+    q_h = q_start + alpha * amp * (at(cycle.q) - q_start) + bend
     lo = robot.joint_lower + opts.limit_margin_rad
     hi = robot.joint_upper - opts.limit_margin_rad
     q = np.clip(q_h, lo, hi)
@@ -241,7 +275,8 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
         "control_hz": opts.control_hz, "duration_s": opts.duration_s,
         "time_scale": s, "time_scale_mode": str(opts.time_scale), "speed": opts.speed,
         "ramp_in_s": opts.ramp_in_s, "sole_tilt": opts.sole_tilt,
-        "symmetric": opts.symmetric, "amplitude": amp, "stride_s_human": cycle.stride_s,
+        "symmetric": opts.symmetric, "amplitude": amp, "crouch_rad": bend_rad,
+        "stride_s_human": cycle.stride_s,
         "stride_s": stride_r, "leg_length_m_human": cycle.leg_length_m,
         "leg_length_m_robot": robot.leg_length_m, "clipped_fraction": clipped,
         "stride_length_m": float(np.mean(cycle.root_vel[:, 0]) * cycle.stride_s * ratio

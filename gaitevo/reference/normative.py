@@ -6,9 +6,11 @@ curves of Winter (*Biomechanics and Motor Control of Human Movement*, 4th ed.,
 2010): heel strike at 0 %, toe-off at 60 % of the stride. The curves here are
 periodic cubic splines through keypoints read off those curves (degrees,
 flexion/dorsiflexion positive), so they are approximations of the means, not
-the data themselves. Frontal hip motion, arm swing (opposite to the same-side
-leg) and elbow flexion are small, typical values. The right side is the left
-shifted by half a cycle. Stride 1.1 s, leg 0.88 m, speed 1.3 m/s: an average
+the data themselves. Frontal hip motion, pelvic rotation (the thighs' yaw
+against the pelvis), the thorax's counter-rotation, arm swing (opposite to the
+same-side leg) and elbow flexion are small, typical values: without the
+transverse rotations only the stance foot resists the swing leg's yaw, and a
+walker turns. The right side is the left shifted by half a cycle. Stride 1.1 s, leg 0.88 m, speed 1.3 m/s: an average
 adult at a comfortable pace.
 
 This needs no external file, so ``gaitevo run configs/default.yaml`` works on
@@ -40,6 +42,8 @@ ANKLE_DORSIFLEXION = [(0, 0), (8, -6), (20, 4), (45, 10), (55, 2), (62, -16), (7
 HIP_ADDUCTION = [(0, 0), (15, 6), (45, 3), (60, -3), (80, -4), (92, -1)]
 ARM_SWING_GAIN = 0.4  # shoulder extension per degree of same-side hip flexion
 ELBOW_FLEXION_DEG = 20.0
+PELVIC_ROTATION_DEG = 5.0  # Perry & Burnfield: about 5 degrees each way
+THORAX_ROTATION_DEG = 6.0  # counter-rotation of the thorax over the pelvis
 SHOULDER_ABDUCTION_DEG = 5.0
 
 
@@ -62,7 +66,10 @@ def normative_channels(phases: np.ndarray, sole_tilt: float = 0.0) -> dict[str, 
         ph = np.mod(phases - shift, 1.0)
         hip = _periodic(HIP_FLEXION, ph)
         sign = 1.0 if side == "l" else -1.0
-        out[f"{side}_hip_yaw"] = np.zeros_like(ph)
+        # Pelvic rotation in the transverse plane (about 5 degrees each way, forward
+        # on the side of the leading leg at its heel strike): both thighs turn
+        # relative to the pelvis alike.
+        out[f"{side}_hip_yaw"] = np.deg2rad(PELVIC_ROTATION_DEG) * np.cos(2 * np.pi * phases)
         out[f"{side}_hip_roll"] = -sign * _periodic(HIP_ADDUCTION, ph)
         out[f"{side}_hip_pitch"] = -hip
         out[f"{side}_knee"] = _periodic(KNEE_FLEXION, ph)
@@ -73,8 +80,10 @@ def normative_channels(phases: np.ndarray, sole_tilt: float = 0.0) -> dict[str, 
         out[f"{side}_shoulder_pitch"] = ARM_SWING_GAIN * (hip - hip.mean())
         out[f"{side}_shoulder_roll"] = sign * np.deg2rad(SHOULDER_ABDUCTION_DEG) * np.ones_like(ph)
         out[f"{side}_elbow"] = -np.deg2rad(ELBOW_FLEXION_DEG) * np.ones_like(ph)
-    for k in ("waist_yaw", "waist_pitch", "waist_roll", "neck_yaw", "neck_pitch"):
+    for k in ("waist_pitch", "waist_roll", "neck_yaw", "neck_pitch"):
         out[k] = np.zeros_like(phases)
+    # The thorax turns against the pelvis, with the arms (counter-rotation).
+    out["waist_yaw"] = np.deg2rad(THORAX_ROTATION_DEG) * np.cos(2 * np.pi * (phases - 0.1))
     return out
 
 

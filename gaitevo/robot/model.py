@@ -24,11 +24,18 @@ SOLVERS = ("auto", "newton", "cg")
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo settings (config ``physics``); null keeps the MJCF's value."""
+    """MuJoCo settings (config ``physics``); null keeps the MJCF's value.
+
+    Newton at 4 iterations and 8 line-search steps by default: there MJX (float32)
+    and MuJoCo's C (float64) agree on a walker for 20 s, and evolution finds
+    walkers far sooner than at the looser settings MJX models often ship with (2/6
+    or 1/5), whose contact forces change from one step's solve to the next."""
 
     solver: str = param("auto", "", "auto (Newton; CG for MJX without a GPU), newton or cg")
-    iterations: int | None = param(None, "", "constraint solver iterations", max_value=1000)
-    ls_iterations: int | None = param(None, "", "line-search iterations", max_value=1000)
+    iterations: int | None = param(4, "", "constraint solver iterations (null: the MJCF's)",
+                                   max_value=1000)
+    ls_iterations: int | None = param(8, "", "line-search iterations (null: the MJCF's)",
+                                      max_value=1000)
     timestep_s: float | None = param(None, "s", "physics step (the control period must be a "
                                      "multiple of it)")
 

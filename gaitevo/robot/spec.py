@@ -38,7 +38,7 @@ HERE = Path(__file__).parent
 NEED = ("name", "root_body", "torso_body", "imu", "feet", "foot_touch", "leg_length_m",
         "joint_map")
 OPTIONAL = ("mjcf", "model_names", "joint_range_deg", "visual_proxies", "joint_range_source",
-            "description")
+            "description", "stance_knee_rad")
 
 
 def builtin() -> dict[str, Path]:
@@ -65,6 +65,7 @@ class RobotSpec:
     source: Path
     visual_proxies: bool = False
     range_from_yaml: bool = False  # joint ranges came from the YAML (the MJCF has none)
+    stance_knee_rad: float = 0.0  # references bend the stance knee at least this much
 
     @property
     def n_joints(self) -> int:
@@ -153,6 +154,13 @@ def resolve_robot(robot: str | Path, joint_map: str | None = None) -> tuple[Path
     return p, None
 
 
+def _number(raw: dict, key: str, default: float, lo: float, hi: float, path: Path) -> float:
+    v = raw.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+        raise InputFormatError(f"{key}: expected a number in [{lo:g}, {hi:g}]", path)
+    return float(v)
+
+
 def _joint_map(raw: dict, names: list[str], path: Path) -> dict[str, JointMapEntry]:
     jmap = {}
     for joint, e in (raw.get("joint_map") or {}).items():
@@ -238,7 +246,8 @@ def _load_spec(path: Path, mjcf_override: Path | None) -> RobotSpec:
                      leg_length_m=float(leg), joint_names=tuple(names), joint_lower=lo,
                      joint_upper=hi, joint_map=_joint_map(raw, names, path), source=path,
                      visual_proxies=bool(raw.get("visual_proxies", False)),
-                     range_from_yaml=bool(raw.get("joint_range_deg")))
+                     range_from_yaml=bool(raw.get("joint_range_deg")),
+                     stance_knee_rad=_number(raw, "stance_knee_rad", 0.0, 0.0, 1.5, path))
 
 
 def load_robot(robot: str | Path = "qrio", joint_map: str | None = None) -> RobotSpec:

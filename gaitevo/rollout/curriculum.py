@@ -4,8 +4,10 @@ Early in a run every controller falls within seconds, so simulating the full
 episode wastes nothing but also learns nothing past the first fall; later,
 what separates walkers is the whole episode. The curriculum starts with a
 horizon of ``start_s`` seconds and multiplies it by ``grow`` (up to the full
-episode) in the generation after at least ``share`` of the controllers
-evaluated have walked the whole current horizon. Perturbations scale with it:
+episode) in the generation after at least ``max(1, share * N)`` of the ``N``
+controllers evaluated walked the whole current horizon (by default one: once a
+controller walks the horizon, the duration objective can no longer tell it
+from a better one, so the horizon must grow). Perturbations scale with it:
 at horizon :math:`h` of :math:`H` steps, by
 :math:`s = p_0 + (1 - p_0)\,(h - h_0)/(H - h_0)` (``p_0 = perturb_start``), so
 they reach full strength with the full episode.
@@ -20,6 +22,7 @@ horizons stay comparable and a longer horizon can only raise them.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax.numpy as jnp
 
@@ -32,7 +35,8 @@ class CurriculumConfig:
 
     start_s: float | None = param(None, "s", "first horizon (null: full episodes from the start)")
     grow: float = param(1.5, "", "horizon factor at each step of the curriculum")
-    share: float = param(0.1, "", "share of the controllers that must walk the whole horizon")
+    share: float = param(0.0, "", "share of the controllers that must walk the whole horizon "
+                         "before it grows (at least one)")
     perturb_start: float = param(1.0, "", "perturbation strength at the first horizon "
                                  "(grows to 1 with the horizon)")
 
@@ -40,7 +44,7 @@ class CurriculumConfig:
         require(self.start_s is None or (finite(self.start_s) and self.start_s > 0), "start_s",
                 "must be > 0 s (or null)")
         require(finite(self.grow) and 1 < self.grow <= 100, "grow", "must be in (1, 100]")
-        require(finite(self.share) and 0 < self.share <= 1, "share", "must be in (0, 1]")
+        require(finite(self.share) and 0 <= self.share <= 1, "share", "must be in [0, 1]")
         require(finite(self.perturb_start) and 0 <= self.perturb_start <= 1, "perturb_start",
                 "must be in [0, 1]")
 
@@ -52,12 +56,15 @@ def initial_horizon(cfg: CurriculumConfig, n_steps: int, dt: float) -> int:
     return int(min(n_steps, max(1, round(cfg.start_s / dt))))
 
 
-def next_horizon(cfg: CurriculumConfig, horizon, reached_share, n_steps: int):
-    """The next generation's horizon (int32) from the share that reached this one."""
+def next_horizon(cfg: CurriculumConfig, horizon, reached, n_steps: int):
+    """The next generation's horizon (int32) from how many controllers of ``N``
+    walked this one (``reached = (count, N)``)."""
     if cfg.start_s is None:
         return jnp.asarray(horizon, jnp.int32)
+    count, n = reached
     grown = jnp.minimum(jnp.ceil(horizon * cfg.grow), n_steps).astype(jnp.int32)
-    return jnp.where(reached_share >= cfg.share, grown, horizon).astype(jnp.int32)
+    need = max(1, int(math.ceil(cfg.share * n)))
+    return jnp.where(count >= need, grown, horizon).astype(jnp.int32)
 
 
 def perturb_scale(cfg: CurriculumConfig, horizon, n_steps: int, dt: float):

@@ -35,9 +35,9 @@ class FallConfig:
 
     height_frac: float = param(0.7, "", "a fall: torso below this share of its start height")
     tilt_rad: float = param(0.8, "rad", "a fall: torso tilted this far from vertical")
-    max_lag_m: float = param(math.inf, "m", "a fall: this far behind the paced reference "
+    max_lag_m: float = param(0.3, "m", "a fall: this far behind the paced reference "
                              "(.inf: no distance guard)", allow_inf=True)
-    max_lag_frac: float = param(0.0, "", "share of the reference's travel a walker may lag "
+    max_lag_frac: float = param(0.3, "", "share of the reference's travel a walker may lag "
                                 "on top of max_lag_m")
 
     def check(self):

@@ -89,7 +89,7 @@ def make_episode(problem: Problem):
             t, state, sensordata, prev, alive, alive_steps, sums = carry
             err = (q_ref[t] - state["qpos"][qj])[cj] if pb.policy.joint_errors else None
             obs = observe(jnp, sensordata[L.quat], sensordata[L.gyro], sensordata[L.touch],
-                          L.weight_n, phase[t], err)
+                          L.weight_n, phase[t], err, pb.policy.heading)
             if pcfg.sensor_noise > 0:
                 obs = obs + dr.obs_scale * P.obs_noise(dr.k_obs, t, obs.shape[-1])
             delta = policy_apply(jnp, pb.policy, params, obs)
@@ -151,3 +151,9 @@ def bare_step_batch(problem: Problem):
         return d.qpos
 
     return jax.vmap(one)
+
+
+def qpos0_batch(problem: Problem, n: int):
+    """``float32[n, nq]``: the start state, for :func:`bare_step_batch`."""
+    import numpy as np
+    return np.broadcast_to(problem.qpos0.astype(np.float32), (n, problem.model.nq)).copy()

@@ -107,7 +107,7 @@ class NativeRunner:
             sd = self.sensordata[:n]
             err = (q_ref[t] - self.qpos[:n][:, qj])[:, cj] if pb.policy.joint_errors else None
             obs = observe(np, sd[:, L.quat], sd[:, L.gyro], sd[:, L.touch], L.weight_n,
-                          np.float64(phase[t]), err)
+                          np.float64(phase[t]), err, pb.policy.heading)
             if obs_noise is not None:
                 obs = obs + obs_noise[:, t]
             delta = policy_apply(np, pb.policy, params, obs)

@@ -13,12 +13,13 @@ def _summary(res) -> str:
 
 
 def cmd_run(a) -> int:
-    from gaitevo.runner.run import run
-    res = run(a.config, out=a.out, overrides=a.set or (), progress=not a.quiet)
+    from gaitevo.runner.run import check, run
+    if a.check:
+        print(check(a.config, a.set or ()))
+        return 0
+    sets = list(a.set or ()) + (["export=true"] if a.export else [])
+    res = run(a.config, out=a.out, overrides=sets, progress=not a.quiet)
     print(_summary(res))
-    if a.export:
-        from gaitevo.runner.export import export
-        export(res.run_dir, video=True)
     return 0
 
 
@@ -78,6 +79,8 @@ def add_run_commands(sub) -> None:
     p.add_argument("--out", help="run folder (default: output_dir/name)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--export", action="store_true", help="export the front when done")
+    p.add_argument("--check", action="store_true", help="only check the config, robot, "
+                   "reference and memory, as a run does before it starts; make no folder")
     p.set_defaults(func=cmd_run)
     r = sub_parser(sub, "resume", "continue a run from its newest checkpoint",
                    "  gaitevo resume runs/default --generations 60\n")

@@ -67,6 +67,10 @@ class Config:
     physics: PhysicsConfig = PhysicsConfig()
     checkpoint: CheckpointConfig = CheckpointConfig()
     output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
+    stop_at_walker: bool = param(False, "", "stop at the first checkpoint after a controller "
+                                 "walked the whole episode in every trial")
+    export: bool = param(False, "", "export the front when the run ends (tables, plots, "
+                         "motions, a video of the best walker)")
 
     def check(self):
         require(self.name and "/" not in self.name and self.name not in (".", ".."), "name",

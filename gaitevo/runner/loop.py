@@ -127,7 +127,7 @@ class Engine:
         F = objective_matrix(jnp, st, pb.context, m.cfg.objectives, e.aggregate, e.aggregate_q)
         dur = aggregate_trials(jnp, st.alive_steps, +1, e.aggregate, e.aggregate_q)
         best = _best(prev_best, st, dur * pb.dt, horizon)
-        reached = jnp.mean(dur >= horizon - 0.5)
+        reached = (jnp.sum(dur >= horizon - 0.5), dur.shape[0])
         return F, best, reached
 
     def _row(self, m: Member, s: RunState, st) -> dict:

@@ -1,4 +1,15 @@
-"""What ``gaitevo.run`` returns: the final front, in natural units too."""
+"""A run's outcome: what ``gaitevo.run`` returns and ``gaitevo.load_run`` reads back.
+
+::
+
+    import gaitevo
+    run = gaitevo.load_run("results/qrio_cmu35")
+    k = run.best                                   # the longest walker on the front
+    print(run.duration_s[k], run.mean_correction_rad[k])
+    res = run.simulate(k)                          # native MuJoCo, float64
+    print(res["duration_s"], res["distance_m"], res["heading_deg"])
+    run.video(k, "walker.mp4")                     # real time
+"""
 
 from __future__ import annotations
 
@@ -61,3 +72,49 @@ class RunResult:
     def last(self) -> dict:
         """The last generation's metrics row."""
         return self.history[-1]
+
+    @property
+    def best(self) -> int:
+        """Index of the front's longest walker (the least-corrected among equals)."""
+        v = self.values
+        d = v.get("duration", np.zeros(len(self.X)))
+        m = v.get("modification", np.zeros(len(self.X)))
+        return int(np.lexsort((m, -d))[0])
+
+    def simulate(self, k: int, native: bool = True, perturb: dict | None = None,
+                 trials: int = 1, seed: int = 0) -> dict:
+        """Re-simulate front controller ``k`` (:func:`gaitevo.runner.evaluate.evaluate`):
+        walking time, distance, heading, mean correction, share of trials walked."""
+        from gaitevo.runner.evaluate import evaluate
+        return evaluate(self.run_dir, k, native=native, perturb=perturb, trials=trials,
+                        seed=seed)
+
+    def video(self, k: int, path, fps: int = 25) -> Path:
+        """An mp4 of controller ``k`` walking, at real time; returns its path."""
+        from gaitevo.runner.evaluate import open_run
+        from gaitevo.runner.export import simulate
+        from gaitevo.viz.video import write_video
+        files = open_run(self.run_dir)
+        _, _, _, frames, frame_dt = simulate(files.cfg, files.ref, files.X[k:k + 1],
+                                             render=True, fps=fps)
+        if not frames:
+            from gaitevo.errors import GaitevoError
+            raise GaitevoError("no frames rendered (no OpenGL: try MUJOCO_GL=egl or osmesa)")
+        return write_video(path, frames, fps=1.0 / frame_dt)
+
+    def export(self, solutions=None, video: bool = True) -> Path:
+        """``RUN_DIR/export/`` (:func:`gaitevo.runner.export.export`)."""
+        from gaitevo.runner.export import export
+        return export(self.run_dir, solutions=solutions, video=video, log=lambda *_: None)
+
+
+def load_run(path) -> RunResult:
+    """A finished (or checkpointed) run read back from its folder."""
+    import json
+
+    from gaitevo.runner.evaluate import open_run
+    files = open_run(path)
+    metrics = Path(path) / "metrics.jsonl"
+    history = [json.loads(line) for line in metrics.read_text().splitlines()] \
+        if metrics.exists() else []
+    return RunResult(files.cfg, Path(path), files.X, files.F, history, files.generation)

@@ -17,6 +17,7 @@ folder, and removes what it created if it fails before its first checkpoint.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from pathlib import Path
 
@@ -30,7 +31,11 @@ from gaitevo.runner import files as io
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import Config, config_from_dict, load_config
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
+from gaitevo.runner.memory import check_memory
 from gaitevo.runner.result import RunResult
+
+
+MIN_LEGS_PER_S = 0.5  # a walk covers at least half a leg length a second
 
 
 def make_reference(cfg: Config, robot):
@@ -59,8 +64,15 @@ def make_problem_from(cfg: Config, ref, backend: str | None = None):
         robot = load_robot(cfg.robot)
     except ConfigError as e:
         raise ConfigError(f"robot: {e}") from None
-    return make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
-                        backend or pick_backend(cfg.backend))
+    pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
+                      backend or pick_backend(cfg.backend))
+    span = ref.n_steps * ref.control_dt
+    speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
+    if speed < need:
+        raise ConfigError(f"reference: it travels {ref.distance_m():.2f} m in {span:g} s "
+                          f"({speed:.3f} m/s), under the {need:.3f} m/s a walk of this robot's "
+                          "legs covers; a reference that does not travel cannot teach walking")
+    return pb
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
@@ -122,26 +134,63 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
                 ck.save(g, s, {"generation": g, "history": h})
                 io.write_metrics(d, h)
                 io.write_front(d, s.algo, cfg.objectives)
+            if cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist) and g < total:
+                log(f"gaitevo: {dirs[0]}: a walker of the whole episode at generation {g} "
+                    f"({hist[0][-1]['wall_s']:.0f} s)")
+                break
             if limit and time.perf_counter() - t_start >= limit and g < total:
                 log(f"gaitevo: {dirs[0]}: time_limit_s {limit:g} reached at generation {g}")
                 break
     return g, states
 
 
-def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = None,
-            progress: bool = True, log=print) -> RunResult:
-    run_dir = Path(run_dir)
+def _walked(row: dict, pb) -> bool:
+    """Whether the best controller so far walked the whole episode in all its trials."""
+    return row["best_duration_s"] >= pb.episode_s - 1e-6 and row["best_walk_share"] >= 1.0
+
+
+def check_run_dir(run_dir: Path, resume: bool) -> None:
+    """The run folder can be made and written, and holds no other run."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise GaitevoError("is a file, not a run folder", run_dir)
+    if not resume and (run_dir / "checkpoints").is_dir() and any(
+            (run_dir / "checkpoints").iterdir()):
+        raise GaitevoError("already holds a run (checkpoints/); use 'gaitevo resume' or "
+                           "another --out", run_dir)
+    parent = next((p for p in [run_dir, *run_dir.parents] if p.exists()), None)
+    if parent is None or not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK) \
+            or str(parent.resolve()).startswith(("/proc", "/sys", "/dev")):
+        raise GaitevoError(f"cannot create a run folder here ({parent} is not a writable "
+                           "folder)", run_dir)
+
+
+def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
+    """Everything a run checks before it touches its folder: ``(cfg, reference, engine)``."""
+    if run_dir is not None:
+        check_run_dir(Path(run_dir), resume)
     if resume:
-        ref = load_reference(run_dir / "reference.npz")
+        ref = load_reference(Path(run_dir) / "reference.npz")
     else:
-        if (run_dir / "checkpoints").exists() and any((run_dir / "checkpoints").iterdir()):
-            raise GaitevoError("already holds a run (checkpoints/); use 'gaitevo resume' or "
-                               "another --out", run_dir)
         cfg = resolved(cfg)
-        ref = make_reference(cfg, load_robot(cfg.robot))
+        try:
+            robot = load_robot(cfg.robot)
+        except ConfigError as e:
+            raise ConfigError(f"robot: {e}") from None
+        ref = make_reference(cfg, robot)
+    engine = make_engine([cfg], ref)
+    check_memory(engine)
+    return cfg, ref, engine
+
+
+def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = None,
+            progress: bool = True, log=print, source: str | None = None) -> RunResult:
+    run_dir = Path(run_dir)
+    try:
+        cfg, ref, engine = prepare(cfg, run_dir, resume)
+    except ConfigError as e:  # name the config file, as the loader does
+        raise ConfigError(str(e), source) if source and source not in str(e) else e from None
     total = cfg.generations if generations is None else generations
     t_start = time.perf_counter()
-    engine = make_engine([cfg], ref)  # everything checkable is checked by now
     bar = io.progress_bar(total, progress)
     created = io.Created(run_dir)
     try:
@@ -163,6 +212,9 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
     except BaseException:
         created.undo()
         raise
+    if cfg.export:
+        from gaitevo.runner.export import export
+        export(run_dir, log=log)
     return RunResult.from_run(cfg, run_dir, hist[0], g)
 
 
@@ -177,7 +229,8 @@ def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
         from gaitevo.runner.shipped import config_path
         cfg = load_config(config_path(config), overrides)
     run_dir = Path(out) if out else Path(cfg.output_dir) / cfg.name
-    return execute(cfg, run_dir, resume=False, progress=progress)
+    return execute(cfg, run_dir, resume=False, progress=progress,
+                   source=None if isinstance(config, (Config, dict)) else str(config))
 
 
 def _plain(cfg: Config) -> dict:
@@ -192,5 +245,24 @@ def resume(run_dir, generations: int | None = None, progress: bool = True) -> Ru
     if generations is not None and generations < 0:
         raise GaitevoError(f"--generations {generations}: must be >= 0")
     cfg = load_config(run_dir / "config.yaml")
-    return execute(cfg, run_dir, resume=True, generations=generations, progress=progress)
+    return execute(cfg, run_dir, resume=True, generations=generations, progress=progress,
+                   source=str(run_dir / "config.yaml"))
+
+
+def check(config, overrides=()) -> str:
+    """``gaitevo run --check``: every check a run makes before it starts, and a
+    one-line summary; no folder is made."""
+    from gaitevo.runner.shipped import config_path
+    path = config_path(config)
+    cfg = load_config(path, overrides)
+    try:
+        cfg, ref, engine = prepare(cfg, None)
+    except ConfigError as e:
+        raise ConfigError(str(e), path) from None
+    pb = engine.pb
+    from gaitevo.runner.memory import estimate_bytes
+    return (f"{path}: ok: {cfg.robot} on {', '.join(ref.meta.get('source', []))}, "
+            f"{pb.context.reference_distance_m:.2f} m over {pb.episode_s:g} s, population "
+            f"{cfg.population} x {cfg.episode.trials} trials, {pb.n_params} weights, backend "
+            f"{engine.ev.backend}, about {estimate_bytes(engine) / 2**20:.0f} MiB")
 

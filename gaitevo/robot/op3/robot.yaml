@@ -12,6 +12,7 @@ imu: {quat: orientation, gyro: gyro, accelerometer: accelerometer}
 feet: {left: l_ank_roll_link, right: r_ank_roll_link}
 foot_touch: auto           # touch sensors fitted to each foot's two contact boxes
 leg_length_m: 0.2202       # hip pitch to ankle pitch: 0.11015 + 0.11 (the MJCF's links)
+stance_knee_rad: 0.6       # the OP3 stands on bent knees (its keyframe stand_bent_knees: 1.13)
 visual_proxies: true       # the model has no visual geometry once its meshes are gone
 # The MJCF sets no joint ranges. These are the servos' motion ranges in the OP3
 # frame as ROBOTIS Japan lists them (github.com/ROBOTIS-JAPAN-GIT/robotis-japan-support,

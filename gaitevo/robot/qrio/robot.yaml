@@ -9,6 +9,8 @@ imu: {quat: imu_quat, gyro: imu_gyro, accelerometer: imu_acc}
 feet: {left: l_foot, right: r_foot}
 foot_touch: {left: l_foot_touch, right: r_foot_touch}
 leg_length_m: 0.21         # hip to ankle, straight leg (for Froude scaling)
+stance_knee_rad: 0.45      # references bend the stance knee at least this much (26 deg,
+                           # what CMU's walkers do; a straighter gait is crouched to it)
 # Robot joint <- anatomical channel (gaitevo.reference.retarget.CHANNELS):
 # angle = sign * scale * channel + offset (radians). Joints not listed hold 0.
 joint_map:

@@ -1,0 +1,160 @@
+"""A newcomer's first hour: data by name, the package outside the repository, exports
+that play right, the Python API of the README."""
+
+import os
+import re
+import subprocess
+import sys
+import venv
+
+import numpy as np
+import pytest
+from conftest import AMC, ASF, ROOT
+
+from gaitevo.cli import main
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def test_capture_names_resolve_from_gaitevo_data_then_cache(tmp_path, monkeypatch, capsys):
+    from gaitevo.mocap.data import resolve_files
+    data, cache = tmp_path / "data", tmp_path / "cache"
+    (data / "subjects" / "35").mkdir(parents=True)
+    (cache / "cmu").mkdir(parents=True)
+    for d in (data / "subjects" / "35", cache / "cmu"):
+        (d / "35.asf").write_bytes(ASF.read_bytes())
+        (d / "35_01.amc").write_bytes(AMC.read_bytes())
+    monkeypatch.setenv("GAITEVO_CACHE", str(cache))
+    monkeypatch.setenv("GAITEVO_DATA", str(data))
+    assert resolve_files(["cmu:35_01"])[0].parent == data / "subjects" / "35"
+    monkeypatch.delenv("GAITEVO_DATA")
+    assert resolve_files(["cmu:35_01"])[0].parent == cache / "cmu"
+    # Unknown trial: one line saying how to get it and where to put it.
+    assert main(["mocap", "import", "cmu:99_99", "-o", str(tmp_path / "o.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "gaitevo mocap fetch 99_99" in err and str(cache) in err
+    # A relative path on the command line is relative to the working folder; ~ expands.
+    monkeypatch.chdir(tmp_path / "data" / "subjects")
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert main(["mocap", "import", "35/35.asf", "~/cache/cmu/35_01.amc", "-o",
+                 str(tmp_path / "r.npz"), "--duration", "3"]) == 0
+    assert (tmp_path / "r.npz").exists()
+
+
+def test_fetch_offline_says_where_to_put_the_files(tmp_path, capsys):
+    dest = tmp_path / "cache"
+    rc = main(["mocap", "fetch", "35_01", "--dest", str(dest), "--base-url",
+               "http://127.0.0.1:9", "--timeout", "5"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert "download subjects/35/35.asf and 35_01.amc" in err and str(dest) in err
+    assert not dest.exists()  # no empty folder left
+
+
+def test_cli_version_help_and_config_list(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and re.match(r"gaitevo \d+\.\d+", capsys.readouterr().out)
+    for cmd in (["run"], ["export"], ["evaluate"], ["mocap", "import"], ["sweep"], ["resume"]):
+        with pytest.raises(SystemExit):
+            main([*cmd, "--help"])
+        text = capsys.readouterr().out
+        assert "examples:" in text and "(default:" in text.replace("\n", " ") or \
+            "default" in text, cmd
+    assert main(["config", "list"]) == 0
+    listed = capsys.readouterr().out
+    assert "default" in listed and "qrio_cmu35" in listed and "smoke" in listed
+    with pytest.raises(SystemExit) as e:
+        main(["run", "default", "--bogus"])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "--bogus" in err
+
+
+def test_wheel_installs_and_runs_by_name_outside_the_repository(tmp_path):
+    """Build the wheel, install it in a fresh venv (its dependencies from this
+    environment), and run a shipped config by name in a folder far from the repo."""
+    wheels = tmp_path / "wheels"
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                        str(wheels), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    wheel = next(wheels.glob("gaitevo-*.whl"))
+    env_dir = tmp_path / "venv"
+    venv.EnvBuilder(with_pip=False).create(env_dir)
+    py = env_dir / "bin" / "python"
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                           "['purelib'])"], capture_output=True, text=True).stdout.strip()
+    import sysconfig
+    with open(os.path.join(site, "deps.pth"), "w") as f:  # the dependencies, not gaitevo
+        f.write(sysconfig.get_paths()["purelib"] + "\n")
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                        site, str(wheel)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "GAITEVO_DATA")}
+    env["HOME"] = str(tmp_path)
+    gaitevo = [str(py), "-m", "gaitevo"]
+    r = subprocess.run([*gaitevo, "run", "smoke", "--quiet"], cwd=work, capture_output=True,
+                       text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (work / "runs" / "smoke" / "front.npz").exists()  # outputs in the working folder
+    loc = subprocess.run([str(py), "-c", "import gaitevo; print(gaitevo.__file__)"], cwd=work,
+                         capture_output=True, text=True, env=env).stdout
+    assert str(ROOT) not in loc and site in loc
+    r = subprocess.run([*gaitevo, "config", "show", "default"], cwd=work, capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 0 and "name: default" in r.stdout
+
+
+def test_export_plays_at_real_time_and_bvh_reads_back_in_bvhio(tmp_path):
+    """Video: as many seconds as the walk it shows (within a frame). BVH: bvhio, the
+    test oracle, reads the exported motion back with the bodies where MuJoCo put them."""
+    import imageio.v2 as imageio
+    import mujoco
+
+    from gaitevo.runner.motion_export import write_bvh
+    from gaitevo.robot import load_model, load_robot
+    out = tmp_path / "run"
+    assert main(["run", "smoke", "--out", str(out), "--quiet"]) == 0
+    assert main(["export", str(out)]) == 0
+    ex = out / "export"
+    import json
+    rows = json.loads((ex / "front.json").read_text())
+    assert {"generation", "config", "units", "episode_s"} <= set(rows)
+    k = sorted(int(p.stem.split("_")[1]) for p in ex.glob("video_*.mp4"))[0]
+    walked = rows["solutions"][k]["duration_s"]
+    reader = imageio.get_reader(ex / f"video_{k}.mp4")
+    meta = reader.get_meta_data()
+    n = reader.count_frames()
+    assert abs(n / meta["fps"] - walked) <= 1 / meta["fps"] + 1e-6, (n, meta["fps"], walked)
+    # BVH round trip, on a motion with every joint moving.
+    bvhio = pytest.importorskip("bvhio")
+    m = load_model(load_robot())
+    rng = np.random.default_rng(0)
+    Q = np.tile(m.qpos0, (4, 1))
+    Q[:, :3] = rng.normal(size=(4, 3)) * 0.2
+    q = rng.normal(size=(4, 4))
+    Q[:, 3:7] = q / np.linalg.norm(q, axis=1, keepdims=True)
+    Q[:, 7:] = rng.uniform(-0.5, 0.5, (4, m.nq - 7))
+    write_bvh(tmp_path / "m.bvh", m, Q, 0.02)
+    root = bvhio.readAsHierarchy(str(tmp_path / "m.bvh"))
+    d = mujoco.MjData(m)
+    from gaitevo.mocap.kinematics import P_CMU_TO_ROBOT as P
+    for t in range(4):
+        root.loadPose(t)
+        d.qpos[:] = Q[t]
+        mujoco.mj_kinematics(m, d)
+        for body in ("l_foot", "r_forearm", "head", "torso"):
+            j = root.filter(body)[0]
+            np.testing.assert_allclose(P @ np.array(j.PositionWorld), d.xpos[m.body(body).id],
+                                       atol=1e-4)
+
+
+def test_readme_api_example_runs(tmp_path, monkeypatch):
+    text = (ROOT / "README.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) <= 10
+    monkeypatch.chdir(ROOT)
+    code = code.replace('"walker.mp4"', repr(str(tmp_path / "walker.mp4")))
+    exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "walker.mp4").stat().st_size > 10_000

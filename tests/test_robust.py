@@ -1,0 +1,116 @@
+"""Randomised multi-episode evaluation and the curriculum: common random numbers,
+determinism from the key, MJX and native implementing every perturbation alike, and a
+curriculum that survives kill -9 and resume bit for bit."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from gaitevo.policy import init_params
+from gaitevo.reference.normative import normative_reference
+from gaitevo.robot import PhysicsConfig
+from gaitevo.rollout import EpisodeConfig, FallConfig, PerturbConfig, make_evaluator, make_problem
+
+pytestmark = pytest.mark.timeout(900)
+
+ALL = PerturbConfig(push_n=(20.0, 40.0), push_s=0.1, push_every_s=0.4, push_jitter_s=0.2,
+                    sensor_noise=0.1, init_noise_rad=0.03, friction=(0.6, 1.4), mass=(0.8, 1.2),
+                    com_m=0.005, motor_strength=(0.8, 1.2), delay_p=0.5)
+
+
+def _population(pb, n, sigma, seed=0):
+    rng = np.random.default_rng(seed)
+    base = init_params(pb.policy, pb.n_obs, rng)
+    return (base + sigma * rng.normal(size=(n, pb.n_params))).astype(np.float32)
+
+
+def test_common_random_numbers_and_determinism(robot):
+    ref = normative_reference(robot)
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.5, trials=4, perturb=ALL,
+                                                fall=FallConfig(max_lag_m=float("inf"))),
+                      backend="native")
+    ev = make_evaluator(pb, ("duration", "modification"), backend="native")
+    P = _population(pb, 3, 0.3)
+    P[1] = P[0]  # two controllers with equal weights
+    key = jax.random.key(11)
+    F, d = ev(P, key)
+    np.testing.assert_array_equal(F[0], F[1])  # the same K worlds for everyone
+    assert np.unique(d["distance_m"][0]).size == 4  # K different worlds
+    F2, d2 = ev(P, key)
+    np.testing.assert_array_equal(F, F2)  # deterministic from the key
+    F3, _ = ev(P, jax.random.key(12))
+    assert not np.array_equal(F, F3)  # a generation's key gives its own worlds
+
+
+def test_mjx_and_native_implement_every_perturbation_alike(robot):
+    """Every perturbation on at once (pushes with jittered timing, sensor and initial
+    joint noise, friction, link masses and centres of mass, motor strength, action
+    latency), K = 4 worlds: MJX (float32) and MuJoCo's C (float64) see the same draws
+    and agree within the solver's tolerance (converged CG, as in test_rollout)."""
+    ref = normative_reference(robot)
+    ep = EpisodeConfig(duration_s=1.0, trials=4, perturb=ALL,
+                       fall=FallConfig(max_lag_m=float("inf")))
+    phys = PhysicsConfig(solver="cg", iterations=20, ls_iterations=10)
+    P = _population(make_problem(robot, ref, ep, physics=phys, backend="native"), 2, 0.02)
+    out = {}
+    for backend in ("native", "mjx"):
+        pb = make_problem(robot, ref, ep, physics=phys, backend=backend)
+        out[backend] = make_evaluator(pb, ("duration", "modification"), backend)(
+            P, jax.random.key(3))
+    (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
+    assert dn["fell"].sum() >= 1  # the comparison includes falls
+    assert np.max(np.abs(dm["duration_s"] - dn["duration_s"])) <= 3 * pb.dt + 1e-6
+    both = (dn["fell"] == 0) & (dm["fell"] == 0)
+    assert np.max(np.abs((dm["distance_m"] - dn["distance_m"])[both]), initial=0) < 0.02
+    np.testing.assert_allclose(Fm, Fn, atol=0.05)
+    # Worlds really differ: the same controller walks differently in each.
+    assert np.unique(np.round(dn["distance_m"][0], 6)).size == 4
+
+
+SMALL = ["--set", "population=8", "--set", "generations=8", "--set", "episode.duration_s=2.0",
+         "--set", "checkpoint.every=2", "--set", "backend=native", "--set", "curriculum.start_s=0.4",
+         "--set", "curriculum.grow=2", "--set", "episode.trials=2", "--set",
+         "episode.perturb.sensor_noise=0.05", "--set", "episode.perturb.push_n=[0,10]",
+         "--set", "curriculum.perturb_start=0.2", "--set", "stop_at_walker=false", "--quiet"]
+
+
+def _cli(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "gaitevo", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=850, env=env)
+
+
+def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
+    full = tmp_path / "full"
+    r = _cli("run", "configs/smoke.yaml", "--out", str(full), *SMALL)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = [json.loads(x) for x in (full / "metrics.jsonl").read_text().splitlines()]
+    horizons = [r["horizon_s"] for r in rows]
+    assert horizons[0] == pytest.approx(0.4) and max(horizons) > 0.4  # it grew
+    assert all(b >= a for a, b in zip(horizons, horizons[1:]))
+    scales = [r["perturb_scale"] for r in rows]
+    assert scales[0] == pytest.approx(0.2) and all(b >= a for a, b in zip(scales, scales[1:]))
+    part = tmp_path / "part"
+    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml",
+                          "--out", str(part), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while not (part / "front.npz").exists():
+        assert p.poll() is None and time.time() - t0 < 600
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    r = _cli("resume", str(part), "--quiet")
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = [json.loads(x) for x in (part / "metrics.jsonl").read_text().splitlines()]
+    keys = ("hypervolume", "best_duration_s", "best_distance_m", "horizon_s", "perturb_scale")
+    assert [[x[k] for k in keys] for x in got] == [[x[k] for k in keys] for x in rows]
+    with np.load(full / "front.npz") as a, np.load(part / "front.npz") as b:
+        np.testing.assert_array_equal(a["X"], b["X"])
+        np.testing.assert_array_equal(a["F"], b["F"])
