@@ -37,6 +37,7 @@ def main():
                     help="solver iterations (default: gaitevo's physics default)")
     ap.add_argument("--ls-iterations", type=int, default=None)
     ap.add_argument("--timestep", type=float, default=None, help="physics step, s (default: MJCF)")
+    ap.add_argument("--impl", default="jax", choices=["jax", "warp"], help="MJX implementation")
     ap.add_argument("--no-bare", action="store_true", help="skip the bare-stepping baseline")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="disable joint-limit constraints (targets stay clipped to the range)")
@@ -48,7 +49,7 @@ def main():
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
     given = {"iterations": a.iterations, "ls_iterations": a.ls_iterations,
              "timestep_s": a.timestep}
-    phys = PhysicsConfig(solver=a.solver, **{k: v for k, v in given.items() if v is not None})
+    phys = PhysicsConfig(solver=a.solver, impl=a.impl, **{k: v for k, v in given.items() if v is not None})
     pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds), physics=phys,
                       backend=a.backend)
     if a.no_joint_limits:
@@ -92,7 +93,7 @@ def main():
             "iterations": int(pb.model.opt.iterations), "timestep_s": float(pb.model.opt.timestep),
             "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""),
             "ls_iterations": int(pb.model.opt.ls_iterations),
-            "joint_limits": not a.no_joint_limits}
+            "joint_limits": not a.no_joint_limits, "impl": a.impl}
     print(f"solver {meta['solver']} iterations {meta['iterations']} "
           f"ls_iterations {meta['ls_iterations']} on {meta['device']}")
     print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s} "

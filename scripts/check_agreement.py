@@ -20,7 +20,7 @@ import jax
 import numpy as np
 
 from gaitevo.rollout import make_evaluator
-from gaitevo.runner.export import open_run
+from gaitevo.runner.evaluate import open_run
 from gaitevo.runner.run import make_problem_from
 
 
@@ -40,14 +40,14 @@ def main():
             it, ls = (int(v) for v in spec.split(","))
             phys = dataclasses.replace(phys, solver="newton", iterations=it, ls_iterations=ls)
         cfg = dataclasses.replace(files.cfg, physics=phys)
-        pb = make_problem_from(cfg, files.ref)
         out = {}
         for be in ("native", "mjx"):
+            pb = make_problem_from(cfg, files.ref, be)
             ev = make_evaluator(pb, cfg.objectives, be)
             t = time.perf_counter()
             _, d = ev(files.X, jax.random.key(0))
-            out[be] = {"duration_s": d["duration_s"].tolist(),
-                       "distance_m": d["distance_m"].tolist(),
+            out[be] = {"duration_s": d["duration_s"].mean(1).tolist(),
+                       "distance_m": d["distance_m"].mean(1).tolist(),
                        "wall_s": time.perf_counter() - t}
         dd = np.abs(np.subtract(out["mjx"]["duration_s"], out["native"]["duration_s"]))
         rows.append({"physics": spec, "iterations": int(pb.model.opt.iterations),

@@ -11,6 +11,20 @@ CMU = ROOT.parent / "shared" / "mocap" / "cmu"
 ASF = CMU / "35.asf"
 AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
+SHARED = ROOT.parent / "shared"
+NEEDED = [ASF, AMC, BVH, SHARED / "mocap" / "more" / "16_15.amc",
+          SHARED / "robots" / "robotis_op3" / "scene.xml"]
+
+
+def pytest_configure(config):
+    """The tests run on real captures and a real robot: without them, one line
+    saying which data they need and where, instead of many unrelated failures."""
+    missing = [p for p in NEEDED if not p.is_file()]
+    if missing:
+        pytest.exit(f"the tests read real data from {SHARED} (mocap/cmu: 35.asf, 35_01.amc, "
+                    f"02_01.bvh; mocap/more; robots/robotis_op3), missing: "
+                    f"{', '.join(str(p.relative_to(SHARED.parent)) for p in missing)}",
+                    returncode=2)
 
 
 def _raw():

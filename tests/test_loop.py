@@ -28,23 +28,31 @@ def _run(out, *sets, env=None):
     return front, rows
 
 
-def test_mjx_run_on_4_devices_equals_1_device_bit_for_bit(tmp_path):
+def test_mjx_run_on_2_devices_with_a_resume_equals_1_device_bit_for_bit(tmp_path):
     """`gaitevo run`, MJX backend, 6 generations: the episodes of every generation are
-    sharded over the 4 fake CPU devices (microbatch fixes the chunk each device runs),
-    and fronts and metrics equal the 1-device run's exactly."""
+    split over 2 fake CPU devices (microbatch fixes the chunk each device runs; 8
+    controllers in chunks of 3 pad the batch differently on 1 and on 2 devices), the
+    2-device run is stopped at generation 3 and resumed, and fronts and metrics equal
+    the uninterrupted 1-device run's exactly. (Each device compiles the episode once:
+    more devices would only make this test slower.)"""
     sets = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3",
-            "checkpoint.every=3", "microbatch=2", "episode.perturb.sensor_noise=0.05"]
-    out = {}
-    for n in (1, 4):
-        env = {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n}",
-               "JAX_PLATFORMS": "cpu"}
-        out[n] = _run(tmp_path / f"d{n}", *sets, env=env)
-    (X1, F1), rows1 = out[1]
-    (X4, F4), rows4 = out[4]
-    np.testing.assert_array_equal(X1, X4)
-    np.testing.assert_array_equal(F1, F4)
-    keys = ("hypervolume", "best_duration_s", "best_distance_m", "front_size")
-    assert [[r[k] for k in keys] for r in rows1] == [[r[k] for k in keys] for r in rows4]
+            "checkpoint.every=3", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
+    env = {n: {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n}",
+               "JAX_PLATFORMS": "cpu"} for n in (1, 2)}
+    (X1, F1), rows1 = _run(tmp_path / "d1", *sets, env=env[1])
+    _run(tmp_path / "d2", *sets, "generations=3", env=env[2])
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "resume", str(tmp_path / "d2"),
+                        "--generations", "6", "--quiet"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=850, env=dict(os.environ, **env[2]))
+    assert r.returncode == 0, r.stderr[-3000:]
+    with np.load(tmp_path / "d2" / "front.npz") as z:
+        X2, F2 = z["X"], z["F"]
+    rows2 = [json.loads(line) for line in
+             (tmp_path / "d2" / "metrics.jsonl").read_text().splitlines()]
+    np.testing.assert_array_equal(X1, X2)
+    np.testing.assert_array_equal(F1, F2)
+    keys = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "front_size")
+    assert [[r[k] for k in keys] for r in rows1] == [[r[k] for k in keys] for r in rows2]
     assert len(rows1) == 7
 
 

@@ -1,6 +1,7 @@
 """The committed CMU runs re-simulate to what their exports report (native MuJoCo, no GPU):
-``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively)
-and ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise)."""
+``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively),
+``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise) and
+``results/op3_cmu35`` (the ROBOTIS OP3, default recipe)."""
 
 import json
 from pathlib import Path
@@ -37,3 +38,17 @@ def test_noise_trained_walker_walks_without_noise_and_mostly_with_it():
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
     noisy = evaluate(run, 0, native=True, perturb={"sensor_noise": 0.05}, trials=20)
     assert noisy["walk_share"] == pytest.approx(0.85)  # docs/RESULTS.md
+
+
+@pytest.mark.timeout(300)
+def test_committed_op3_walker_walks_the_whole_episode():
+    """``results/op3_cmu35``: the ROBOTIS OP3 (../shared/robots) on CMU 35_01 with the
+    default recipe, found natively at generation 10 (docs/RESULTS.md)."""
+    run = RESULTS / "op3_cmu35"
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    res = evaluate(run, 0, native=True)
+    assert res["episode_s"] == pytest.approx(20.0)
+    assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
+    assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
+    assert res["distance_m"] == pytest.approx(rows[-1]["best_distance_m"], abs=1e-4)
+    assert res["heading_deg"] == pytest.approx(rows[-1]["best_heading_deg"], abs=0.01)

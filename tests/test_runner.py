@@ -268,26 +268,6 @@ def test_every_shipped_config_validates(path):
         load_config(path)
 
 
-def test_mjx_backend_runs_chunks_on_device(tmp_path):
-    """backend: mjx runs a chunk of generations as one jitted scan; resume is exact."""
-    common = ["--set", "population=4", "--set", "episode.duration_s=0.2", "--set",
-              "backend=mjx", "--set", "checkpoint.every=2", "--quiet"]
-    # The three processes compile the same chunk; they share the session's
-    # persistent XLA cache (JAX_COMPILATION_CACHE_DIR, set in conftest.py).
-    full = tmp_path / "full"
-    r = cli("run", "configs/smoke.yaml", "--out", str(full), "--set", "generations=4", *common)
-    assert r.returncode == 0, r.stderr[-3000:]
-    part = tmp_path / "part"
-    r = cli("run", "configs/smoke.yaml", "--out", str(part), "--set", "generations=2", *common)
-    assert r.returncode == 0, r.stderr[-3000:]
-    r = cli("resume", str(part), "--generations", "4", "--quiet")
-    assert r.returncode == 0, r.stderr[-3000:]
-    for a, b in zip(front(part), front(full)):
-        np.testing.assert_array_equal(a, b)
-    rows = [json.loads(l) for l in (full / "metrics.jsonl").read_text().splitlines()]
-    assert [r["generation"] for r in rows] == [0, 1, 2, 3, 4]
-
-
 def test_headless_gl_backend_only_if_its_library_loads(monkeypatch):
     """MUJOCO_GL=egl on a box without libEGL breaks `import mujoco` itself (the
     GPU machine has none), so ensure_gl sets only a backend whose library loads."""

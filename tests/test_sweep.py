@@ -14,7 +14,7 @@ pytestmark = pytest.mark.timeout(900)
 def test_sweep_groups_resume_and_summary(tmp_path):
     sweep = tmp_path / "s.yaml"
     sweep.write_text(f"""
-base: {ROOT / 'configs' / 'default.yaml'}
+base: {ROOT / 'configs' / 'smoke.yaml'}
 set: {{generations: 4, episode.duration_s: 1.0, backend: native, checkpoint.every: 2}}
 grid:
   population: [8, 12]

@@ -38,6 +38,8 @@ class PhysicsConfig:
                                       max_value=1000)
     timestep_s: float | None = param(None, "s", "physics step (the control period must be a "
                                      "multiple of it)")
+    impl: str = param("jax", "", "MJX implementation: jax (MJX-JAX, any device) or warp "
+                      "(MJX-Warp, NVIDIA GPUs; needs the mujoco-warp package)")
 
     def check(self):
         require(self.solver in SOLVERS, "solver", "auto, newton or cg")
@@ -46,6 +48,7 @@ class PhysicsConfig:
             require(v is None or 1 <= v <= 1000, k, "must be an integer in [1, 1000] (or null)")
         t = self.timestep_s
         require(t is None or 1e-4 <= t <= 0.05, "timestep_s", "must be in [1e-4, 0.05] s")
+        require(self.impl in ("jax", "warp"), "impl", "jax or warp")
 
 
 def touch_sensors(spec: RobotSpec) -> tuple[str, str]:

@@ -29,6 +29,7 @@ and a jitted tell.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import time
 
@@ -206,17 +207,25 @@ class Evaluator:
         X, horizon, scale = jnp.asarray(X), jnp.asarray(horizon), jnp.asarray(scale)
         if pad:
             X = jnp.concatenate([X, jnp.zeros((pad, X.shape[1]), X.dtype)])
-            keys = jnp.concatenate([keys, keys[:1].repeat(pad, axis=0)])
+            keys = jnp.concatenate([keys, jnp.repeat(keys[:1], pad, axis=0)])
             # Padding lanes take one step: they never hold the batch back.
             horizon = jnp.concatenate([horizon, jnp.ones(pad, horizon.dtype)])
             scale = jnp.concatenate([scale, jnp.zeros(pad, scale.dtype)])
         per = (E + pad) // n
-        outs = []
-        for i, d in enumerate(devs):  # dispatched asynchronously: the devices run at once
-            part = jax.device_put((X[i * per:(i + 1) * per], keys[i * per:(i + 1) * per],
-                                   horizon[i * per:(i + 1) * per],
-                                   scale[i * per:(i + 1) * per]), d)
-            outs.append(self._local(*part))
+
+        def launch(i):
+            sl = slice(i * per, (i + 1) * per)
+            return self._local(*jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]),
+                                               devs[i]))
+
+        # Each device compiles the same program for itself on its first call: in
+        # threads, those compiles run side by side; after that, a call only
+        # dispatches, and the devices run at once.
+        if n == 1:
+            outs = [launch(0)]
+        else:
+            with concurrent.futures.ThreadPoolExecutor(n) as pool:
+                outs = list(pool.map(launch, range(n)))
         first = devs[0]
         out = jax.tree_util.tree_map(lambda *a: jnp.concatenate(jax.device_put(a, first)), *outs)
         return jax.tree_util.tree_map(lambda v: v[:E], out) if pad else out

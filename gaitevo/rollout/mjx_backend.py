@@ -20,10 +20,12 @@ finished lane's carry unchanged.
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 
 import jax
 import jax.numpy as jnp
+import mujoco
 
 with contextlib.redirect_stdout(io.StringIO()):  # it prints "Failed to import warp" without warp
     from mujoco import mjx
@@ -42,6 +44,17 @@ STATE_FIELDS = ("time", "qpos", "qvel", "act", "history", "qacc_warmstart", "plu
 
 def _state(d) -> dict:
     return {k: getattr(d, k) for k in STATE_FIELDS}
+
+
+def put_model(pb: Problem, **kw):
+    """``pb.model`` on the device in ``pb.mjx_impl``. MuJoCo Warp refuses the
+    disabled auto-reset the native backend relies on (it would hide a blow-up);
+    neither MJX implementation ever resets, so its copy drops the flag."""
+    m = pb.model
+    if pb.mjx_impl == "warp":
+        m = copy.copy(m)
+        m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    return mjx.put_model(m, impl=pb.mjx_impl, **kw), m
 
 
 def perturbed_model(mx, dr: P.Draw):
@@ -65,7 +78,11 @@ def make_episode(problem: Problem):
     L = pb.layout
     # On this process's own device: with several processes, jax.devices()[0]
     # may belong to another one, and a jitted function cannot close over it.
-    mx = mjx.put_model(pb.model, device=jax.local_devices()[0])
+    dev = jax.local_devices()[0]
+    mx, host = put_model(pb, device=dev)
+    # Only the sizes matter (every value the episode reads is set below), and
+    # MuJoCo Warp builds its data from the host model.
+    d0 = mjx.make_data(host if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl, device=dev)
     ref = pb.reference.as_jax()
     q_ref, phase = ref.q[: pb.n_steps], ref.phase[: pb.n_steps]
     cj = jnp.asarray(pb.corrected)
@@ -79,7 +96,7 @@ def make_episode(problem: Problem):
     def episode(params, key, horizon, scale):
         dr = P.draw(key, pcfg, *sizes, scale=scale)
         model = perturbed_model(mx, dr) if pcfg.model_varies else mx
-        d = mjx.make_data(model).replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=q_ref[0])
+        d = d0.replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=q_ref[0])
         d = mjx.forward(model, d)
         z0 = d.xpos[torso, 2]
         x0, y0, _ = root_pose(jnp, d.qpos, adr)
@@ -137,11 +154,12 @@ def bare_step_batch(problem: Problem):
     """``run(qpos[B, nq]) -> qpos``: bare ``mjx.step`` over a whole episode with the
     reference as open-loop targets and no controller, for the overhead benchmark."""
     pb = problem
-    mx = mjx.put_model(pb.model)
+    mx, host = put_model(pb)
+    d0 = mjx.make_data(host if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl)
     q_ref = pb.reference.as_jax().q[: pb.n_steps]
 
     def one(qpos):
-        d = mjx.forward(mx, mjx.make_data(mx).replace(qpos=qpos))
+        d = mjx.forward(mx, d0.replace(qpos=qpos))
 
         def step(d, t):
             d = d.replace(ctrl=q_ref[t])

@@ -24,6 +24,7 @@ class Problem:
       corrected: ``int[K]`` joint indices the controller corrects.
       qpos0: ``float[nq]`` start state (reference's first pose, feet on the floor).
       ctrl_lo, ctrl_hi: ``float[J]`` actuator control ranges, rad.
+      mjx_impl: the MJX implementation the mjx backend uses (``physics.impl``).
       ref_x: ``float[n_steps]`` the reference's expected forward root travel
         after each control step, m.
     """
@@ -44,6 +45,7 @@ class Problem:
     n_params: int
     context: EpisodeContext
     ref_x: np.ndarray
+    mjx_impl: str = "jax"
 
     @property
     def dt(self) -> float:
@@ -91,4 +93,5 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    ctrl_lo=model.actuator_ctrlrange[:, 0].copy(),
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
                    n_params=n_params(policy, k), context=ctx,
-                   ref_x=np.cumsum(reference.arrays.root_vel[:n_steps, 0]) * dt)
+                   ref_x=np.cumsum(reference.arrays.root_vel[:n_steps, 0]) * dt,
+                   mjx_impl=physics.impl)
