@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from gaitevo.errors import InputFormatError
-from gaitevo.mocap.asf import _Lines, _floats
+from gaitevo.mocap.textio import Lines as _Lines
+from gaitevo.mocap.textio import floats as _floats
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 UNIT_CANDIDATES_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.0254 / 0.45}
