@@ -49,7 +49,8 @@ def main():
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
     given = {"iterations": a.iterations, "ls_iterations": a.ls_iterations,
              "timestep_s": a.timestep}
-    phys = PhysicsConfig(solver=a.solver, impl=a.impl, **{k: v for k, v in given.items() if v is not None})
+    phys = PhysicsConfig(solver=a.solver, impl=a.impl,
+                         **{k: v for k, v in given.items() if v is not None})
     pb = make_problem(robot, ref, EpisodeConfig(duration_s=a.seconds), physics=phys,
                       backend=a.backend)
     if a.no_joint_limits:

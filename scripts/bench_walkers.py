@@ -44,6 +44,7 @@ def files_of(capture: str) -> list[str]:
 
 def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
     import gaitevo
+    from gaitevo.robot import load_robot
     from gaitevo.runner.evaluate import evaluate
     name = f"{Path(capture).stem.replace(':', '_')}_{Path(robot).stem}_s{seed}"
     cfg = {"name": name, "robot": robot, "reference": {"files": files_of(capture)},
@@ -57,8 +58,7 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
     ep = res.config.episode.duration_s
     first = next((r for r in res.history if r["best_duration_s"] >= ep - 1e-6), None)
     ev = evaluate(res.run_dir, 0, native=True)
-    return {"capture": capture, "robot": res.config.robot if "/" not in res.config.robot
-            else Path(robot).parent.name.split("_")[-1], "seed": seed,
+    return {"capture": capture, "robot": load_robot(res.config.robot).name, "seed": seed,
             "walker": first is not None, "first_walker_s": first["wall_s"] if first else None,
             "first_walker_generation": first["generation"] if first else None,
             "run_wall_s": wall, "generations": res.generation,

@@ -7,11 +7,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CMU = ROOT.parent / "shared" / "mocap" / "cmu"
+SHARED = ROOT.parent / "shared"
+CMU = SHARED / "mocap" / "cmu"
 ASF = CMU / "35.asf"
 AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
-SHARED = ROOT.parent / "shared"
 NEEDED = [ASF, AMC, BVH, SHARED / "mocap" / "more" / "16_15.amc",
           SHARED / "robots" / "robotis_op3" / "scene.xml"]
 

@@ -46,15 +46,19 @@ def _state(d) -> dict:
     return {k: getattr(d, k) for k in STATE_FIELDS}
 
 
-def put_model(pb: Problem, **kw):
-    """``pb.model`` on the device in ``pb.mjx_impl``. MuJoCo Warp refuses the
-    disabled auto-reset the native backend relies on (it would hide a blow-up);
-    neither MJX implementation ever resets, so its copy drops the flag."""
+def put_model(pb: Problem, device=None):
+    """``(mx, d0)``: ``pb.model`` on ``device`` in ``pb.mjx_impl``, and a data
+    template of its sizes (every value an episode reads is set from the reference).
+    MuJoCo Warp refuses the disabled auto-reset the native backend relies on (it
+    would hide a blow-up); neither MJX implementation ever resets, so its copy drops
+    the flag, and it builds its data from the host model."""
     m = pb.model
     if pb.mjx_impl == "warp":
         m = copy.copy(m)
         m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    return mjx.put_model(m, impl=pb.mjx_impl, **kw), m
+    mx = mjx.put_model(m, impl=pb.mjx_impl, device=device)
+    d0 = mjx.make_data(m if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl, device=device)
+    return mx, d0
 
 
 def perturbed_model(mx, dr: P.Draw):
@@ -78,11 +82,7 @@ def make_episode(problem: Problem):
     L = pb.layout
     # On this process's own device: with several processes, jax.devices()[0]
     # may belong to another one, and a jitted function cannot close over it.
-    dev = jax.local_devices()[0]
-    mx, host = put_model(pb, device=dev)
-    # Only the sizes matter (every value the episode reads is set below), and
-    # MuJoCo Warp builds its data from the host model.
-    d0 = mjx.make_data(host if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl, device=dev)
+    mx, d0 = put_model(pb, device=jax.local_devices()[0])
     ref = pb.reference.as_jax()
     q_ref, phase = ref.q[: pb.n_steps], ref.phase[: pb.n_steps]
     cj = jnp.asarray(pb.corrected)
@@ -154,8 +154,7 @@ def bare_step_batch(problem: Problem):
     """``run(qpos[B, nq]) -> qpos``: bare ``mjx.step`` over a whole episode with the
     reference as open-loop targets and no controller, for the overhead benchmark."""
     pb = problem
-    mx, host = put_model(pb)
-    d0 = mjx.make_data(host if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl)
+    mx, d0 = put_model(pb)
     q_ref = pb.reference.as_jax().q[: pb.n_steps]
 
     def one(qpos):
