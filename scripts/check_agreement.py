@@ -4,6 +4,7 @@ Any MJX result should be re-checkable outside JAX; with contacts, how well the t
 agree depends on how far the constraint solver is converged. Example (dev box)::
 
     python scripts/check_agreement.py results/qrio_cmu35 --physics 2,6 4,8 10,20
+    python scripts/check_agreement.py results/qrio_cmu35 --physics run --impl warp
 
 prints each solution's duration and distance in both backends for each
 ``iterations,ls_iterations`` pair (solver Newton) and writes JSON (``--json``).
@@ -29,6 +30,8 @@ def main():
     ap.add_argument("run_dir")
     ap.add_argument("--physics", nargs="+", default=["4,8"],
                     help="iterations,ls_iterations pairs (Newton); 'run' = the run's own")
+    ap.add_argument("--impl", default="jax", choices=["jax", "warp"],
+                    help="MJX implementation on the mjx side (warp: needs mujoco-warp)")
     ap.add_argument("--json", default="agreement.json")
     a = ap.parse_args()
     files = open_run(a.run_dir)
@@ -39,7 +42,7 @@ def main():
         if spec != "run":
             it, ls = (int(v) for v in spec.split(","))
             phys = dataclasses.replace(phys, solver="newton", iterations=it, ls_iterations=ls)
-        cfg = dataclasses.replace(files.cfg, physics=phys)
+        cfg = dataclasses.replace(files.cfg, physics=dataclasses.replace(phys, impl=a.impl))
         out = {}
         for be in ("native", "mjx"):
             pb = make_problem_from(cfg, files.ref, be)
