@@ -184,7 +184,8 @@ def cmd_replay(a) -> int:
     if a.video:
         _check_output(Path(a.video), ".mp4")
     res = replay(ref, robot, duration_s=a.duration, render=bool(a.video), fps=a.fps)
-    verb = f"fell at {res.fall_time_s:.2f} s" if res.fell else \
+    behind = " (behind the reference's pace: the distance guard)" if res.behind else ""
+    verb = f"fell at {res.fall_time_s:.2f} s{behind}" if res.fell else \
         f"walked the whole {res.duration_s:.2f} s without falling"
     print(f"open-loop replay {verb} (walked {res.distance_m:.2f} m of the reference's "
           f"{res.reference_distance_m:.2f} m)")
@@ -193,7 +194,7 @@ def cmd_replay(a) -> int:
         write_video(a.video, res.frames, fps=1.0 / res.frame_dt_s)
         print(f"wrote {a.video} ({len(res.frames)} frames at {1.0 / res.frame_dt_s:g} fps)")
     if a.json:
-        print(json.dumps({"fell": res.fell, "fall_time_s": res.fall_time_s,
+        print(json.dumps({"fell": res.fell, "fall_time_s": res.fall_time_s, "behind": res.behind,
                           "distance_m": res.distance_m,
                           "reference_distance_m": res.reference_distance_m}))
     return 0

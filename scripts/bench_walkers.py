@@ -11,13 +11,20 @@ drift, mean correction) and a JSON file::
     python scripts/bench_walkers.py --budget 900 --seeds 0 1 2 --json bench_walkers.json
     python scripts/bench_walkers.py --captures cmu:35_01 --robots op3 --budget 900
 
-Native backend on a CPU; MJX where JAX sees a GPU (``--backend`` overrides).
+Native backend on a CPU; MJX where JAX sees a GPU (``--backend`` overrides). On a
+bigger machine ``--jobs J`` runs J combinations side by side, each process pinned to its
+own share of the CPUs (``--jobs 8`` on 16 cores: 2 cores a run, as on the dev box)::
+
+    python scripts/bench_walkers.py --seeds 0 1 2 --jobs 8 --backend native --json b.json
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
+import multiprocessing
+import os
 import sys
 import tempfile
 import time
@@ -36,6 +43,8 @@ ROBOTS = {"qrio": "qrio", "op3": str(Path(__file__).resolve().parents[2] / "shar
 
 
 def files_of(capture: str) -> list[str]:
+    if capture == "builtin":  # the built-in normative gait (configs/default.yaml)
+        return []
     if capture.endswith(".amc"):  # its ASF beside it: subject number before the '_'
         stem = Path(capture).name.split("_")[0]
         return [capture.rsplit("/", 1)[0] + f"/{stem}.asf", capture]
@@ -69,6 +78,41 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
             "mean_correction_rad": ev["mean_correction_rad"]}
 
 
+def _pin(cores) -> None:
+    """Worker initializer: take one share of the CPUs before anything imports JAX."""
+    os.sched_setaffinity(0, cores.get())
+
+
+def run_all(combos, jobs: int, budget_s, backend, sets, root: Path, log=None) -> list[dict]:
+    """:func:`one` for every ``(capture, robot, seed)``, ``jobs`` processes side by
+    side, each on ``len(cpus) // jobs`` cores; rows in the order of ``combos``."""
+    if jobs <= 1:
+        rows = []
+        for c in combos:
+            rows.append(one(*c, budget_s, backend, sets, root))
+            if log:
+                log(rows[-1])
+        return rows
+    cpus = sorted(os.sched_getaffinity(0))
+    per = len(cpus) // jobs
+    if per < 1:
+        raise SystemExit(f"--jobs {jobs}: only {len(cpus)} CPUs")
+    ctx = multiprocessing.get_context("spawn")
+    cores = ctx.Queue()
+    for j in range(jobs):
+        cores.put(set(cpus[j * per:(j + 1) * per]))
+    rows = [None] * len(combos)
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin,
+                                                initargs=(cores,)) as pool:
+        futs = {pool.submit(one, *c, budget_s, backend, sets, root): i
+                for i, c in enumerate(combos)}
+        for f in concurrent.futures.as_completed(futs):
+            rows[futs[f]] = f.result()
+            if log:
+                log(rows[futs[f]])
+    return rows
+
+
 def _flatten(d, prefix=""):
     for k, v in d.items():
         if isinstance(v, dict):
@@ -93,29 +137,30 @@ def table(rows) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--captures", nargs="+", default=list(CAPTURES.values()),
-                   help="capture names or paths (default: every walk in ../shared/mocap)")
+                   help="capture names or paths, or builtin (default: every walk in "
+                   "../shared/mocap)")
     p.add_argument("--robots", nargs="+", default=["qrio"], help="qrio, op3 or paths")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--budget", type=float, default=900.0, help="seconds per run")
     p.add_argument("--backend", default="auto", help="auto, native or mjx")
     p.add_argument("--set", action="append", default=[], help="more config overrides")
     p.add_argument("--out", help="keep the run folders here (default: a temporary folder)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="runs side by side, each pinned to its share of the CPUs")
     p.add_argument("--json", help="write the rows here")
     a = p.parse_args(argv)
-    rows = []
+    combos = [(capture, ROBOTS.get(robot, robot), seed) for robot in a.robots
+              for capture in a.captures for seed in a.seeds]
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(a.out or tmp)
-        for robot in a.robots:
-            for capture in a.captures:
-                for seed in a.seeds:
-                    rows.append(one(capture, ROBOTS.get(robot, robot), seed, a.budget,
-                                    a.backend, a.set, root))
-                    print(table(rows[-1:]).splitlines()[1], file=sys.stderr, flush=True)
+        rows = run_all(combos, a.jobs, a.budget, a.backend, a.set, Path(a.out or tmp),
+                       log=lambda r: print(table([r]).splitlines()[1], file=sys.stderr,
+                                           flush=True))
     import platform
     import jax
     info = {"machine": platform.node(), "processor": platform.processor(),
-            "cpus": __import__("os").cpu_count(), "jax_devices": [str(d) for d in jax.devices()],
-            "budget_s": a.budget, "sets": a.set}
+            "cpus": os.cpu_count(), "jax_devices": [str(d) for d in jax.devices()],
+            "budget_s": a.budget, "sets": a.set, "jobs": a.jobs,
+            "cores_per_run": len(os.sched_getaffinity(0)) // max(a.jobs, 1)}
     print(table(rows))
     if a.json:
         Path(a.json).write_text(json.dumps({"info": info, "rows": rows}, indent=1))

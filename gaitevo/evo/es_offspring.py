@@ -44,7 +44,10 @@ class ESOffspring:
     def init(self, key, X, F):
         """The strategy started at the best controller of the first population."""
         mean = X[jnp.argmin(self.fitness(F))]
-        return self.es.init(key, mean, self.params)
+        state = self.es.init(key, mean, self.params)
+        # evosax starts some leaves weakly typed (best_fitness, best_solution); ask and
+        # tell return them strongly typed, which would compile both a second time.
+        return jax.tree.map(lambda x: jnp.asarray(x, x.dtype), state)
 
     def ask(self, key, state):
         X, state = self.es.ask(key, state, self.params)

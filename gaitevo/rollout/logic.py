@@ -30,14 +30,19 @@ class FallConfig:
     ``max_lag_m + max_lag_frac * x_r(t)``. The last is the distance guard:
     a robot that stands, shuffles or walks away sideways is not walking the
     reference, however long it stays up; ``max_lag_frac`` is the share of the
-    reference's pace a walker may give up.
+    reference's pace a walker may give up. At the defaults (0.2 m + 25 %) a
+    controller that walks a whole 20 s episode has covered at least
+    :math:`0.75\,x_r - 0.2` m: 71 % of a 6 m reference. Looser (0.3 m + 30 %)
+    let the first QRIO walkers of CMU 02_01, SFU's walk and the built-in gait
+    stop at 66-68 % of the reference's distance, riding the guard
+    (docs/RESULTS.md).
     """
 
     height_frac: float = param(0.7, "", "a fall: torso below this share of its start height")
     tilt_rad: float = param(0.8, "rad", "a fall: torso tilted this far from vertical")
-    max_lag_m: float = param(0.3, "m", "a fall: this far behind the paced reference "
+    max_lag_m: float = param(0.2, "m", "a fall: this far behind the paced reference "
                              "(.inf: no distance guard)", allow_inf=True)
-    max_lag_frac: float = param(0.3, "", "share of the reference's travel a walker may lag "
+    max_lag_frac: float = param(0.25, "", "share of the reference's travel a walker may lag "
                                 "on top of max_lag_m")
 
     def check(self):
@@ -92,9 +97,9 @@ def fallen(xp, torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=Non
     return out
 
 
-def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig) -> bool:
+def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None) -> bool:
     return bool(fallen(np, np.asarray(torso_z), torso_z0, np.asarray(up_z),
-                       np.asarray(finite_state), cfg))
+                       np.asarray(finite_state), cfg, None if lag_m is None else np.asarray(lag_m)))
 
 
 def stats_zero(xp, shape=()) -> dict:

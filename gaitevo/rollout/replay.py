@@ -22,13 +22,15 @@ class ReplayResult:
     reference_distance_m: float
     frames: list | None  # RGB frames when rendering
     frame_dt_s: float = 0.0  # simulated time between frames (the video's real-time rate)
+    behind: bool = False  # the fall was the distance guard: it lagged the reference's pace
 
 
 def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
            fall: FallConfig = FallConfig(), render: bool = False, width: int = 480,
            height: int = 360, fps: int = 30, continue_after_fall_s: float = 0.25,
            solver: str = "newton") -> ReplayResult:
-    """Play ``ref`` open loop (targets = reference) and report when it falls.
+    """Play ``ref`` open loop (targets = reference) and report when it falls,
+    by the episode's rules (``fall``, the distance guard included).
 
     A video goes on ``continue_after_fall_s`` past the fall (only the feet collide
     with the floor, so a fallen body would then sink through it).
@@ -42,12 +44,15 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     substeps = max(1, int(round(dt / model.opt.timestep)))
     n = ref.n_steps if duration_s is None else min(ref.n_steps, int(round(duration_s / dt)))
     z0 = data.xpos[layout.torso_body, 2]
+    # The episode's distance guard: pace_x of rollout.problem.Problem.
+    pace_x = (1.0 - fall.max_lag_frac) * (np.cumsum(ref.arrays.root_vel[:n, 0]) * dt)
     frames = [] if render else None
     renderer = None
     every = max(1, int(round(1.0 / (fps * dt))))
     if render:
-        renderer = mujoco.Renderer(model, height=height, width=width)
-    fall_t = None
+        from gaitevo.viz.video import renderer as make_renderer
+        renderer = make_renderer(model, height, width)
+    fall_t, behind = None, False
     x0 = data.qpos[0]
     x_fall = None
     extra = int(round(continue_after_fall_s / dt))
@@ -57,10 +62,13 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
             mujoco.mj_step(model, data)
         if fall_t is None:
             up_z = data.xmat[layout.torso_body].reshape(3, 3)[2, 2]
+            lag = pace_x[t] - (data.qpos[0] - x0)
             if fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
-                         np.all(np.isfinite(data.qpos)), fall):
+                         np.all(np.isfinite(data.qpos)), fall, lag):
                 fall_t = t * dt  # steps completed without falling, as in the episode
                 x_fall = data.qpos[0]
+                behind = not fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
+                                       np.all(np.isfinite(data.qpos)), fall)
         if render and t % every == 0:
             renderer.update_scene(data, camera="track")
             frames.append(renderer.render().copy())
@@ -74,4 +82,4 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
                         duration_s=fall_t if fall_t is not None else n * dt,
                         distance_m=float(x_end - x0),
                         reference_distance_m=ref.distance_m(n), frames=frames,
-                        frame_dt_s=every * dt)
+                        frame_dt_s=every * dt, behind=behind)

@@ -40,17 +40,23 @@ UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
 VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
 
 
-def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = False,
-             fps: int = VIDEO_FPS):
-    """Native re-simulation of one controller ``params[1, P]`` in the first of
-    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``."""
+def one_world(cfg, ref):
+    """The native problem and evaluator of one controller in one world (for
+    :func:`simulate`; building them compiles the evaluator's JAX parts)."""
     import dataclasses
-
-    from gaitevo.rollout.engine import trial_keys
-    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
     cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=1))
     pb = make_problem_from(cfg, ref, "native")
-    ev = make_evaluator(pb, cfg.objectives, "native")
+    return pb, make_evaluator(pb, cfg.objectives, "native")
+
+
+def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = False,
+             fps: int = VIDEO_FPS, world=None):
+    """Native re-simulation of one controller ``params[1, P]`` in the first of
+    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``;
+    ``world``: :func:`one_world`'s pair, to reuse between calls."""
+    from gaitevo.rollout.engine import trial_keys
+    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
+    pb, ev = world or one_world(cfg, ref)
     traj, frames = [], []
     renderer = _renderer(pb.model) if render else None
     every = max(1, int(round(1.0 / (fps * pb.dt))))
@@ -74,9 +80,9 @@ def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = 
 
 
 def _renderer(model):
-    import mujoco
+    from gaitevo.viz.video import renderer
     try:
-        return mujoco.Renderer(model, 360, 480)
+        return renderer(model)
     except Exception as e:  # noqa: BLE001 - no OpenGL here: keep the tables, plots and motions
         print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
               "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
@@ -155,11 +161,11 @@ def _plots(out: Path, files: RunFiles, rows: list[dict]) -> None:
                "hypervolume ↑ better", title=cfg.name)
 
 
-def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool) -> object:
+def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, world) -> object:
     from gaitevo.runner.motion_export import write_amc, write_bvh
     from gaitevo.viz.plots import plot_joint_curves
     pb, st, traj, frames, frame_dt = simulate(files.cfg, files.ref, files.X[k:k + 1],
-                                              record=True, render=video)
+                                              record=True, render=video, world=world)
     T = len(traj)
     t = (np.arange(T) + 1) * pb.dt
     q = traj[:, pb.layout.qpos_joint]
@@ -205,8 +211,9 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
         pb = None
+        world = one_world(files.cfg, files.ref) if chosen else None
         for k in chosen:
-            pb = _solution(tmp, files, k, rows[k], video)
+            pb = _solution(tmp, files, k, rows[k], video, world)
         if pb is not None:
             write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
         old = files.run_dir / f"export.old-{os.getpid()}"

@@ -150,19 +150,19 @@ def bvh_rotations(model: mujoco.MjModel, qpos: np.ndarray, root: int = 1):
     body's rotation relative to its parent, in BVH axes (Y up), intrinsic ZXY."""
     from scipy.spatial.transform import Rotation
     bodies = _subtree(model, root)
+    parents = np.array([model.body_parentid[b] for b in bodies])
     data = mujoco.MjData(model)
     T = len(qpos)
-    pos, eul = np.zeros((T, 3)), np.zeros((T, len(bodies), 3))
+    pos, local = np.zeros((T, 3)), np.zeros((T, len(bodies), 3, 3))
     for t, q in enumerate(np.asarray(qpos)):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
         pos[t] = P.T @ data.xpos[root]
-        for i, b in enumerate(bodies):
-            parent = data.xmat[model.body_parentid[b]].reshape(3, 3)
-            local = parent.T @ data.xmat[b].reshape(3, 3) if b != root else \
-                data.xmat[b].reshape(3, 3)
-            eul[t, i] = Rotation.from_matrix(P.T @ local @ P).as_euler("ZXY", degrees=True)
-    return bodies, pos, eul
+        xmat = data.xmat.reshape(-1, 3, 3)
+        local[t] = np.swapaxes(xmat[parents], -1, -2) @ xmat[bodies]
+        local[t, 0] = xmat[root]  # the root's rotation is its world rotation
+    eul = Rotation.from_matrix((P.T @ local @ P).reshape(-1, 3, 3)).as_euler("ZXY", degrees=True)
+    return bodies, pos, eul.reshape(T, len(bodies), 3)
 
 
 def write_bvh(path, model: mujoco.MjModel, qpos: np.ndarray, dt: float, root: int = 1) -> Path:

@@ -39,7 +39,10 @@ def plot_joint_curves(path: str | os.PathLike, t_s: np.ndarray, joint_names, cur
     fig.supylabel("angle (deg)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    # Fixed margins: tight_layout measures every tick label of the grid (4.7 s of
+    # the plot's 12.5 s under a profiler on 2 cores).
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.5 / fig.get_figheight(),
+                        top=1 - 0.8 / fig.get_figheight(), wspace=0.22, hspace=0.45)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)

@@ -35,6 +35,19 @@ def _loads(name: str) -> bool:
     return False
 
 
+SHADOW_MAP_PX = 1024  # MuJoCo's default 4096 costs 3x the frame on a software renderer
+
+
+def renderer(model, height: int = 360, width: int = 480):
+    """A ``mujoco.Renderer`` for videos: a 1024 px shadow map and no multisampling
+    (``model.vis.quality``), 44 ms a 480x360 frame on a 2-core software renderer
+    instead of 128 ms with MuJoCo's defaults (4096 px, 4 samples)."""
+    import mujoco
+    model.vis.quality.shadowsize = SHADOW_MAP_PX
+    model.vis.quality.offsamples = 0
+    return mujoco.Renderer(model, height=height, width=width)
+
+
 def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
     import imageio.v2 as imageio
     path = Path(path)
