@@ -64,6 +64,11 @@ class Reference(NamedTuple):
     def control_dt(self) -> float:
         return float(self.arrays.dt)
 
+    def travel_m(self, n_steps: int | None = None) -> np.ndarray:
+        """``float[n]``: expected forward root travel at the end of each of the
+        first ``n_steps`` steps (what the distance guard compares with)."""
+        return np.cumsum(self.arrays.root_vel[: n_steps or self.n_steps, 0]) * self.control_dt
+
     def distance_m(self, n_steps: int | None = None) -> float:
         """Expected forward root travel over the first ``n_steps`` steps."""
         v = self.arrays.root_vel[: n_steps or self.n_steps, 0]

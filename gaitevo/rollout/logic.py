@@ -45,6 +45,11 @@ class FallConfig:
     max_lag_frac: float = param(0.25, "", "share of the reference's travel a walker may lag "
                                 "on top of max_lag_m")
 
+    def pace_x(self, ref_x):
+        """The pace a walker must keep: ``(1 - max_lag_frac) * ref_x`` (m); it falls
+        behind when it is more than ``max_lag_m`` short of it."""
+        return (1.0 - self.max_lag_frac) * ref_x
+
     def check(self):
         require(finite(self.height_frac) and 0 < self.height_frac < 1, "height_frac",
                 "must be in (0, 1)")

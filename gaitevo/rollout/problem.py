@@ -60,7 +60,7 @@ class Problem:
         """``float[n_steps]``: ``(1 - max_lag_frac) * ref_x``; the lag that
         :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the
         root's forward travel."""
-        return (1.0 - self.episode.fall.max_lag_frac) * self.ref_x
+        return self.episode.fall.pace_x(self.ref_x)
 
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
@@ -93,5 +93,5 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    ctrl_lo=model.actuator_ctrlrange[:, 0].copy(),
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
                    n_params=n_params(policy, k), context=ctx,
-                   ref_x=np.cumsum(reference.arrays.root_vel[:n_steps, 0]) * dt,
+                   ref_x=reference.travel_m(n_steps),
                    mjx_impl=physics.impl)

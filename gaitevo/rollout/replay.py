@@ -44,8 +44,7 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     substeps = max(1, int(round(dt / model.opt.timestep)))
     n = ref.n_steps if duration_s is None else min(ref.n_steps, int(round(duration_s / dt)))
     z0 = data.xpos[layout.torso_body, 2]
-    # The episode's distance guard: pace_x of rollout.problem.Problem.
-    pace_x = (1.0 - fall.max_lag_frac) * (np.cumsum(ref.arrays.root_vel[:n, 0]) * dt)
+    pace_x = fall.pace_x(ref.travel_m(n))  # the episode's distance guard
     frames = [] if render else None
     renderer = None
     every = max(1, int(round(1.0 / (fps * dt))))
@@ -62,13 +61,11 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
             mujoco.mj_step(model, data)
         if fall_t is None:
             up_z = data.xmat[layout.torso_body].reshape(3, 3)[2, 2]
-            lag = pace_x[t] - (data.qpos[0] - x0)
-            if fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
-                         np.all(np.isfinite(data.qpos)), fall, lag):
+            sensed = (data.xpos[layout.torso_body, 2], z0, up_z, np.all(np.isfinite(data.qpos)))
+            if fallen_np(*sensed, fall, pace_x[t] - (data.qpos[0] - x0)):
                 fall_t = t * dt  # steps completed without falling, as in the episode
                 x_fall = data.qpos[0]
-                behind = not fallen_np(data.xpos[layout.torso_body, 2], z0, up_z,
-                                       np.all(np.isfinite(data.qpos)), fall)
+                behind = not fallen_np(*sensed, fall)  # up and unharmed: the guard
         if render and t % every == 0:
             renderer.update_scene(data, camera="track")
             frames.append(renderer.render().copy())
