@@ -49,6 +49,27 @@ def test_common_random_numbers_and_determinism(robot):
     assert not np.array_equal(F, F3)  # a generation's key gives its own worlds
 
 
+def test_neutral_draws_equal_the_sampled_ones(robot):
+    """Without perturbations the native backend skips the jitted sampler: its
+    constant draws must be exactly what the sampler returns (and a config that
+    perturbs anything must still be sampled)."""
+    from gaitevo.rollout import perturb as Pt
+    ref = normative_reference(robot)
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.5), backend="native")
+    ev = make_evaluator(pb, ("duration", "modification"), backend="native")
+    keys = jax.random.split(jax.random.key(3), 5)
+    scale = np.array([1.0, 0.5, 0.0, 1.0, 0.2], np.float32)
+    assert Pt.is_neutral(pb.episode.perturb)
+    fast, sampled = ev.host_draws(keys, scale), ev._draws(keys, scale)
+    for name in Pt.Draw._fields:
+        if name != "k_obs":
+            np.testing.assert_array_equal(getattr(fast, name), np.asarray(getattr(sampled, name)),
+                                          err_msg=name)
+    for field, value in (("push_n", (0.0, 1.0)), ("sensor_noise", 0.1), ("init_noise_rad", 0.01),
+                         ("friction", (0.9, 1.0)), ("com_m", 0.001), ("delay_p", 0.1)):
+        assert not Pt.is_neutral(PerturbConfig(**{field: value})), field
+
+
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial
     joint noise, friction, link masses and centres of mass, motor strength, action

@@ -140,6 +140,16 @@ class Evaluator:
         sizes = (len(pb.layout.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
         return jax.vmap(lambda k, s: P.draw(k, pb.episode.perturb, *sizes, scale=s))(keys, scale)
 
+    def host_draws(self, keys, scale) -> P.Draw:
+        """The native backend's draws of episodes ``keys[E]``: without any
+        perturbation (:func:`gaitevo.rollout.perturb.is_neutral`) the constant
+        ones, with nothing to compile; else the jitted :meth:`draws`."""
+        pb = self.problem
+        if P.is_neutral(pb.episode.perturb):
+            return P.neutral_draws(pb.episode.perturb, len(keys), len(pb.layout.qpos_joint),
+                                   pb.model.nbody, pb.model.nu, pb.episode_s)
+        return self._draws(keys, jnp.asarray(scale, jnp.float32))
+
     def obs_noise(self, draws: P.Draw):
         """``float[E, T, n_obs]`` scaled sensor noise (native backend), or None."""
         pb = self.problem
@@ -157,7 +167,7 @@ class Evaluator:
         if self.backend == "mjx":
             st = self._on_devices(X, keys, horizon, scale)
         else:
-            draws = self._draws(keys, jnp.asarray(scale, jnp.float32))
+            draws = self.host_draws(keys, scale)
             noise = self.obs_noise(draws)
             st = self.run_native(np.asarray(X), draws, np.asarray(horizon),
                                  None if noise is None else np.asarray(noise))
@@ -231,11 +241,12 @@ class Evaluator:
         return jax.tree_util.tree_map(lambda v: v[:E], out) if pad else out
 
     # ------------------------------------------------------------------ host
-    def __call__(self, params, key, horizon=None, scale=1.0):
+    def __call__(self, params, key, horizon=None, scale=1.0, on_step=None):
         """``F[N, k]`` (minimisation form, finite, aggregated over the trials)
-        and diagnostics ``[N, K]`` (numpy; native statistics in float64)."""
+        and diagnostics ``[N, K]`` (numpy; native statistics in float64);
+        ``on_step``: as in :meth:`host_stats`."""
         X = np.asarray(params, np.float32)
-        st = self.host_stats(X, key, horizon, scale)
+        st = self.host_stats(X, key, horizon, scale, on_step=on_step)
         e = self.problem.episode
         ctx = self.problem.context
         F = objective_matrix(np, st, ctx, self.objectives, e.aggregate, e.aggregate_q)
@@ -258,7 +269,7 @@ class Evaluator:
             if self.backend != "native":
                 raise ValueError("on_step: native backend only")
             t0 = time.perf_counter()
-            draws = self._draws(keys, jnp.asarray(s))
+            draws = self.host_draws(keys, s)
             noise = self.obs_noise(draws)
             st = self.run_native(Xe, draws, h, None if noise is None else np.asarray(noise),
                                  on_step=on_step)

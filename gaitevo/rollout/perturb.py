@@ -146,6 +146,28 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
         k_obs=k[9], obs_scale=scale * cfg.sensor_noise)
 
 
+def is_neutral(cfg: PerturbConfig) -> bool:
+    """Whether ``cfg`` perturbs nothing: every :func:`draw` is then the same."""
+    return (not cfg.pushes and cfg.sensor_noise == 0 and cfg.init_noise_rad == 0
+            and not cfg.model_varies and cfg.delay_p == 0)
+
+
+def neutral_draws(cfg: PerturbConfig, n: int, n_joints: int, n_body: int, n_act: int,
+                  episode_s: float) -> Draw:
+    """What :func:`draw` returns for ``n`` episodes when :func:`is_neutral`, as
+    numpy arrays (no keys, nothing to compile): no offsets, unit scales, zero
+    forces, no latency. ``k_obs`` is ``None`` (there is no sensor noise)."""
+    import numpy as np
+    P = n_pushes(cfg, episode_s)
+    slot = np.arange(1, P + 1, dtype=np.float32) * np.float32(cfg.push_every_s)
+    return Draw(init_dq=np.zeros((n, n_joints), np.float32),
+                friction=np.ones(n, np.float32), mass=np.ones((n, n_body), np.float32),
+                com=np.zeros((n, n_body, 3), np.float32), kp=np.ones((n, n_act), np.float32),
+                push_t0=np.broadcast_to(slot, (n, P)).copy(),
+                push_f=np.zeros((n, P, 2), np.float32), delay=np.zeros(n, bool), k_obs=None,
+                obs_scale=np.zeros(n, np.float32))
+
+
 def push_force(xp, t_s, push_t0, push_f, push_s: float):
     """Horizontal force ``[..., 2]`` (N) at time ``t_s``: the sum of the pushes
     whose window ``[t0, t0 + push_s)`` holds it (numpy or jax.numpy)."""

@@ -49,6 +49,34 @@ def one_world(cfg, ref):
     return pb, make_evaluator(pb, cfg.objectives, "native")
 
 
+RECORD_LIMIT_BYTES = 256 * 2**20  # front_rows records every solution's motion up to this size
+
+
+class Recorder:
+    """A native run's ``on_step`` hook keeping ``qpos`` of episodes ``ids`` after
+    every control step: ``q[t, i]`` (float64, frozen once episode ``ids[i]``
+    has fallen), ``alive[i]``, the steps it ended standing, and ``active[i]``,
+    the steps it was simulated (its fall step included)."""
+
+    def __init__(self, ids, n_steps: int, nq: int):
+        self.ids = np.asarray(ids)
+        self.q = np.zeros((n_steps, len(self.ids), nq))
+        self.alive = np.zeros(len(self.ids), int)
+        self.active = np.zeros(len(self.ids), int)
+        self._up = np.ones(len(self.ids), bool)
+
+    def __call__(self, t, runner, alive):
+        self.q[t] = runner.qpos[self.ids]
+        self.active += self._up
+        self._up = alive[self.ids].copy()
+        self.alive += self._up
+
+    def motion(self, i: int):
+        """Episode ``ids[i]``: ``(qpos[T, nq]`` of the ``T`` steps it ended
+        standing, ``qpos[n, nq]`` of all ``n`` steps it was simulated``)``."""
+        return self.q[:self.alive[i], i], self.q[:self.active[i], i]
+
+
 def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = False,
              fps: int = VIDEO_FPS, world=None):
     """Native re-simulation of one controller ``params[1, P]`` in the first of
@@ -57,47 +85,45 @@ def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = 
     from gaitevo.rollout.engine import trial_keys
     first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
     pb, ev = world or one_world(cfg, ref)
-    traj, frames = [], []
-    renderer = _renderer(pb.model) if render else None
+    rec = Recorder([0], pb.n_steps, pb.model.nq) if (record or render) else None
+    st = ev.host_stats(np.asarray(params[:1], np.float32), None, keys=first, on_step=rec)
+    if rec is None:
+        return pb, st, np.zeros((0, pb.model.nq)), [], 0.0
+    traj, shown = rec.motion(0)
+    frames, frame_dt = render_motion(pb, shown, fps) if render else ([], 0.0)
+    return pb, st, traj.copy(), list(frames), frame_dt
+
+
+def render_motion(pb, qpos, fps: int = VIDEO_FPS):
+    """Video frames of ``qpos[T, nq]`` (one per control step) at about ``fps``
+    (an iterator, rendered as consumed), and the simulated time between them
+    (s): ``([], 0.0)`` without OpenGL."""
     every = max(1, int(round(1.0 / (fps * pb.dt))))
-    data = [None]
-
-    def on_step(t, r, alive):
-        if record and alive[0]:
-            traj.append(r.qpos[0].copy())
-        if renderer is not None and t % every == 0:
-            import mujoco
-            data[0] = r.batch.get_data(0, data[0])
-            mujoco.mj_forward(pb.model, data[0])
-            renderer.update_scene(data[0], camera="track")
-            frames.append(renderer.render().copy())
-
-    st = ev.host_stats(np.asarray(params[:1], np.float32), None, keys=first,
-                       on_step=on_step if (record or render) else None)
-    if renderer is not None:
-        renderer.close()
-    return pb, st, np.array(traj), frames, every * pb.dt
-
-
-def _renderer(model):
-    from gaitevo.viz.video import renderer
     try:
-        return renderer(model)
+        from gaitevo.viz.video import render_qpos
+        return render_qpos(pb.model, qpos[::every], camera="track"), every * pb.dt
     except Exception as e:  # noqa: BLE001 - no OpenGL here: keep the tables, plots and motions
         print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
               "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
-        return None
+        return [], 0.0
 
 
-def front_rows(files: RunFiles) -> list[dict]:
-    """The run's scores and a native re-simulation of every front solution."""
+def front_rows(files: RunFiles, record: bool = False):
+    """The run's scores and a native re-simulation of every front solution:
+    ``(rows, problem, recorder)``; with ``record`` (and the front's motions
+    within :data:`RECORD_LIMIT_BYTES`) the recorder holds every solution's
+    motion in its first evaluation world, else it is ``None``."""
     cfg = files.cfg
     pb = make_problem_from(cfg, files.ref, "native")
     ev = make_evaluator(pb, cfg.objectives, "native")
-    _, d = ev(files.X, eval_key(cfg))
+    N, K = len(files.X), cfg.episode.trials
+    rec = None
+    if record and N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
+        rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
+    _, d = ev(files.X, eval_key(cfg), on_step=rec)
     run_vals = natural_values(files.F, cfg.objectives)
     rows = []
-    for k in range(len(files.X)):
+    for k in range(N):
         row = {"solution": k}
         for j, name in enumerate(cfg.objectives):
             o = REGISTRY[name]
@@ -116,7 +142,7 @@ def front_rows(files: RunFiles) -> list[dict]:
                     "energy_j": float(d["energy_j"][k].mean()),
                     "walk_share": float(np.mean(d["fell"][k] == 0))})
         rows.append(row)
-    return rows
+    return rows, pb, rec
 
 
 def choose(rows) -> list[int]:
@@ -161,11 +187,12 @@ def _plots(out: Path, files: RunFiles, rows: list[dict]) -> None:
                "hypervolume ↑ better", title=cfg.name)
 
 
-def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, world) -> object:
+def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, traj,
+              shown) -> None:
+    """Solution ``k``'s files from its motion: ``traj[T, nq]`` of the steps it
+    ended standing, ``shown[n, nq]`` of every step simulated (the video's)."""
     from gaitevo.runner.motion_export import write_amc, write_bvh
     from gaitevo.viz.plots import plot_joint_curves
-    pb, st, traj, frames, frame_dt = simulate(files.cfg, files.ref, files.X[k:k + 1],
-                                              record=True, render=video, world=world)
     T = len(traj)
     t = (np.arange(T) + 1) * pb.dt
     q = traj[:, pb.layout.qpos_joint]
@@ -183,10 +210,10 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, world)
     plot_joint_curves(out / f"joints_{k}.png", t, names, {"reference": qref, "achieved": q},
                       title=f"solution {k}: walked {row['duration_s']:.2f} s, "
                             f"{row['distance_m']:.2f} m", max_seconds=3.0)
-    if video and frames:
+    frames, frame_dt = render_motion(pb, shown) if video and len(shown) else ([], 0.0)
+    if frame_dt:
         from gaitevo.viz.video import write_video
         write_video(out / f"video_{k}.mp4", frames, fps=1.0 / frame_dt)
-    return pb
 
 
 def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
@@ -206,15 +233,23 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()
     try:
-        rows = front_rows(files)
+        # One native batch scores the front and records its motions (each
+        # solution's first world, the one `simulate` uses), so the chosen
+        # solutions' files need no second simulation.
+        rows, pb, rec = front_rows(files, record=True)
         _tables(tmp, files, rows)
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
-        pb = None
-        world = one_world(files.cfg, files.ref) if chosen else None
+        world = one_world(files.cfg, files.ref) if chosen and rec is None else None
         for k in chosen:
-            pb = _solution(tmp, files, k, rows[k], video, world)
-        if pb is not None:
+            if rec is not None:
+                traj, shown = rec.motion(k)
+            else:  # a front too large to record whole: one solution at a time
+                pb, _, traj, _, _ = simulate(files.cfg, files.ref, files.X[k:k + 1],
+                                             record=True, world=world)
+                shown = traj
+            _solution(tmp, files, k, rows[k], video, pb, traj, shown)
+        if chosen:
             write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():

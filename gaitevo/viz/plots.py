@@ -31,6 +31,7 @@ def plot_joint_curves(path: str | os.PathLike, t_s: np.ndarray, joint_names, cur
             ax.plot(t_s[sel], np.degrees(np.asarray(q)[sel, j]), label=label, lw=1.2)
         ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
+        ax.locator_params(nbins=4)  # few ticks: each costs the drawing a line and a label
         ax.grid(alpha=0.3)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].axis("off")

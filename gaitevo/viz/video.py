@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+import warnings
 from pathlib import Path
 
 
@@ -35,17 +36,39 @@ def _loads(name: str) -> bool:
     return False
 
 
-SHADOW_MAP_PX = 1024  # MuJoCo's default 4096 costs 3x the frame on a software renderer
-
-
 def renderer(model, height: int = 360, width: int = 480):
-    """A ``mujoco.Renderer`` for videos: a 1024 px shadow map and no multisampling
-    (``model.vis.quality``), 44 ms a 480x360 frame on a 2-core software renderer
-    instead of 128 ms with MuJoCo's defaults (4096 px, 4 samples)."""
+    """A ``mujoco.Renderer`` for videos, without shadows and multisampling: on a
+    2-core software renderer a 480x360 frame takes 20 ms instead of 50 ms with
+    shadows (1024 px map) and 130-150 ms at MuJoCo's defaults (4096 px map, 4
+    samples). The scene's light is overhead, so the shadows were only a patch
+    under the feet."""
     import mujoco
-    model.vis.quality.shadowsize = SHADOW_MAP_PX
     model.vis.quality.offsamples = 0
-    return mujoco.Renderer(model, height=height, width=width)
+    r = mujoco.Renderer(model, height=height, width=width)
+    r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+    return r
+
+
+def render_qpos(model, qpos, camera: str | int = -1, height: int = 360, width: int = 480):
+    """RGB frames ``uint8[height, width, 3]``, one per row of ``qpos[T, nq]`` (the
+    model's kinematics at that pose, seen from ``camera``), made as they are
+    consumed (:func:`write_video` encodes one while the next renders). The
+    renderer is made here, so a missing OpenGL raises at the call."""
+    import mujoco
+    r = renderer(model, height, width)
+    data = mujoco.MjData(model)
+
+    def frames():
+        try:
+            for q in qpos:
+                data.qpos[:] = q
+                mujoco.mj_forward(model, data)
+                r.update_scene(data, camera=camera)
+                yield r.render()
+        finally:
+            r.close()
+
+    return frames()
 
 
 def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
@@ -53,9 +76,13 @@ def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".part" + path.suffix)
-    with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7,
-                            macro_block_size=8) as w:
-        for f in frames:
-            w.append_data(f)
+    # imageio starts ffmpeg with subprocess (fork + exec, no Python in the child):
+    # JAX's warning that fork is unsafe in a threaded process does not apply.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
+        with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8,
+                                ffmpeg_params=["-preset", "veryfast"]) as w:
+            for f in frames:
+                w.append_data(f)
     os.replace(tmp, path)
     return path
