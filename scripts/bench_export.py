@@ -1,5 +1,5 @@
 """What ``gaitevo export`` spends its time on: one video frame with gaitevo's renderer
-settings against MuJoCo's defaults, the BVH rotations of a recorded walk, and the whole
+settings against the earlier shadowed one and MuJoCo's defaults, the BVH rotations of a recorded walk, and the whole
 export of a run folder. Prints a table, writes JSON.
 
     python scripts/bench_export.py runs/default --json bench_export.json
@@ -26,6 +26,9 @@ from gaitevo.viz.video import renderer
 def frame_ms(model, data, n: int, settings: str) -> float:
     if settings == "gaitevo":
         r = renderer(model)
+    elif settings == "shadows":  # gaitevo's before: shadows from a 1024 px map, no samples
+        model.vis.quality.shadowsize, model.vis.quality.offsamples = 1024, 0
+        r = mujoco.Renderer(model, 360, 480)
     else:  # MuJoCo's own: 4096 px shadow map, 4 samples
         model.vis.quality.shadowsize, model.vis.quality.offsamples = 4096, 4
         r = mujoco.Renderer(model, 360, 480)
@@ -48,11 +51,12 @@ def main():
     warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
     files = open_run(a.run)
     world = one_world(files.cfg, files.ref)
-    pb, _, traj, _, _ = simulate(files.cfg, files.ref, files.X[:1], record=True, world=world)
+    pb, _, traj, _, _ = simulate(files.cfg, files.ref, files.X[:1], world=world)
     data = mujoco.MjData(pb.model)
     data.qpos[:] = traj[len(traj) // 2]
     mujoco.mj_forward(pb.model, data)
     rows = {"frame_ms_mujoco_defaults": frame_ms(pb.model, data, a.frames, "mujoco"),
+            "frame_ms_shadows_1024": frame_ms(pb.model, data, a.frames, "shadows"),
             "frame_ms_gaitevo": frame_ms(pb.model, data, a.frames, "gaitevo")}
     t = time.perf_counter()
     bvh_rotations(pb.model, traj)
@@ -63,6 +67,7 @@ def main():
     rows["export_s"] = time.perf_counter() - t
     print(f"{'what':34s} {'value':>10s}")
     print(f"{'frame 480x360, MuJoCo defaults':34s} {rows['frame_ms_mujoco_defaults']:8.1f} ms")
+    print(f"{'frame 480x360, shadows, 1024 px map':34s} {rows['frame_ms_shadows_1024']:8.1f} ms")
     print(f"{'frame 480x360, gaitevo renderer':34s} {rows['frame_ms_gaitevo']:8.1f} ms")
     print(f"{'BVH rotations, ' + str(len(traj)) + ' frames':34s} {rows['bvh_rotations_s']:8.2f} s")
     print(f"{'whole export':34s} {rows['export_s']:8.1f} s")

@@ -218,6 +218,27 @@ def test_export_and_evaluate(full_run):
     assert r.returncode == 2 and "the front has" in r.stderr
 
 
+def test_export_of_a_front_too_large_to_record_is_the_same(full_run, tmp_path, monkeypatch):
+    """Past RECORD_LIMIT_BYTES export re-simulates only the chosen solutions:
+    their tables and motions are the same bytes as when the front is recorded."""
+    import shutil
+
+    from gaitevo.runner import export as E
+    runs = {}
+    for name, limit in (("recorded", E.RECORD_LIMIT_BYTES), ("again", 0)):
+        run = tmp_path / name
+        shutil.copytree(full_run, run, ignore=shutil.ignore_patterns("export", ".lock"))
+        monkeypatch.setattr(E, "RECORD_LIMIT_BYTES", limit)
+        runs[name] = E.export(run, video=False, log=lambda *_: None)
+    names = sorted(p.name for p in runs["recorded"].glob("*") if p.suffix in
+                   (".csv", ".amc", ".bvh", ".asf"))
+    assert any(n.startswith("solution_") for n in names)
+    assert names == sorted(p.name for p in runs["again"].glob("*") if p.suffix in
+                           (".csv", ".amc", ".bvh", ".asf"))
+    for n in names:
+        assert (runs["recorded"] / n).read_bytes() == (runs["again"] / n).read_bytes(), n
+
+
 def test_amc_export_matches_mujoco_kinematics(tmp_path):
     """ASF+AMC written for the robot, re-read by our parser: FK = MuJoCo's bodies."""
     import mujoco

@@ -77,18 +77,29 @@ class Recorder:
         return self.q[:self.alive[i], i], self.q[:self.active[i], i]
 
 
-def simulate(cfg, ref, params: np.ndarray, record: bool = False, render: bool = False,
-             fps: int = VIDEO_FPS, world=None):
-    """Native re-simulation of one controller ``params[1, P]`` in the first of
-    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``;
-    ``world``: :func:`one_world`'s pair, to reuse between calls."""
+def record_motions(cfg, ref, X: np.ndarray, world=None):
+    """Native re-simulation of controllers ``X[n, P]``, each in the first of the
+    run's evaluation worlds, with their motions recorded: ``(problem, stats,
+    recorder)`` (:class:`Recorder`, row ``i`` for ``X[i]``); ``world``:
+    :func:`one_world`'s pair, to reuse between calls."""
+    import jax.numpy as jnp
+
     from gaitevo.rollout.engine import trial_keys
-    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
     pb, ev = world or one_world(cfg, ref)
-    rec = Recorder([0], pb.n_steps, pb.model.nq) if (record or render) else None
-    st = ev.host_stats(np.asarray(params[:1], np.float32), None, keys=first, on_step=rec)
-    if rec is None:
-        return pb, st, np.zeros((0, pb.model.nq)), [], 0.0
+    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
+    rec = Recorder(np.arange(len(X)), pb.n_steps, pb.model.nq)
+    st = ev.host_stats(np.asarray(X, np.float32), None, keys=jnp.repeat(first, len(X), axis=0),
+                       on_step=rec)
+    return pb, st, rec
+
+
+def simulate(cfg, ref, params: np.ndarray, render: bool = False, fps: int = VIDEO_FPS,
+             world=None):
+    """Native re-simulation of one controller ``params[1, P]`` in the first of
+    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``
+    (``qpos`` of the steps it ended standing; ``frames`` only with ``render``);
+    ``world``: :func:`one_world`'s pair, to reuse between calls."""
+    pb, st, rec = record_motions(cfg, ref, params[:1], world)
     traj, shown = rec.motion(0)
     frames, frame_dt = render_motion(pb, shown, fps) if render else ([], 0.0)
     return pb, st, traj.copy(), list(frames), frame_dt
@@ -240,15 +251,13 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
         _tables(tmp, files, rows)
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
-        world = one_world(files.cfg, files.ref) if chosen and rec is None else None
+        if rec is not None:
+            motions = {k: rec.motion(k) for k in chosen}
+        elif chosen:  # a front too large to record whole: the chosen solutions again
+            pb, _, rec = record_motions(files.cfg, files.ref, files.X[chosen])
+            motions = {k: rec.motion(i) for i, k in enumerate(chosen)}
         for k in chosen:
-            if rec is not None:
-                traj, shown = rec.motion(k)
-            else:  # a front too large to record whole: one solution at a time
-                pb, _, traj, _, _ = simulate(files.cfg, files.ref, files.X[k:k + 1],
-                                             record=True, world=world)
-                shown = traj
-            _solution(tmp, files, k, rows[k], video, pb, traj, shown)
+            _solution(tmp, files, k, rows[k], video, pb, *motions[k])
         if chosen:
             write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
         old = files.run_dir / f"export.old-{os.getpid()}"

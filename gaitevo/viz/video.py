@@ -37,11 +37,11 @@ def _loads(name: str) -> bool:
 
 
 def renderer(model, height: int = 360, width: int = 480):
-    """A ``mujoco.Renderer`` for videos, without shadows and multisampling: on a
-    2-core software renderer a 480x360 frame takes 20 ms instead of 50 ms with
-    shadows (1024 px map) and 130-150 ms at MuJoCo's defaults (4096 px map, 4
-    samples). The scene's light is overhead, so the shadows were only a patch
-    under the feet."""
+    """A ``mujoco.Renderer`` for videos, without shadows and multisampling: on the
+    2-core dev box's software renderer a 480x360 frame took 28 ms, against 59 ms
+    with shadows (1024 px map) and 166 ms at MuJoCo's defaults (4096 px map, 4
+    samples; ``scripts/bench_export.py``). The scene's light is overhead, so the
+    shadows were only a patch under the feet."""
     import mujoco
     model.vis.quality.offsamples = 0
     r = mujoco.Renderer(model, height=height, width=width)
