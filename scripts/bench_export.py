@@ -15,7 +15,6 @@ import warnings
 
 import gaitevo  # noqa: F401 - picks the headless OpenGL backend before MuJoCo loads
 import mujoco
-import numpy as np
 
 from gaitevo.runner.evaluate import open_run
 from gaitevo.runner.export import export, one_world, simulate
