@@ -1,4 +1,5 @@
-"""The README's main job, as CI can afford it: configs/default.yaml under a time limit."""
+"""The README's main job: configs/default.yaml finds a walker (without the export,
+which tests/test_runner.py covers)."""
 
 import json
 import subprocess
@@ -9,21 +10,25 @@ import pytest
 from conftest import ROOT
 
 
-@pytest.mark.timeout(600)
-def test_default_config_runs_its_curriculum(tmp_path):
+@pytest.mark.timeout(900)
+def test_default_config_finds_a_walker(tmp_path):
     out = tmp_path / "default"
     r = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/default.yaml", "--out",
-                        str(out), "--set", "time_limit_s=60", "--set", "export=false"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=580)
+                        str(out), "--set", "export=false", "--set", "time_limit_s=780"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=880)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "HV" in r.stderr and "steps/s" in r.stderr  # the progress bar
+    assert "a walker of the whole episode at generation" in r.stderr, r.stderr[-2000:]
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    assert len(rows) >= 20 and rows[0]["horizon_s"] == pytest.approx(2.0)
-    # Evolution improves on the reference replay (generation 0 holds the
-    # no-correction controller), and the curriculum lengthens the episodes.
-    assert rows[-1]["best_duration_s"] > rows[0]["best_duration_s"]
-    assert rows[-1]["horizon_s"] > rows[0]["horizon_s"]
-    assert rows[-1]["best_distance_m"] > 0.2  # it walks forward, not in place
+    # The curriculum starts at 2 s and grows to the whole episode.
+    assert rows[0]["horizon_s"] == pytest.approx(2.0) and rows[-1]["horizon_s"] == 20.0
+    # Generation 0 holds the no-correction controller: the reference alone falls.
+    assert rows[0]["best_duration_s"] < 3.0
+    last = rows[-1]
+    assert last["best_duration_s"] == pytest.approx(20.0) and last["best_walk_share"] == 1.0
+    # A walker travels: the distance guard holds it to at least 75 % of the
+    # reference's pace less 0.2 m (4.37 m of the built-in gait's 6.09 m).
+    assert last["best_distance_m"] > 4.3
     with np.load(out / "front.npz") as z:
         F = z["F"]
     assert np.all(np.isfinite(F)) and len(F) >= 2

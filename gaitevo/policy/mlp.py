@@ -34,14 +34,24 @@ ACTIVATIONS = ("tanh", "relu", "elu", "sigmoid")
 
 @dataclasses.dataclass(frozen=True)
 class PolicyConfig:
-    """Controller shape (config section ``controller``)."""
+    """Controller shape (config section ``controller``).
 
-    hidden: tuple[int, ...] = param((16,), "", "hidden layer widths ([] for a linear controller)")
+    The default is a single-layer network, :math:`\\delta = \\Delta_{\\max}
+    \\tanh(W o + b)`: 10 inputs (with the heading) to 6 corrections, 66 weights.
+    On the QRIO it reached a 20 s walker of every one of the seven walks
+    (the built-in gait and six captures) in 1.5-4x fewer generations than the
+    earlier 16-unit tanh hidden layer (292 weights), and with the heading
+    input its walkers hold their course (docs/RESULTS.md). Hidden layers
+    (``hidden: [16]``) remain for controllers that need them.
+    """
+
+    hidden: tuple[int, ...] = param((), "", "hidden layer widths ([] for a single-layer "
+                                    "controller)")
     activation: str = param("tanh", "", f"hidden activation: {', '.join(ACTIVATIONS)}")
     max_delta_rad: float = param(0.5, "rad", "bound of each correction (tanh-scaled)")
     joints: tuple[str, ...] = param(DEFAULT_JOINTS, "", "robot joints the controller corrects")
     joint_errors: bool = param(False, "", "also observe (target - measured) of those joints")
-    heading: bool = param(False, "", "also observe the torso's yaw from the start (to hold "
+    heading: bool = param(True, "", "also observe the torso's yaw from the start (to hold "
                           "a course)")
 
     def check(self):
