@@ -2,8 +2,8 @@
 """Walker benchmark: captures x robots x seeds, default settings, a time budget per run.
 
 For every combination it runs ``gaitevo run`` with the built-in defaults (only the
-capture, the robot and the seed named; ``--set`` adds more), stopping at the first
-checkpoint after a 20 s walker appears (``stop_at_walker``) or at the budget, then
+capture, the robot and the seed named; ``--set`` adds more), stopping at the
+generation a 20 s walker appears (``stop_at_walker``) or at the budget, then
 re-simulates the run's longest walker in native MuJoCo. One table (capture, robot, seed,
 time and generation of the first 20 s walker, distance / reference distance, heading
 drift, mean correction) and a JSON file::

@@ -26,6 +26,8 @@ def test_default_config_finds_a_walker(tmp_path):
     assert rows[0]["best_duration_s"] < 3.0
     last = rows[-1]
     assert last["best_duration_s"] == pytest.approx(20.0) and last["best_walk_share"] == 1.0
+    # stop_at_walker stops at the walker's own generation, not at a later checkpoint.
+    assert rows[-2]["best_duration_s"] < 20.0
     # A walker travels: the distance guard holds it to at least 75 % of the
     # reference's pace less 0.2 m (4.37 m of the built-in gait's 6.09 m).
     assert last["best_distance_m"] > 4.3

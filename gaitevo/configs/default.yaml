@@ -1,6 +1,6 @@
 # The built-in default: a normative adult gait (no capture file needed) on the
 # QRIO-sized robot, sized for 2 CPU cores: it stops at the first controller that
-# walks the whole 20 s episode (a few minutes) and exports the front, its plots
+# walks the whole 20 s episode (about two minutes) and exports the front, its plots
 # and a video of that walker. Every setting not named here is gaitevo's default,
 # the same defaults any capture gets (gaitevo config keys lists them).
 name: default

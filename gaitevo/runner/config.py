@@ -67,8 +67,8 @@ class Config:
     physics: PhysicsConfig = PhysicsConfig()
     checkpoint: CheckpointConfig = CheckpointConfig()
     output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
-    stop_at_walker: bool = param(False, "", "stop at the first checkpoint after a controller "
-                                 "walked the whole episode in every trial")
+    stop_at_walker: bool = param(False, "", "stop (with a checkpoint) at the generation a "
+                                 "controller first walked the whole episode in every trial")
     export: bool = param(False, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 

@@ -112,7 +112,9 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
           bar=None, log=print):
     """Advance every member from generation ``g`` to ``total``, one compiled step
     per generation and a checkpoint every ``checkpoint.every``; stop at the first
-    checkpoint past ``time_limit_s``. Returns ``(g, states)``."""
+    checkpoint past ``time_limit_s``, or with ``stop_at_walker`` at the generation
+    whose best controller walked the whole episode (checkpointed there).
+    Returns ``(g, states)``."""
     cfg = engine.members[0].cfg
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
     last = time.perf_counter()
@@ -129,12 +131,13 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             h.append(r)
         if bar is not None:
             bar.update_to(g, new[0])
-        if g % every == 0 or g == total:
+        walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
+        if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
                 ck.save(g, s, {"generation": g, "history": h})
                 io.write_metrics(d, h)
                 io.write_front(d, s.algo, cfg.objectives)
-            if cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist) and g < total:
+            if walker and g < total:
                 log(f"gaitevo: {dirs[0]}: a walker of the whole episode at generation {g} "
                     f"({hist[0][-1]['wall_s']:.0f} s)")
                 break
