@@ -81,3 +81,29 @@ def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
         np.testing.assert_array_equal(z["F"], Fs)
     with np.load(tmp_path / "sw" / "seed=0" / "front.npz") as z:
         assert not np.array_equal(z["X"], Xs)  # the other member: its own run
+
+
+def test_best_walker_prefers_the_farther_of_equally_long_walks():
+    """The progress line's best walker: longest, then farthest, even where both
+    differ by less than float32 can add to 20 s (5.24 m against 6.47 m)."""
+    import jax.numpy as jnp
+    from gaitevo.objectives import EpisodeStats
+    from gaitevo.runner.loop import _best
+
+    def stats(dist, heading):
+        n = len(dist)
+        return EpisodeStats(alive_steps=jnp.full((n, 1), 1000.0), fell=jnp.zeros((n, 1)),
+                            distance_m=jnp.asarray(dist, jnp.float32)[:, None],
+                            lateral_m=jnp.zeros((n, 1)),
+                            heading_rad=jnp.asarray(heading, jnp.float32)[:, None], sums={})
+
+    start = jnp.full(4, -1.0, jnp.float32)
+    dur = jnp.asarray([20.0, 20.0, 3.0], jnp.float32)
+    b = _best(start, stats([5.24, 6.47, 9.0], [-0.15, -0.07, 0.0]), dur, 1000)
+    assert b[0] == 20.0 and b[1] == pytest.approx(6.47) and b[3] == 1.0
+    assert b[2] == pytest.approx(np.degrees(-0.07), abs=1e-4)
+    # A later, equally long but shorter walk does not replace it; a farther one does.
+    assert _best(b, stats([5.0], [0.0]), dur[:1], 1000)[1] == pytest.approx(6.47)
+    assert _best(b, stats([6.6], [0.0]), dur[:1], 1000)[1] == pytest.approx(6.6)
+    # A longer walk replaces it whatever its distance.
+    assert _best(b, stats([1.0], [0.0]), jnp.asarray([21.0], jnp.float32), 1050)[0] == 21.0

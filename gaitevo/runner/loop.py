@@ -76,13 +76,15 @@ def make_member(cfg, pb: Problem) -> Member:
 
 
 def _best(prev, st, dur_s, h):
-    """The best walker so far: longest aggregated walk, then farthest (mean)."""
+    """The best walker so far: the longest aggregated walk, and of equally long
+    ones the farthest (mean distance). Compared as a pair: a sum such as
+    ``dur + 1e-3 * tanh(dist)`` cannot tell walkers of one length apart in float32."""
     dist = st.distance_m.mean(-1)
-    score = dur_s + 1e-3 * jnp.tanh(dist)
-    i = jnp.argmax(score)
+    i = jnp.argmax(jnp.where(dur_s == jnp.max(dur_s), dist, -jnp.inf))
     walked = jnp.mean((st.fell[i] == 0) & (st.alive_steps[i] >= h))
     cand = jnp.stack([dur_s[i], dist[i], jnp.mean(st.heading_rad[i]) * 180 / jnp.pi, walked])
-    better = score[i] > prev[0] + 1e-3 * jnp.tanh(prev[1])
+    cand = cand.astype(jnp.float32)
+    better = (cand[0] > prev[0]) | ((cand[0] == prev[0]) & (cand[1] > prev[1]))
     return jnp.where(better, cand.astype(jnp.float32), prev)
 
 
