@@ -18,7 +18,7 @@ def test_default_config_finds_a_walker(tmp_path):
                        cwd=ROOT, capture_output=True, text=True, timeout=880)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "HV" in r.stderr and "steps/s" in r.stderr  # the progress bar
-    assert "a walker of the whole episode at generation" in r.stderr, r.stderr[-2000:]
+    assert "a walker of the whole episode at generation" in r.stdout, r.stdout[-2000:]
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     # The curriculum starts at 2 s and grows to the whole episode.
     assert rows[0]["horizon_s"] == pytest.approx(2.0) and rows[-1]["horizon_s"] == 20.0

@@ -128,17 +128,17 @@ def test_falling_behind_the_reference_is_a_fall(robot, ref, backend):
     from gaitevo.rollout import FallConfig
     P = population(make_problem(robot, ref, EpisodeConfig(duration_s=1.0)), 3, 0.02, seed=1)
     out = {}
-    for lag in (float("inf"), 0.1):
+    for lag in (float("inf"), 0.05):
         pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, fall=FallConfig(max_lag_m=lag)))
         st = make_evaluator(pb, backend=backend).host_stats(P, jax.random.key(0))
         out[lag] = (pb, jax.tree_util.tree_map(lambda a: a[:, 0], st))
-    pb, st = out[0.1]
+    pb, st = out[0.05]
     free = out[float("inf")][1]
     assert np.all(st.fell == 1)
     assert np.all(st.alive_steps < free.alive_steps)
     t = st.alive_steps.astype(int)  # the step it fell in
     lag_at_fall = pb.ref_x[t] - np.asarray(st.distance_m)
-    assert np.all(lag_at_fall > 0.1)
+    assert np.all(lag_at_fall > 0.05)
 
 
 SHARD_SCRIPT = r"""

@@ -1,4 +1,4 @@
-r"""The controller: a small MLP over one flat weight vector.
+r"""The controller: a small MLP (by default a single layer) over one flat weight vector.
 
 .. math::
    h_0 = o,\quad h_{i+1} = \sigma(W_i h_i + b_i),\quad
@@ -39,8 +39,8 @@ class PolicyConfig:
     The default is a single-layer network, :math:`\\delta = \\Delta_{\\max}
     \\tanh(W o + b)`: 10 inputs (with the heading) to 6 corrections, 66 weights.
     On the QRIO it reached a 20 s walker of every one of the seven walks
-    (the built-in gait and six captures) in 1.5-4x fewer generations than the
-    earlier 16-unit tanh hidden layer (292 weights), and with the heading
+    (the built-in gait and six captures) in 1.3-4.4x fewer generations than
+    the earlier 16-unit tanh hidden layer (262 weights), and with the heading
     input its walkers hold their course (docs/RESULTS.md). Hidden layers
     (``hidden: [16]``) remain for controllers that need them.
     """

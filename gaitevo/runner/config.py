@@ -269,6 +269,22 @@ def load_config(path: str | os.PathLike, overrides=()) -> Config:
     return config_from_dict(raw, str(path), overrides, base=path.parent)
 
 
+#: Keys a run folder's ``config.yaml`` may lack because gaitevo added them, or
+#: changed their default, after the run was written, with the value such runs
+#: were made with (a resolved config holds every key of its day). The default
+#: controller observes the heading since 2026-12-17; runs written before have
+#: no ``controller.heading`` and did not.
+RUN_FOLDER_DEFAULTS = {"controller": {"heading": False}}
+
+
+def load_run_config(path: str | os.PathLike) -> Config:
+    """A run folder's resolved ``config.yaml``: keys added since it was written
+    take the value the run was made with (:data:`RUN_FOLDER_DEFAULTS`)."""
+    path = Path(path)
+    raw = read_yaml_mapping(path, ConfigError, "config")
+    return config_from_dict(_merge(RUN_FOLDER_DEFAULTS, raw), str(path), base=path.parent)
+
+
 def to_dict(cfg) -> dict:
     """Plain data (lists, not tuples) for YAML/JSON."""
     def conv(x):

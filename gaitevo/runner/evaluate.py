@@ -19,7 +19,7 @@ import numpy as np
 from gaitevo.errors import GaitevoError, InputFormatError
 from gaitevo.reference import load_reference
 from gaitevo.rollout import PerturbConfig, make_evaluator, pick_backend
-from gaitevo.runner.config import load_config
+from gaitevo.runner.config import load_run_config
 from gaitevo.runner.run import make_problem_from
 from gaitevo.schema import validate
 
@@ -51,7 +51,7 @@ def open_run(run_dir) -> RunFiles:
     for f in ("config.yaml", "reference.npz", "front.npz"):
         if not (run_dir / f).exists():
             raise GaitevoError(f"not a finished gaitevo run (no {f})", run_dir)
-    cfg = load_config(run_dir / "config.yaml")
+    cfg = load_run_config(run_dir / "config.yaml")
     ref = load_reference(run_dir / "reference.npz")
     try:
         with np.load(run_dir / "front.npz") as z:

@@ -29,7 +29,7 @@ from gaitevo.robot import load_robot, resolve_solver
 from gaitevo.rollout import make_evaluator, make_problem, pick_backend
 from gaitevo.runner import files as io
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
-from gaitevo.runner.config import Config, config_from_dict, load_config
+from gaitevo.runner.config import Config, config_from_dict, load_config, load_run_config
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
 from gaitevo.runner.memory import check_memory
 from gaitevo.runner.result import RunResult
@@ -247,7 +247,7 @@ def resume(run_dir, generations: int | None = None, progress: bool = True) -> Ru
         raise GaitevoError("not a gaitevo run directory (no config.yaml)", run_dir)
     if generations is not None and generations < 0:
         raise GaitevoError(f"--generations {generations}: must be >= 0")
-    cfg = load_config(run_dir / "config.yaml")
+    cfg = load_run_config(run_dir / "config.yaml")
     return execute(cfg, run_dir, resume=True, generations=generations, progress=progress,
                    source=str(run_dir / "config.yaml"))
 
