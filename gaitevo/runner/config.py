@@ -20,6 +20,7 @@ controller.hidden=[8,8]``).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import math
@@ -282,7 +283,8 @@ def load_run_config(path: str | os.PathLike) -> Config:
     take the value the run was made with (:data:`RUN_FOLDER_DEFAULTS`)."""
     path = Path(path)
     raw = read_yaml_mapping(path, ConfigError, "config")
-    return config_from_dict(_merge(RUN_FOLDER_DEFAULTS, raw), str(path), base=path.parent)
+    return config_from_dict(_merge(copy.deepcopy(RUN_FOLDER_DEFAULTS), raw), str(path),
+                            base=path.parent)
 
 
 def to_dict(cfg) -> dict:
