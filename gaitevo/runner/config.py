@@ -263,10 +263,13 @@ def _merge(a: dict, b: dict) -> dict:
     return out
 
 
-def load_config(path: str | os.PathLike, overrides=()) -> Config:
-    """Read, override and validate a config file (reference paths made absolute)."""
+def load_config(path: str | os.PathLike, overrides=(), defaults: dict | None = None) -> Config:
+    """Read, override and validate a config file (reference paths made absolute);
+    ``defaults`` (nested plain data) fills keys the file lacks."""
     path = Path(path)
     raw = read_yaml_mapping(path, ConfigError, "config")
+    if defaults:
+        raw = _merge(copy.deepcopy(defaults), raw)
     return config_from_dict(raw, str(path), overrides, base=path.parent)
 
 
@@ -281,10 +284,7 @@ RUN_FOLDER_DEFAULTS = {"controller": {"heading": False}}
 def load_run_config(path: str | os.PathLike) -> Config:
     """A run folder's resolved ``config.yaml``: keys added since it was written
     take the value the run was made with (:data:`RUN_FOLDER_DEFAULTS`)."""
-    path = Path(path)
-    raw = read_yaml_mapping(path, ConfigError, "config")
-    return config_from_dict(_merge(copy.deepcopy(RUN_FOLDER_DEFAULTS), raw), str(path),
-                            base=path.parent)
+    return load_config(path, defaults=RUN_FOLDER_DEFAULTS)
 
 
 def to_dict(cfg) -> dict:

@@ -85,7 +85,7 @@ def _best(prev, st, dur_s, h):
     cand = jnp.stack([dur_s[i], dist[i], jnp.mean(st.heading_rad[i]) * 180 / jnp.pi, walked])
     cand = cand.astype(jnp.float32)
     better = (cand[0] > prev[0]) | ((cand[0] == prev[0]) & (cand[1] > prev[1]))
-    return jnp.where(better, cand.astype(jnp.float32), prev)
+    return jnp.where(better, cand, prev)
 
 
 class Engine:
