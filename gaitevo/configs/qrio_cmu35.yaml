@@ -35,9 +35,14 @@ algorithm:
   islands: 16
   migrate_every: 10
   migrants: 2
+  es: none           # NSGA-II alone, as the committed run results/qrio_cmu35 was made
 population: 2048
 generations: 1000
 time_limit_s: 600
+curriculum:
+  start_s: null      # full episodes from the first generation (as results/qrio_cmu35)
+stop_at_walker: false
+export: false
 seed: 0
 backend: auto
 physics:

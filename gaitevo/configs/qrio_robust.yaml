@@ -27,15 +27,6 @@ episode:
     com_m: 0.005
     motor_strength: [0.9, 1.1]
 curriculum:
-  start_s: 2.0
   perturb_start: 0.3
-algorithm:
-  name: nsga2
-  es: snes
-population: 128
 generations: 600
 time_limit_s: 900
-stop_at_walker: true
-export: true
-checkpoint:
-  every: 5

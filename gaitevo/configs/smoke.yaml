@@ -12,3 +12,7 @@ generations: 2
 backend: native
 checkpoint:
   every: 2
+# A check, not a search: all its generations, no export.
+stop_at_walker: false
+export: false
+time_limit_s: null

@@ -44,6 +44,12 @@ class AlgorithmConfig:
         require(finite(self.init_sigma) and 0 <= self.init_sigma <= 1e3, "init_sigma",
                 "must be finite, in [0, 1000]")
 
+    def check_run(self, population: int, objectives: tuple[str, ...]) -> None:
+        """Check these settings against the run they serve (``population``
+        controllers a generation, ``objectives``); raise through
+        :func:`~gaitevo.schema.require` with keys relative to this section.
+        An algorithm with constraints of that kind overrides it."""
+
 
 class Algorithm(Protocol):
     def init(self, X, F, key=None) -> Any: ...

@@ -52,6 +52,10 @@ class BaselineConfig(AlgorithmConfig):
         require(finite(self.learning_rate) and 0 < self.learning_rate <= 10, "learning_rate",
                 "must be in (0, 10]")
 
+    def check_run(self, population: int, objectives) -> None:
+        require(len(self.weights) == len(objectives), "weights",
+                f"one weight per objective ({len(objectives)})")
+
 
 class Baseline:
     def __init__(self, cfg: BaselineConfig, pop_size: int, n_dims: int, lo: float = -3.0,

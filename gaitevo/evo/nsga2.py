@@ -54,7 +54,7 @@ class NSGA2Config(AlgorithmConfig):
     migrants: int = param(2, "", "individuals each island sends per migration")
     ranking: str = param("xla", "", "front peeling: xla (portable), or the GPU kernels pallas, "
                          "chain or auto (probed once at start-up; opt-in)")
-    es: str = param("none", "", "a share of each generation's candidates from an evolution "
+    es: str = param("snes", "", "a share of each generation's candidates from an evolution "
                     "strategy on a duration-first weighted sum: none, snes or cmaes")
     es_share: float = param(0.5, "", "that share (es other than none)")
     es_sigma: float = param(0.1, "", "the strategy's initial step size (weight units)")
@@ -82,6 +82,15 @@ class NSGA2Config(AlgorithmConfig):
         require(finite(self.es_sigma) and 0 < self.es_sigma <= 10, "es_sigma",
                 "must be in (0, 10]")
         require(all(finite(w) for w in self.es_weights), "es_weights", "finite numbers")
+
+    def check_run(self, population: int, objectives) -> None:
+        n = population // self.islands
+        require(population % self.islands == 0 and n % 2 == 0 and n >= 4, "islands",
+                f"must split population {population} into even islands of >= 4")
+        require(self.islands == 1 or self.migrants < n // 2, "migrants",
+                "must be >= 0 and less than half an island")
+        require(not self.es_weights or len(self.es_weights) == len(objectives), "es_weights",
+                f"one weight per objective ({len(objectives)}), or none")
 
 
 class NSGA2State(NamedTuple):

@@ -33,7 +33,8 @@ from gaitevo.schema import finite, param, require
 class CurriculumConfig:
     """Config section ``curriculum`` (``start_s: null`` turns it off)."""
 
-    start_s: float | None = param(None, "s", "first horizon (null: full episodes from the start)")
+    start_s: float | None = param(2.0, "s", "first horizon (null: full episodes from the "
+                                  "start)")
     grow: float = param(1.5, "", "horizon factor at each step of the curriculum")
     share: float = param(0.0, "", "share of the controllers that must walk the whole horizon "
                          "before it grows (at least one)")

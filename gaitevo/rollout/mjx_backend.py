@@ -1,24 +1,29 @@
-"""The MJX backend: one episode as a pure function, vmapped over episodes.
+"""The MJX backend: the episode of :mod:`gaitevo.rollout.step` as a pure
+function, vmapped over episodes and split over every local device.
 
-``episode(params, key, horizon, scale) -> EpisodeStats`` is a loop over
-control steps; each step reads the reference at step ``t``, adds the
-controller's bounded corrections, takes ``substeps`` ``mjx.step`` calls and
-updates the statistics. The episode's world (pushes, noise, randomised
-physics) is :func:`gaitevo.rollout.perturb.draw` of ``key``, scaled by
-``scale``. A fallen individual's state is frozen (every later step is
-discarded), and a step whose state is not finite is never accepted, so NaN
-cannot spread.
+``episode(params, key, horizon, scale) -> EpisodeStats`` is a
+``lax.while_loop`` over :func:`gaitevo.rollout.step.control_step`, whose
+``physics`` is ``substeps`` ``mjx.step`` calls. The episode's world (pushes,
+noise, randomised physics) is :func:`gaitevo.rollout.perturb.draw` of
+``key``, scaled by ``scale``.
 
-The loop is a ``lax.while_loop`` that ends when the individual falls or
-reaches ``horizon`` (at most the episode's steps). Under ``vmap`` the batch
-then stops as soon as every individual has fallen, so a generation costs as
-many sequential steps as its longest walker, not the whole episode. Each
-individual still stops changing at its fall: ``vmap`` of a while loop keeps a
-finished lane's carry unchanged.
+The loop ends when the individual falls or reaches ``horizon`` (at most the
+episode's steps). Under ``vmap`` the batch then stops as soon as every
+individual has stopped, so a generation costs as many sequential steps as its
+longest walker, not the whole episode; a finished lane's carry stays as it was.
+
+:class:`MjxBackend` runs a batch: each device runs the same jitted
+single-device program on its share (padded to a multiple of the device count).
+With ``microbatch`` set, each device runs its share in chunks of that many
+episodes, in a loop whose length XLA cannot see, so a chunk's code, and its
+floating-point results, are the same on 1 device and on 8. (An SPMD program
+over several devices, ``shard_map`` or ``pmap``, is compiled differently from
+the 1-device one, and contact dynamics amplify the last-bit differences.)
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import copy
 import io
@@ -26,15 +31,13 @@ import io
 import jax
 import jax.numpy as jnp
 import mujoco
+import numpy as np
 
 with contextlib.redirect_stdout(io.StringIO()):  # it prints "Failed to import warp" without warp
     from mujoco import mjx
 
-from gaitevo.objectives import EpisodeStats, StepInputs
-from gaitevo.policy import apply as policy_apply
-from gaitevo.policy import observe
 from gaitevo.rollout import perturb as P
-from gaitevo.rollout.logic import fallen, root_pose, stats_update, stats_zero
+from gaitevo.rollout import step as S
 from gaitevo.rollout.problem import Problem
 
 # mjx.Data fields that mjx.step reads from one step to the next (MuJoCo's
@@ -61,16 +64,14 @@ def put_model(pb: Problem, device=None):
     return mx, d0
 
 
+MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_gainprm",
+                "actuator_biasprm", "actuator_forcerange")
+
+
 def perturbed_model(mx, dr: P.Draw):
     """``mx`` with one episode's friction, masses, centres of mass and motor gains."""
-    kp = dr.kp
-    return mx.replace(
-        geom_friction=mx.geom_friction.at[:, 0].multiply(dr.friction),
-        body_mass=mx.body_mass * dr.mass, body_inertia=mx.body_inertia * dr.mass[:, None],
-        body_ipos=mx.body_ipos + dr.com,
-        actuator_gainprm=mx.actuator_gainprm.at[:, 0].multiply(kp),
-        actuator_biasprm=mx.actuator_biasprm.at[:, 1].multiply(kp),
-        actuator_forcerange=mx.actuator_forcerange * kp[:, None])
+    fields = {k: getattr(mx, k) for k in MODEL_FIELDS}
+    return mx.replace(**S.scaled_model_fields(jnp, fields, dr))
 
 
 def make_episode(problem: Problem):
@@ -78,74 +79,48 @@ def make_episode(problem: Problem):
     jit/vmap-able; ``horizon`` (int32) caps the control steps, ``scale`` the
     perturbations."""
     pb = problem
-    cfg, pcfg = pb.episode, pb.episode.perturb
+    pcfg = pb.episode.perturb
     L = pb.layout
     # On this process's own device: with several processes, jax.devices()[0]
     # may belong to another one, and a jitted function cannot close over it.
     mx, d0 = put_model(pb, device=jax.local_devices()[0])
-    ref = pb.reference.as_jax()
-    q_ref, phase = ref.q[: pb.n_steps], ref.phase[: pb.n_steps]
-    cj = jnp.asarray(pb.corrected)
-    qj, vj = jnp.asarray(L.qpos_joint), jnp.asarray(L.qvel_joint)
-    lo, hi = jnp.asarray(pb.ctrl_lo), jnp.asarray(pb.ctrl_hi)
+    T = S.tables(jnp, pb)
+    qj = jnp.asarray(L.qpos_joint)
     qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
-    dt, torso, adr = pb.dt, L.torso_body, L.root_qpos
-    pace_x = jnp.asarray(pb.pace_x)
+    torso = L.torso_body
     sizes = (len(L.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
+
+    def read(d):
+        return S.Reading(d.qpos, d.qvel, d.sensordata, d.xpos[torso, 2], d.xmat[torso, 2, 2],
+                         d.actuator_force)
 
     def episode(params, key, horizon, scale):
         dr = P.draw(key, pcfg, *sizes, scale=scale)
         model = perturbed_model(mx, dr) if pcfg.model_varies else mx
-        d = d0.replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=q_ref[0])
+        d = d0.replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=T.q_ref[0])
         d = mjx.forward(model, d)
-        z0 = d.xpos[torso, 2]
-        x0, y0, _ = root_pose(jnp, d.qpos, adr)
         horizon = jnp.minimum(horizon, pb.n_steps)
 
-        def step(carry):
-            t, state, sensordata, prev, alive, alive_steps, sums = carry
-            err = (q_ref[t] - state["qpos"][qj])[cj] if pb.policy.joint_errors else None
-            obs = observe(jnp, sensordata[L.quat], sensordata[L.gyro], sensordata[L.touch],
-                          L.weight_n, phase[t], err, pb.policy.heading)
-            if pcfg.sensor_noise > 0:
-                obs = obs + dr.obs_scale * P.obs_noise(dr.k_obs, t, obs.shape[-1])
-            delta = policy_apply(jnp, pb.policy, params, obs)
-            ctrl = jnp.clip(q_ref[t].at[cj].add(delta), lo, hi)
-            applied = jnp.where(dr.delay, prev, ctrl) if pcfg.delay_p > 0 else ctrl
-            d1 = d.replace(ctrl=applied, **state)
-            if pcfg.pushes:
-                fxy = P.push_force(jnp, t * dt, dr.push_t0, dr.push_f, pcfg.push_s)
-                d1 = d1.replace(xfrc_applied=d1.xfrc_applied.at[torso, :2].set(fxy))
+        # The loop carries only the simulation state and what the next step
+        # observes: every other field of mjx.Data is recomputed by the next
+        # mjx.step, so ``d`` serves as the template. A small carry keeps the
+        # freeze (and the select vmap adds to a batched while loop) cheap.
+        def physics(state, ctrl, push, active):
+            d1 = d.replace(ctrl=ctrl, **state)
+            if push is not None:
+                d1 = d1.replace(xfrc_applied=d1.xfrc_applied.at[torso, :2].set(push))
             d1 = jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(model, dd), d1)
-            finite = jnp.all(jnp.isfinite(d1.qpos)) & jnp.all(jnp.isfinite(d1.qvel))
-            fell = fallen(jnp, d1.xpos[torso, 2], z0, d1.xmat[torso, 2, 2], finite, cfg.fall,
-                          pace_x[t] - (d1.qpos[adr] - x0))
-            sums = stats_update(jnp, sums, alive, StepInputs(delta, q_ref[t], d1.qpos[qj],
-                                                             d1.actuator_force, d1.qvel[vj], dt))
-            keep = alive & finite
-            state, sensordata = jax.tree_util.tree_map(
-                lambda n, o: jnp.where(keep, n, o), (_state(d1), d1.sensordata),
-                (state, sensordata))
-            alive_next = alive & ~fell
-            return t + 1, state, sensordata, ctrl, alive_next, alive_steps + alive_next, sums
+            return _state(d1), read(d1)
 
-        # The loop carries only the simulation state and the sensors (the next
-        # observation): every other field of mjx.Data is recomputed by the
-        # next mjx.step, so ``d`` serves as the template. A small carry keeps
-        # the freeze (and the select vmap adds to a batched while loop) cheap.
-        zero = jnp.zeros(())
-        init = (jnp.zeros((), jnp.int32), _state(d), d.sensordata, q_ref[0], jnp.array(True),
-                jnp.zeros((), jnp.int32), stats_zero(jnp))
-        _, state, _, _, alive, alive_steps, sums = jax.lax.while_loop(
-            lambda c: (c[0] < horizon) & c[4], step, init)
-        x, y, yaw = root_pose(jnp, state["qpos"], adr)
+        def step(c):
+            noise = (dr.obs_scale * P.obs_noise(dr.k_obs, c.t, pb.n_obs)
+                     if pcfg.sensor_noise > 0 else None)
+            return S.control_step(jnp, pb, T, params, c, dr, horizon, noise, physics)
 
-        def clean(v):
-            return jnp.where(jnp.isfinite(v), v, 0.0)
-
-        return EpisodeStats(alive_steps=alive_steps.astype(zero.dtype),
-                            fell=(~alive).astype(zero.dtype), distance_m=clean(x - x0),
-                            lateral_m=clean(y - y0), heading_rad=clean(yaw), sums=sums)
+        c0 = S.begin(jnp, pb, T, read(d), sim=_state(d))
+        c0 = c0._replace(t=jnp.zeros((), jnp.int32))
+        c = jax.lax.while_loop(lambda c: (c.t < horizon) & c.alive, step, c0)
+        return S.finish(jnp, pb, c)
 
     return episode
 
@@ -172,5 +147,95 @@ def bare_step_batch(problem: Problem):
 
 def qpos0_batch(problem: Problem, n: int):
     """``float32[n, nq]``: the start state, for :func:`bare_step_batch`."""
-    import numpy as np
     return np.broadcast_to(problem.qpos0.astype(np.float32), (n, problem.model.nq)).copy()
+
+
+def _chunked(fn, mb: int, args):
+    """``fn`` over ``args`` (leading axis ``n * mb``) in chunks of ``mb``, in a loop
+    whose trip count XLA cannot see: the chunk's code is then the same whether a
+    device runs one chunk or many, and so are its floating-point results (a loop
+    of known length one is inlined, and fused differently, by XLA)."""
+    n = jax.tree_util.tree_leaves(args)[0].shape[0] // mb
+    first = jax.tree_util.tree_leaves(args)[2]  # the horizons: any value will do
+    trips = jnp.where(first[0] > -2**30, n, n + 1)  # n, but not a constant
+    shaped = jax.eval_shape(fn, *jax.tree_util.tree_map(lambda v: v[:mb], args))
+    out = jax.tree_util.tree_map(lambda a: jnp.zeros((n * mb,) + a.shape[1:], a.dtype), shaped)
+
+    def body(i, out):
+        part = jax.tree_util.tree_map(lambda v: jax.lax.dynamic_slice_in_dim(v, i * mb, mb),
+                                      args)
+        res = fn(*part)
+        return jax.tree_util.tree_map(
+            lambda o, r: jax.lax.dynamic_update_slice_in_dim(o, r, i * mb, 0), out, res)
+
+    return jax.lax.fori_loop(0, trips, body, out)
+
+
+class MjxBackend:
+    """Episodes on MJX (module docstring): device arrays in, device arrays out."""
+
+    name = "mjx"
+
+    def __init__(self, problem: Problem, microbatch: int | None = None,
+                 n_devices: int | None = None):
+        self.pb, self.microbatch, self.n_devices = problem, microbatch, n_devices
+        self._episode = jax.vmap(make_episode(problem))  # puts the model: outside any trace
+        self._local = jax.jit(self._local_episodes)
+
+    @staticmethod
+    def physics_steps(xp, steps_run, substeps: int):
+        """Physics steps of a batch whose episodes ran ``steps_run`` control steps
+        each: every lane is stepped (a stopped one frozen, but computed) until
+        the batch's last one stops."""
+        return xp.max(steps_run) * steps_run.size * substeps
+
+    def episode_bytes(self) -> int:
+        """Memory of one episode: its ``mjx.Data`` and the loop's temporaries
+        (about three copies)."""
+        mx = mjx.put_model(self.pb.model)
+        shapes = jax.eval_shape(lambda: mjx.make_data(mx))
+        return 3 * int(sum(np.prod(x.shape) * x.dtype.itemsize
+                           for x in jax.tree_util.tree_leaves(shapes)))
+
+    def devices(self):
+        devs = jax.local_devices()
+        return devs[: self.n_devices] if self.n_devices else devs
+
+    def _local_episodes(self, X, keys, horizon, scale):
+        """One device's share (jitted once per shape, the same code on every device)."""
+        if not self.microbatch:
+            return self._episode(X, keys, horizon, scale)
+        return _chunked(self._episode, self.microbatch, (X, keys, horizon, scale))
+
+    def episodes(self, X, keys, horizon, scale, on_step=None):
+        if on_step is not None:
+            raise ValueError("on_step (recording every control step) needs the native backend")
+        devs = self.devices()
+        E, n = X.shape[0], len(devs)
+        unit = n * (self.microbatch or 1)
+        pad = -(-E // unit) * unit - E
+        X, horizon, scale = jnp.asarray(X), jnp.asarray(horizon), jnp.asarray(scale)
+        if pad:
+            X = jnp.concatenate([X, jnp.zeros((pad, X.shape[1]), X.dtype)])
+            keys = jnp.concatenate([keys, jnp.repeat(keys[:1], pad, axis=0)])
+            # Padding lanes take one step: they never hold the batch back.
+            horizon = jnp.concatenate([horizon, jnp.ones(pad, horizon.dtype)])
+            scale = jnp.concatenate([scale, jnp.zeros(pad, scale.dtype)])
+        per = (E + pad) // n
+
+        def launch(i):
+            sl = slice(i * per, (i + 1) * per)
+            return self._local(*jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]),
+                                               devs[i]))
+
+        # Each device compiles the same program for itself on its first call: in
+        # threads, those compiles run side by side; after that, a call only
+        # dispatches, and the devices run at once.
+        if n == 1:
+            outs = [launch(0)]
+        else:
+            with concurrent.futures.ThreadPoolExecutor(n) as pool:
+                outs = list(pool.map(launch, range(n)))
+        first = devs[0]
+        out = jax.tree_util.tree_map(lambda *a: jnp.concatenate(jax.device_put(a, first)), *outs)
+        return jax.tree_util.tree_map(lambda v: v[:E], out) if pad else out

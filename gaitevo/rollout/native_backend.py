@@ -1,31 +1,32 @@
-"""The native backend: the same episode on MuJoCo (C) with ``mujoco.batch.Batch``.
+"""The native backend: the episode of :mod:`gaitevo.rollout.step` on MuJoCo (C).
 
-All episodes are simulations of one batch, stepped on a thread pool; the
-controller runs batched in numpy between control steps, through the same
-:func:`gaitevo.policy.apply`, :func:`gaitevo.policy.observe`,
-:func:`gaitevo.rollout.logic.fallen` and
-:func:`gaitevo.rollout.logic.stats_update` as the MJX backend, and the same
-per-episode :class:`gaitevo.rollout.perturb.Draw` (as numpy arrays). Fallen
-individuals are simply no longer stepped (``step(ids=alive)``), so their
-state is frozen. Randomised model fields are set per simulation with
-``Batch.expand`` and, as in MJX, the constants ``mj_setConst`` derives from
-them (constraint weights) stay the robot's own.
+All episodes are simulations of one ``mujoco.batch.Batch``, stepped on a
+thread pool; :func:`gaitevo.rollout.step.control_step` runs batched in numpy
+(float64) between control steps, its ``physics`` stepping only the active
+simulations (``step(ids=active)``), so a fallen one's state is frozen. The
+worlds are the same :func:`gaitevo.rollout.perturb.draw` as MJX's, as numpy
+arrays. Randomised model fields are set per simulation with ``Batch.expand``
+and, as in MJX, the constants ``mj_setConst`` derives from them (constraint
+weights) stay the robot's own.
 """
 
 from __future__ import annotations
 
 import os
 
+import jax
+import jax.numpy as jnp
 import mujoco
 import mujoco.batch
 import numpy as np
 
-from gaitevo.objectives import EpisodeStats, StepInputs
-from gaitevo.policy import apply as policy_apply
-from gaitevo.policy import observe
-from gaitevo.rollout.logic import fallen, root_pose, stats_update, stats_zero
-from gaitevo.rollout.perturb import Draw, push_force
+from gaitevo.objectives import EpisodeStats
+from gaitevo.rollout import perturb as P
+from gaitevo.rollout import step as S
 from gaitevo.rollout.problem import Problem
+
+MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_gainprm",
+                "actuator_biasprm", "actuator_forcerange")
 
 
 def default_threads() -> int:
@@ -45,35 +46,34 @@ class NativeRunner:
         self.sensordata, self.xpos, self.xmat = b.bind("sensordata"), b.bind("xpos"), b.bind("xmat")
         self.actuator_force = b.bind("actuator_force")
         self.xfrc = b.bind("xfrc_applied") if problem.episode.perturb.pushes else None
+        self.tables = S.tables(np, problem, np.float64)
         self.last_steps = 0
 
-    def _randomise(self, dr: Draw, n: int):
+    def _randomise(self, dr: P.Draw, n: int):
         if not self.pb.episode.perturb.model_varies:
             return
         b, m = self.batch, self.pb.model
-        fields = {k: b.expand(k) for k in ("geom_friction", "body_mass", "body_inertia",
-                                           "body_ipos", "actuator_gainprm", "actuator_biasprm",
-                                           "actuator_forcerange")}
+        fields = {k: b.expand(k) for k in MODEL_FIELDS}
         for k, v in fields.items():
             v[:] = getattr(m, k)[None]
-        kp = np.ones((self.nsim, m.nu))
-        kp[:n] = dr.kp
-        fields["geom_friction"][:n, :, 0] *= dr.friction[:, None]
-        fields["body_mass"][:n] *= dr.mass
-        fields["body_inertia"][:n] *= dr.mass[:, :, None]
-        fields["body_ipos"][:n] += dr.com
-        fields["actuator_gainprm"][:, :, 0] *= kp
-        fields["actuator_biasprm"][:, :, 1] *= kp
-        fields["actuator_forcerange"][:] *= kp[:, :, None]
+        scaled = S.scaled_model_fields(np, {k: v[:n] for k, v in fields.items()}, dr)
+        for k, v in scaled.items():
+            fields[k][:n] = v
 
-    def run(self, params: np.ndarray, draws: Draw, horizon: np.ndarray,
+    def _read(self, n: int) -> S.Reading:
+        torso = self.pb.layout.torso_body
+        return S.Reading(self.qpos[:n], self.qvel[:n], self.sensordata[:n],
+                         self.xpos[:n, torso, 2], self.xmat[:n, torso, 8],
+                         self.actuator_force[:n])
+
+    def run(self, params: np.ndarray, draws: P.Draw, horizon: np.ndarray,
             obs_noise: np.ndarray | None = None, on_step=None) -> EpisodeStats:
         """Simulate episodes ``e < n`` of ``params[n, n_params]`` (``n <= nsim``)
         in the worlds ``draws`` (numpy, ``[n, ...]``) for at most ``horizon[n]``
         control steps; ``obs_noise[n, T, n_obs]`` is each step's scaled sensor
         noise. ``on_step(t, runner, alive)``, if given, runs after every control
         step (recording, rendering)."""
-        pb, L, cfg = self.pb, self.pb.layout, self.pb.episode
+        pb, L, T = self.pb, self.pb.layout, self.tables
         n = params.shape[0]
         params = np.asarray(params, dtype=np.float64)
         horizon = np.minimum(np.asarray(horizon), pb.n_steps)
@@ -84,65 +84,31 @@ class NativeRunner:
         qpos0[:n, L.qpos_joint] += draws.init_dq
         self.qpos[:] = qpos0
         self.qvel[:] = 0
-        q_ref = pb.reference.arrays.q.astype(np.float64)
-        self.ctrl[:] = q_ref[0]
+        self.ctrl[:] = T.q_ref[0]
         b.forward()
-        torso, adr = L.torso_body, L.root_qpos
-        z0 = self.xpos[:n, torso, 2].copy()
-        x0, y0, _ = (np.array(v) for v in root_pose(np, self.qpos[:n], adr))
-        last = self.qpos[:n].copy()  # the last accepted (alive, finite) state
-        phase = pb.reference.arrays.phase
-        alive = np.ones(n, bool)
-        alive_steps = np.zeros(n)
-        sums = stats_zero(np, n)
-        prev = np.repeat(q_ref[0][None], n, axis=0)
-        delay = np.asarray(draws.delay, bool)[:, None]
-        cj, qj, vj = pb.corrected, L.qpos_joint, L.qvel_joint
         steps = 0
-        for t in range(int(horizon.max(initial=0))):
-            active = alive & (t < horizon)
+
+        def physics(sim, ctrl, push, active):
+            nonlocal steps
+            self.ctrl[:n] = ctrl
+            if push is not None:
+                self.xfrc[:n, L.torso_body, :2] = push
             ids = np.flatnonzero(active)
-            if len(ids) == 0:
-                break
-            sd = self.sensordata[:n]
-            err = (q_ref[t] - self.qpos[:n][:, qj])[:, cj] if pb.policy.joint_errors else None
-            obs = observe(np, sd[:, L.quat], sd[:, L.gyro], sd[:, L.touch], L.weight_n,
-                          np.float64(phase[t]), err, pb.policy.heading)
-            if obs_noise is not None:
-                obs = obs + obs_noise[:, t]
-            delta = policy_apply(np, pb.policy, params, obs)
-            target = np.repeat(q_ref[t][None], n, axis=0)
-            target[:, cj] += delta
-            ctrl = np.clip(target, pb.ctrl_lo, pb.ctrl_hi)
-            self.ctrl[:n] = np.where(delay, prev, ctrl)
-            prev = ctrl
-            if self.xfrc is not None:
-                self.xfrc[:n, torso, :2] = push_force(np, t * pb.dt, draws.push_t0, draws.push_f,
-                                                      cfg.perturb.push_s)
             b.step(ids=ids, nstep=pb.substeps)
             steps += len(ids)
-            qpos, qvel = self.qpos[:n], self.qvel[:n]
-            finite = np.all(np.isfinite(qpos), axis=1) & np.all(np.isfinite(qvel), axis=1)
-            with np.errstate(invalid="ignore"):
-                fell = fallen(np, self.xpos[:n, torso, 2], z0, self.xmat[:n, torso, 8], finite,
-                              cfg.fall, pb.pace_x[t] - (qpos[:, adr] - x0))
-            with np.errstate(invalid="ignore", over="ignore"):
-                sums = stats_update(np, sums, active, StepInputs(
-                    delta, q_ref[t], qpos[:, qj], self.actuator_force[:n], qvel[:, vj], pb.dt))
-            last = np.where((active & finite)[:, None], qpos, last)
-            alive = alive & ~(fell & active)
-            alive_steps += active & alive
-            if on_step is not None:
-                on_step(t, self, alive)
+            return None, self._read(n)
+
+        c = S.begin(np, pb, T, S.Reading(*(np.array(v) for v in self._read(n))), batch=(n,))
+        with np.errstate(invalid="ignore", over="ignore"):
+            for t in range(int(horizon.max(initial=0))):
+                if not np.any(c.alive & (t < horizon)):
+                    break
+                noise = None if obs_noise is None else obs_noise[:, t]
+                c = S.control_step(np, pb, T, params, c, draws, horizon, noise, physics)
+                if on_step is not None:
+                    on_step(t, self, c.alive)
         self.last_steps = steps * pb.substeps
-        x, y, yaw = root_pose(np, last, adr)
-
-        def clean(v):
-            return np.where(np.isfinite(v), v, 0.0)
-
-        return EpisodeStats(alive_steps=alive_steps, fell=(~alive).astype(float),
-                            distance_m=clean(x - x0), lateral_m=clean(y - y0),
-                            heading_rad=clean(yaw), sums=sums)
+        return S.finish(np, pb, c)
 
     def bare(self, n_steps: int) -> None:
         """Bare ``Batch.step`` over all simulations with open-loop targets (benchmark)."""
@@ -154,3 +120,72 @@ class NativeRunner:
         for t in range(n_steps):
             self.ctrl[:] = q_ref[t]
             self.batch.step(nstep=pb.substeps)
+
+
+class NativeBackend:
+    """Episodes on native MuJoCo: any arrays in, numpy statistics (float64) out.
+
+    The worlds' draws are the jitted :func:`gaitevo.rollout.perturb.draw` of
+    the episode keys, or, without any perturbation
+    (:func:`gaitevo.rollout.perturb.is_neutral`), the constant ones, with
+    nothing to compile. Sensor noise is drawn for every step up front."""
+
+    name = "native"
+
+    def __init__(self, problem: Problem, microbatch: int | None = None,
+                 n_devices: int | None = None):
+        self.pb = problem
+        self._runner = None
+        self._draws = jax.jit(self.draws)
+        self.last_physics_steps = 0
+
+    @staticmethod
+    def physics_steps(xp, steps_run, substeps: int):
+        """Physics steps of a batch whose episodes ran ``steps_run`` control
+        steps each: each simulation is stepped until it stops."""
+        return xp.sum(steps_run) * substeps
+
+    def episode_bytes(self) -> int:
+        """Memory of one simulation (its ``mjData``) and its sensor noise."""
+        pb = self.pb
+        out = int(mujoco.MjData(pb.model).nbuffer) + 8 * (pb.model.nq + pb.model.nv) * 4
+        if pb.episode.perturb.sensor_noise > 0:
+            out += 4 * pb.n_steps * pb.n_obs
+        return out
+
+    def draws(self, keys, scale):
+        pb = self.pb
+        sizes = (len(pb.layout.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
+        return jax.vmap(lambda k, s: P.draw(k, pb.episode.perturb, *sizes, scale=s))(keys, scale)
+
+    def host_draws(self, keys, scale) -> P.Draw:
+        """The draws of episodes ``keys[E]`` (class docstring)."""
+        pb = self.pb
+        if P.is_neutral(pb.episode.perturb):
+            return P.neutral_draws(pb.episode.perturb, len(keys), len(pb.layout.qpos_joint),
+                                   pb.model.nbody, pb.model.nu, pb.episode_s)
+        return self._draws(keys, jnp.asarray(scale, jnp.float32))
+
+    def obs_noise(self, draws: P.Draw):
+        """``float[E, T, n_obs]`` scaled sensor noise, or None."""
+        pb = self.pb
+        if pb.episode.perturb.sensor_noise <= 0:
+            return None
+        t = jnp.arange(pb.n_steps)
+        one = jax.vmap(lambda k: jax.vmap(lambda tt: P.obs_noise(k, tt, pb.n_obs))(t))
+        return np.asarray(one(draws.k_obs) * draws.obs_scale[:, None, None])
+
+    def runner(self, E: int) -> NativeRunner:
+        if self._runner is None or self._runner.nsim < E:
+            self._runner = NativeRunner(self.pb, E)
+        return self._runner
+
+    def episodes(self, X, keys, horizon, scale, on_step=None) -> EpisodeStats:
+        draws = self.host_draws(keys, scale)
+        noise = self.obs_noise(draws)
+        draws = jax.tree_util.tree_map(np.asarray, draws._replace(k_obs=None))
+        X = np.asarray(X)
+        runner = self.runner(X.shape[0])
+        st = runner.run(X, draws, np.asarray(horizon), noise, on_step=on_step)
+        self.last_physics_steps = runner.last_steps
+        return st

@@ -37,11 +37,11 @@ from gaitevo.policy.mlp import PolicyConfig
 from gaitevo.reference.options import ReferenceOptions
 from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout.curriculum import CurriculumConfig
-from gaitevo.rollout.engine import BACKENDS
+from gaitevo.rollout.engine import BACKEND_CHOICES
 from gaitevo.rollout.logic import EpisodeConfig
 from gaitevo.runner.checkpoint import CheckpointConfig
 from gaitevo.yamlio import read_yaml_mapping
-from gaitevo.schema import finite, param, require, validate
+from gaitevo.schema import Invalid, finite, param, require, validate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,9 +57,10 @@ class Config:
     objectives: tuple[str, ...] = param(("duration", "modification"), "",
                                         "one to three of gaitevo.objectives.REGISTRY")
     algorithm: AlgorithmConfig = NSGA2Config()
-    population: int = param(32, "", "controllers per generation (even)", max_value=2**24)
-    generations: int = param(20, "", "generations in all (resume can extend)", max_value=10**7)
-    time_limit_s: float | None = param(None, "s", "stop at the first checkpoint past this "
+    population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
+    generations: int = param(400, "", "generations in all (resume can extend)",
+                             max_value=10**7)
+    time_limit_s: float | None = param(600.0, "s", "stop at the first checkpoint past this "
                                        "wall time, per invocation (null: none)")
     seed: int = param(0, "", "the run's random seed, 0 <= seed < 2**63")
     backend: str = param("auto", "", "auto (mjx with a GPU, else native), mjx or native")
@@ -68,9 +69,9 @@ class Config:
     physics: PhysicsConfig = PhysicsConfig()
     checkpoint: CheckpointConfig = CheckpointConfig()
     output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
-    stop_at_walker: bool = param(False, "", "stop (with a checkpoint) at the generation a "
+    stop_at_walker: bool = param(True, "", "stop (with a checkpoint) at the generation a "
                                  "controller first walked the whole episode in every trial")
-    export: bool = param(False, "", "export the front when the run ends (tables, plots, "
+    export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 
     def check(self):
@@ -82,7 +83,8 @@ class Config:
         require(self.time_limit_s is None or (finite(self.time_limit_s) and self.time_limit_s > 0),
                 "time_limit_s", "must be > 0 (or null)")
         require(0 <= self.seed < 2**63, "seed", "must be an integer in [0, 2**63)")
-        require(self.backend in BACKENDS, "backend", "must be auto, mjx or native")
+        require(self.backend in BACKEND_CHOICES, "backend",
+                f"must be one of {', '.join(BACKEND_CHOICES)}")
         require(self.microbatch is None or 1 <= self.microbatch <= 2**24, "microbatch",
                 "must be >= 1 (or null)")
         require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")
@@ -92,17 +94,10 @@ class Config:
         require(len(set(self.objectives)) == len(self.objectives), "objectives", "listed twice")
         require(self.episode.duration_s <= self.reference.duration_s + 1e-9, "episode.duration_s",
                 f"must be <= reference.duration_s ({self.reference.duration_s:g})")
-        a = self.algorithm
-        if isinstance(a, NSGA2Config):
-            n = self.population // a.islands
-            require(self.population % a.islands == 0 and n % 2 == 0 and n >= 4,
-                    "algorithm.islands",
-                    f"must split population {self.population} into even islands of >= 4")
-            require(a.islands == 1 or a.migrants < n // 2, "algorithm.migrants",
-                    "must be >= 0 and less than half an island")
-        if hasattr(a, "weights"):
-            require(len(a.weights) == len(self.objectives), "algorithm.weights",
-                    f"one weight per objective ({len(self.objectives)})")
+        try:
+            self.algorithm.check_run(self.population, self.objectives)
+        except Invalid as e:
+            raise Invalid(f"algorithm.{e.key}", e.message) from None
 
 
 # ------------------------------------------------------------------ loader

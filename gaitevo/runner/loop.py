@@ -144,11 +144,8 @@ class Engine:
                 "physics_steps": self._physics_steps(st)}
 
     def _physics_steps(self, st):
-        """Physics steps this member's episodes took (mjx: its lanes all run until
-        the last of them stops; native: each until it stops)."""
-        run = (st.alive_steps + st.fell).astype(jnp.float32)
-        n = run.max() * run.size if self.ev.backend == "mjx" else run.sum()
-        return n * self.pb.substeps
+        """Physics steps this member's episodes took, as its backend counts them."""
+        return self.ev.physics_steps(jnp, (st.alive_steps + st.fell).astype(jnp.float32))
 
     @staticmethod
     def _keys(m: Member, g):

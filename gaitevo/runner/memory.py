@@ -13,17 +13,8 @@ from __future__ import annotations
 
 import os
 
-import jax
-import numpy as np
 
 from gaitevo.errors import ConfigError
-
-
-def _mjx_data_bytes(model) -> int:
-    from gaitevo.rollout.mjx_backend import mjx
-    mx = mjx.put_model(model)
-    shapes = jax.eval_shape(lambda: mjx.make_data(mx))
-    return int(sum(np.prod(x.shape) * x.dtype.itemsize for x in jax.tree_util.tree_leaves(shapes)))
 
 
 def estimate_bytes(engine) -> int:
@@ -31,25 +22,21 @@ def estimate_bytes(engine) -> int:
     pb, ev = engine.pb, engine.ev
     pop = sum(m.cfg.population for m in engine.members)
     episodes = pop * pb.episode.trials
-    if ev.backend == "mjx":
-        per_episode = 3 * _mjx_data_bytes(pb.model)
-    else:
-        import mujoco
-        data = mujoco.MjData(pb.model)
-        per_episode = int(data.nbuffer) + 8 * (pb.model.nq + pb.model.nv) * 4
-        if pb.episode.perturb.sensor_noise > 0:
-            per_episode += 4 * pb.n_steps * pb.n_obs
     population = 4 * pop * pb.n_params * 8
-    return int(episodes * per_episode + population + 4 * pb.reference.arrays.q.size * 8)
+    return int(episodes * ev.impl.episode_bytes() + population
+               + 4 * pb.reference.arrays.q.size * 8)
 
 
-def available_bytes(backend: str) -> int:
-    """What the evaluating device holds: GPU memory for MJX on a GPU, else RAM."""
-    if backend == "mjx":
+def available_bytes(evaluator) -> int:
+    """What the evaluating devices hold: the accelerators' memory for a backend
+    with devices that report it (MJX on a GPU), else RAM."""
+    devices = getattr(evaluator.impl, "devices", None)
+    if devices is not None:
         try:
-            stats = jax.local_devices()[0].memory_stats() or {}
+            devs = devices()
+            stats = devs[0].memory_stats() or {}
             if stats.get("bytes_limit"):
-                return int(stats["bytes_limit"]) * len(jax.local_devices())
+                return int(stats["bytes_limit"]) * len(devs)
         except Exception:  # noqa: BLE001 - no memory stats on this platform
             pass
     return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
@@ -64,7 +51,7 @@ def _human(n: float) -> str:
 
 
 def check_memory(engine) -> None:
-    need, have = estimate_bytes(engine), available_bytes(engine.ev.backend)
+    need, have = estimate_bytes(engine), available_bytes(engine.ev)
     if need > 0.8 * have:
         cfg = engine.members[0].cfg
         raise ConfigError(f"population {cfg.population} x {cfg.episode.trials} trials of "

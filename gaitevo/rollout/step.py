@@ -1,0 +1,222 @@
+r"""The control step, written once over an array namespace (numpy or jax.numpy).
+
+Both backends run the same episode: :func:`begin`, then :func:`control_step`
+until the horizon or the fall, then :func:`finish`. A step reads the
+reference at step ``t`` and the sensors of the last accepted state, and
+
+1. observes (:func:`gaitevo.policy.observe`) and adds the world's sensor noise;
+2. asks the controller for bounded corrections of the corrected joints and
+   clips the targets to the actuators' ranges;
+3. applies last step's targets instead where the world delays the action;
+4. pushes the torso where a push is under way;
+5. hands the targets and the push to the backend's ``physics`` (``substeps``
+   physics steps: ``mjx.step`` in a loop, or the native batch);
+6. tests for a fall (:func:`gaitevo.rollout.logic.fallen`: low, tilted,
+   behind the paced reference, or not finite), adds the step's statistics and
+   freezes what fell.
+
+Only *how* the physics is batched belongs to a backend (``jax.vmap`` of a
+``lax.while_loop`` over :func:`control_step`, or a Python loop over MuJoCo's
+C batch), so a new observation, controller output or perturbation is one
+edit here. The functions work on one episode (``jax.vmap`` adds the batch) or
+on a batch ``[E, ...]`` alike: every index is on the last axes.
+
+A state whose step is not finite is never accepted: the step's readings are
+kept only where the episode was active and the new state finite, so NaN
+cannot reach the next observation, the statistics or the final pose.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+from gaitevo.objectives import EpisodeStats, StepInputs
+from gaitevo.policy import apply as policy_apply
+from gaitevo.policy import observe
+from gaitevo.rollout.logic import fallen, root_pose, stats_update, stats_zero
+from gaitevo.rollout.perturb import Draw, push_force
+from gaitevo.rollout.problem import Problem
+
+
+class Tables(NamedTuple):
+    """The episode's per-step tables in the backend's namespace and precision.
+
+    Attributes:
+      q_ref: ``[T, nu]`` reference targets, rad. phase: ``[T]`` gait phase.
+      pace_x: ``[T]`` the pace to keep (:attr:`Problem.pace_x`), m.
+      lo, hi: ``[nu]`` actuator control ranges, rad.
+    """
+
+    q_ref: Any
+    phase: Any
+    pace_x: Any
+    lo: Any
+    hi: Any
+
+
+def tables(xp, pb: Problem, dtype=None) -> Tables:
+    """:class:`Tables` of ``pb`` as ``xp`` arrays (``dtype``: the backend's float)."""
+    def arr(a):
+        return xp.asarray(np.asarray(a), dtype=dtype)
+    ref = pb.reference.arrays
+    return Tables(arr(ref.q[: pb.n_steps]), arr(ref.phase[: pb.n_steps]), arr(pb.pace_x),
+                  arr(pb.ctrl_lo), arr(pb.ctrl_hi))
+
+
+class Reading(NamedTuple):
+    """What the episode reads of the simulation after a control step
+    (``[..., ·]``): the state, the sensors, the torso's height (m) and the
+    z component of its up axis, and the actuator forces (N·m)."""
+
+    qpos: Any
+    qvel: Any
+    sensordata: Any
+    torso_z: Any
+    up_z: Any
+    actuator_force: Any
+
+
+class Carry(NamedTuple):
+    """An episode between control steps.
+
+    Attributes:
+      t: the next control step. sim: the backend's own simulation state (MJX:
+        its integration state; native: ``None``, the batch holds it).
+      qpos, sensordata: of the last accepted state (what the next step observes).
+      prev: last step's clipped targets (a delayed action applies them).
+      alive: not fallen. alive_steps: steps completed standing.
+      sums: the per-step statistics (:data:`gaitevo.objectives.STEP_STATS`).
+      z0, x0, y0: the torso's start height and the root's start position, m.
+    """
+
+    t: Any
+    sim: Any
+    qpos: Any
+    sensordata: Any
+    prev: Any
+    alive: Any
+    alive_steps: Any
+    sums: dict
+    z0: Any
+    x0: Any
+    y0: Any
+
+
+def _where(xp, cond, new, old):
+    """``new`` where ``cond`` (one flag per episode), else ``old``, for any pytree."""
+    if new is None:
+        return None
+    if isinstance(new, dict):
+        return {k: _where(xp, cond, new[k], old[k]) for k in new}
+    if isinstance(new, tuple):
+        return type(new)(*(_where(xp, cond, n, o) for n, o in zip(new, old)))
+    c = cond.reshape(cond.shape + (1,) * (new.ndim - cond.ndim))
+    return xp.where(c, new, old)
+
+
+def add_at(xp, a, idx, v):
+    """``a`` with ``v`` added at ``a[..., idx]`` (a new array in either namespace)."""
+    if xp is np:
+        out = np.array(a, copy=True)
+        out[..., idx] += v
+        return out
+    return a.at[..., idx].add(v)
+
+
+def scaled_model_fields(xp, fields: dict, dr: Draw) -> dict:
+    """The world's friction, link masses, inertias, centres of mass and motor
+    strengths applied to model ``fields`` (``geom_friction``, ``body_mass``,
+    ``body_inertia``, ``body_ipos``, ``actuator_gainprm``, ``actuator_biasprm``,
+    ``actuator_forcerange``, each ``[..., ·]`` with the draw's batch in front).
+    A position actuator's gain and its bias ``-kp q`` scale together."""
+    f, kp = fields, dr.kp
+    fr = xp.asarray(dr.friction)[..., None]
+    gain = f["actuator_gainprm"]
+    bias = f["actuator_biasprm"]
+    return {
+        "geom_friction": _set_col(xp, f["geom_friction"], 0, f["geom_friction"][..., 0] * fr),
+        "body_mass": f["body_mass"] * dr.mass,
+        "body_inertia": f["body_inertia"] * dr.mass[..., None],
+        "body_ipos": f["body_ipos"] + dr.com,
+        "actuator_gainprm": _set_col(xp, gain, 0, gain[..., 0] * kp),
+        "actuator_biasprm": _set_col(xp, bias, 1, bias[..., 1] * kp),
+        "actuator_forcerange": f["actuator_forcerange"] * kp[..., None],
+    }
+
+
+def _set_col(xp, a, j: int, v):
+    if xp is np:
+        out = np.array(np.broadcast_to(a, np.broadcast_shapes(a.shape, v.shape + a.shape[-1:])))
+        out[..., j] = v
+        return out
+    return a.at[..., j].set(v)
+
+
+def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=()) -> Carry:
+    """The carry of episodes whose start state was just computed (``read``)."""
+    L = pb.layout
+    x0, y0, _ = root_pose(xp, read.qpos, L.root_qpos)
+    return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata,
+                 prev=xp.broadcast_to(T.q_ref[0], batch + T.q_ref.shape[1:]),
+                 alive=xp.ones(batch, bool), alive_steps=xp.zeros(batch, xp.int32),
+                 sums=stats_zero(xp, batch), z0=read.torso_z, x0=x0, y0=y0)
+
+
+def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon,
+                 noise, physics: Callable) -> Carry:
+    """One control step of every episode (module docstring).
+
+    Args:
+      params: ``[..., n_params]`` the controllers' weights.
+      dr: the episodes' worlds (delay flags, pushes). horizon: ``[...]`` steps.
+      noise: ``[..., n_obs]`` this step's scaled sensor noise, or ``None``.
+      physics: ``physics(sim, targets, push_xy, active) -> (sim, Reading)``:
+        the backend's ``substeps`` physics steps of the active episodes with
+        those actuator targets and that horizontal push on the torso (N).
+    """
+    L, cfg, pcfg, t = pb.layout, pb.episode, pb.episode.perturb, c.t
+    cj, qj, vj = pb.corrected, L.qpos_joint, L.qvel_joint
+    active = c.alive & (t < horizon)
+    q_ref = T.q_ref[t]
+    err = (q_ref - c.qpos[..., qj])[..., cj] if pb.policy.joint_errors else None
+    sd = c.sensordata
+    obs = observe(xp, sd[..., L.quat], sd[..., L.gyro], sd[..., L.touch], L.weight_n,
+                  T.phase[t], err, pb.policy.heading)
+    if noise is not None:
+        obs = obs + noise
+    delta = policy_apply(xp, pb.policy, params, obs)
+    ctrl = xp.clip(add_at(xp, xp.broadcast_to(q_ref, c.prev.shape), cj, delta), T.lo, T.hi)
+    applied = xp.where(xp.asarray(dr.delay)[..., None], c.prev, ctrl) if pcfg.delay_p > 0 \
+        else ctrl
+    push = push_force(xp, t * pb.dt, dr.push_t0, dr.push_f, pcfg.push_s) if pcfg.pushes \
+        else None
+    sim, r = physics(c.sim, applied, push, active)
+    finite = xp.all(xp.isfinite(r.qpos), axis=-1) & xp.all(xp.isfinite(r.qvel), axis=-1)
+    fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall,
+                  T.pace_x[t] - (r.qpos[..., L.root_qpos] - c.x0))
+    sums = stats_update(xp, c.sums, active,
+                        StepInputs(delta, q_ref, r.qpos[..., qj], r.actuator_force,
+                                   r.qvel[..., vj], pb.dt))
+    keep = active & finite
+    alive = c.alive & ~(fell & active)
+    return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),
+                      qpos=_where(xp, keep, r.qpos, c.qpos),
+                      sensordata=_where(xp, keep, r.sensordata, c.sensordata),
+                      prev=ctrl, alive=alive,
+                      alive_steps=c.alive_steps + (active & alive).astype(c.alive_steps.dtype),
+                      sums=sums)
+
+
+def finish(xp, pb: Problem, c: Carry) -> EpisodeStats:
+    """The episodes' statistics from their last carry (non-finite values as 0)."""
+    x, y, yaw = root_pose(xp, c.qpos, pb.layout.root_qpos)
+
+    def clean(v):
+        return xp.where(xp.isfinite(v), v, 0.0)
+
+    dtype = xp.zeros(()).dtype  # the namespace's default float
+    return EpisodeStats(alive_steps=c.alive_steps.astype(dtype),
+                        fell=(~c.alive).astype(dtype), distance_m=clean(x - c.x0),
+                        lateral_m=clean(y - c.y0), heading_rad=clean(yaw), sums=c.sums)
