@@ -17,6 +17,7 @@ import typing
 import warnings
 from pathlib import Path
 
+from gaitevo.argparsing import Formatter, Parser, sub_parser
 from gaitevo.errors import ConfigError, GaitevoError
 
 DESCRIPTION = """\
@@ -33,23 +34,6 @@ examples:
   gaitevo export runs/default                        # tables, plots, motions, videos
   gaitevo evaluate runs/default --solution 0 --native --perturb push=10 --trials 50
 """
-
-
-class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Defaults shown, examples kept as written."""
-
-
-class Parser(argparse.ArgumentParser):
-    """Bad arguments: one line and exit status 2, like every other bad input."""
-
-    def error(self, message):
-        self.exit(2, f"gaitevo: error: {self.prog}: {message} (see {self.prog} --help)\n")
-
-
-def sub_parser(sub, name: str, help: str, examples: str = "", **kw):
-    """A subcommand with a one-line purpose, shown defaults and examples."""
-    return sub.add_parser(name, help=help, description=help, formatter_class=Formatter,
-                          epilog=("examples:\n" + examples) if examples else None, **kw)
 
 
 # ------------------------------------------------------------------ mocap

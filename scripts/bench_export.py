@@ -16,8 +16,8 @@ import warnings
 import gaitevo  # noqa: F401 - picks the headless OpenGL backend before MuJoCo loads
 import mujoco
 
-from gaitevo.runner.evaluate import open_run
-from gaitevo.runner.export import export, one_world, simulate
+from gaitevo.runner.build import open_run, resimulate
+from gaitevo.runner.export import export
 from gaitevo.runner.motion_export import bvh_rotations
 from gaitevo.viz.video import renderer
 
@@ -49,8 +49,8 @@ def main():
     a = ap.parse_args()
     warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
     files = open_run(a.run)
-    world = one_world(files.cfg, files.ref)
-    pb, _, traj, _, _ = simulate(files.cfg, files.ref, files.X[:1], world=world)
+    res = resimulate(files.cfg, files.ref, files.X[:1], "native", record=True)
+    pb, (traj, _) = res.problem, res.recorder.motion(0)
     data = mujoco.MjData(pb.model)
     data.qpos[:] = traj[len(traj) // 2]
     mujoco.mj_forward(pb.model, data)

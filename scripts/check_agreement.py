@@ -21,8 +21,7 @@ import jax
 import numpy as np
 
 from gaitevo.rollout import make_evaluator
-from gaitevo.runner.evaluate import open_run
-from gaitevo.runner.run import make_problem_from
+from gaitevo.runner.build import make_problem_from, open_run
 
 
 def main():

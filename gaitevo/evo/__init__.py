@@ -14,6 +14,7 @@ from gaitevo.evo.hypervolume import hypervolume
 from gaitevo.evo.islands import Islands, IslandState
 from gaitevo.evo.metrics import igd, igd_plus, n_fronts, spread_2d
 from gaitevo.evo.nsga2 import NSGA2, NSGA2Config, NSGA2State, pareto_front, survive
+from gaitevo.evo.islands import make_nsga2  # noqa: F401  (registers nsga2)
 from gaitevo.evo.ranking import non_dominated_rank, rank_2d, rank_general
 from gaitevo.evo import baselines as _baselines  # noqa: F401  (registers cmaes, openes, snes, random)
 

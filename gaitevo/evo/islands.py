@@ -33,6 +33,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from gaitevo.evo.base import register_algorithm
 from gaitevo.evo.nsga2 import NSGA2, NSGA2Config, NSGA2State, resolve_ranking, survive
 from gaitevo.evo.ranking import non_dominated_rank
 
@@ -108,3 +109,14 @@ class Islands:
         if self.migrants and self.n_islands > 1:
             isl = jax.lax.cond(g % self.migrate_every == 0, self.migrate, lambda s: s, isl)
         return self._whole(isl, g)
+
+
+def make_nsga2(cfg: NSGA2Config, pop_size: int, n_dims: int, lo: float, hi: float):
+    """The ``nsga2`` algorithm: NSGA-II, or its island model when ``cfg.islands > 1``
+    (registered here, above both, so neither module needs the other's name)."""
+    if cfg.islands > 1:
+        return Islands(cfg, pop_size, n_dims, lo, hi)
+    return NSGA2(cfg, pop_size, n_dims, lo, hi)
+
+
+register_algorithm("nsga2", NSGA2Config, make_nsga2)

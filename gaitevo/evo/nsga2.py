@@ -20,7 +20,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gaitevo.evo.base import AlgorithmConfig, register_algorithm
+from gaitevo.evo.base import AlgorithmConfig
 from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_distance
 from gaitevo.evo.es_offspring import STRATEGIES, ESOffspring
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
@@ -203,14 +203,3 @@ def resolve_ranking(impl: str, n_points: int) -> str:
 def pareto_front(state: NSGA2State):
     """Mask of the first front in the population."""
     return state.rank == 0
-
-
-def make_nsga2(cfg: NSGA2Config, pop_size: int, n_dims: int, lo: float, hi: float):
-    """NSGA-II, or its island model when ``cfg.islands > 1``."""
-    if cfg.islands > 1:
-        from gaitevo.evo.islands import Islands
-        return Islands(cfg, pop_size, n_dims, lo, hi)
-    return NSGA2(cfg, pop_size, n_dims, lo, hi)
-
-
-register_algorithm("nsga2", NSGA2Config, make_nsga2)

@@ -17,7 +17,8 @@ Two paths:
 
 Everything here is portable XLA. GPU kernels for the peeling (one Pallas/Triton
 program, or a chain of them) are an explicit option: ``impl="pallas"`` or
-``"chain"``, from :mod:`gaitevo.evo.ranking_kernels`, which is imported only then.
+``"chain"``, from :mod:`gaitevo.evo.ranking_kernels`, which registers them in
+:data:`KERNELS` when imported.
 """
 
 from __future__ import annotations
@@ -126,11 +127,19 @@ def _peel_xla(v, size, stop: int, unroll: int):
 
 IMPLS = ("xla", "pallas", "chain")
 
+#: Peelings other than XLA's: ``impl -> peel(v, size, stop)``, filled by
+#: :mod:`gaitevo.evo.ranking_kernels` when it is imported (it builds on this
+#: module, so this one never imports it).
+KERNELS: dict = {}
+
 
 def _check_impl(impl: str) -> None:
     if impl not in IMPLS:
         raise ValueError(f"unknown ranking impl {impl!r} (one of {', '.join(IMPLS)}; 'auto' is "
                          "resolved once by gaitevo.evo.ranking_kernels.resolve)")
+    if impl != "xla" and impl not in KERNELS:
+        raise ValueError(f"ranking impl {impl!r}: import gaitevo.evo.ranking_kernels first "
+                         "(algorithm.ranking does)")
 
 
 @functools.partial(jax.jit, static_argnames=("stop_count", "unroll", "impl"))
@@ -191,8 +200,7 @@ def peel(v, size, stop: int, impl: str = "xla", unroll: int = 4):
     _check_impl(impl)
     if impl == "xla":
         return _peel_xla(v, size, stop, unroll)
-    from gaitevo.evo import ranking_kernels
-    return ranking_kernels.peel(v, size, stop, impl)
+    return KERNELS[impl](v, size, stop)
 
 
 def non_dominated_rank(F, block: int = 1024, stop_count: int | None = None, impl: str = "xla"):

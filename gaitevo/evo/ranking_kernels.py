@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitevo.evo.ranking import _next_front, rank_2d
+from gaitevo.evo.ranking import KERNELS, _next_front, rank_2d
 
 def _peel_kernel(v_ref, w_ref, o_ref, *, stop: int, big: int):
     v, w = v_ref[...], w_ref[...]
@@ -312,3 +312,7 @@ def peel(v, size, stop: int, impl: str):
     if impl == "pallas":
         return _peel_pallas(v, size, stop, interpret)
     return _peel_chain(v, size, stop, interpret)[0]
+
+
+KERNELS["pallas"] = lambda v, size, stop: peel(v, size, stop, "pallas")
+KERNELS["chain"] = lambda v, size, stop: peel(v, size, stop, "chain")

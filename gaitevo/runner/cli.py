@@ -69,7 +69,7 @@ def cmd_config(a) -> int:
 
 
 def add_run_commands(sub) -> None:
-    from gaitevo.cli import sub_parser
+    from gaitevo.argparsing import sub_parser
     p = sub_parser(sub, "run", "evolve controllers for a config (a file or a shipped name)",
                    "  gaitevo run default\n"
                    "  gaitevo run configs/qrio_cmu35.yaml --set backend=native --set seed=1\n")

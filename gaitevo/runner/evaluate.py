@@ -1,29 +1,20 @@
-"""Re-simulate a run's controllers: ``gaitevo evaluate`` and what export needs.
+"""``gaitevo evaluate``: one front solution re-simulated, in the run's worlds or others.
 
-Evaluation worlds are drawn from a key of their own
-(``fold_in(key(seed), EVAL_TAG)``, a tag no generation reaches), so the
-pushes, noise and physics a controller is tested in are independent of
-those it was evolved in. ``--perturb`` sets exactly the listed perturbations
-(the rest are off); without it the run's own perturbation settings apply.
+Re-simulation is :func:`gaitevo.runner.build.resimulate` (evaluation worlds
+of their own, apart from evolution's). ``--perturb`` sets exactly the listed
+perturbations (the rest are off); without it the run's own perturbation
+settings apply.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
-import jax
-import numpy as np
-
-from gaitevo.errors import GaitevoError, InputFormatError
-from gaitevo.reference import load_reference
-from gaitevo.rollout import PerturbConfig, make_evaluator, pick_backend
-from gaitevo.runner.config import load_run_config
-from gaitevo.runner.run import make_problem_from
+from gaitevo.errors import GaitevoError
+from gaitevo.rollout import PerturbConfig, pick_backend
+from gaitevo.runner.build import open_run, resimulate
 from gaitevo.schema import validate
-
-EVAL_TAG = 2**31 - 1
 
 #: ``--perturb`` keys -> (PerturbConfig field, kind); ranges take ``lo:hi`` or one value.
 PERTURB_KEYS = {
@@ -33,34 +24,6 @@ PERTURB_KEYS = {
     "friction": ("friction", "range"), "mass": ("mass", "range"), "com": ("com_m", "value"),
     "motor": ("motor_strength", "range"), "delay": ("delay_p", "value"),
 }
-
-
-@dataclasses.dataclass
-class RunFiles:
-    run_dir: Path
-    cfg: object
-    ref: object
-    X: np.ndarray
-    F: np.ndarray
-    generation: int
-
-
-def open_run(run_dir) -> RunFiles:
-    """A finished (or checkpointed) run's config, reference and front."""
-    run_dir = Path(run_dir)
-    for f in ("config.yaml", "reference.npz", "front.npz"):
-        if not (run_dir / f).exists():
-            raise GaitevoError(f"not a finished gaitevo run (no {f})", run_dir)
-    cfg = load_run_config(run_dir / "config.yaml")
-    ref = load_reference(run_dir / "reference.npz")
-    try:
-        with np.load(run_dir / "front.npz") as z:
-            X, F, g = z["X"], z["F"], int(z["generation"])
-    except Exception as e:  # noqa: BLE001 - any damage: one line
-        raise InputFormatError(f"front.npz unreadable ({type(e).__name__})", run_dir) from None
-    if X.ndim != 2 or len(X) == 0 or len(X) != len(F) or not np.all(np.isfinite(X)):
-        raise InputFormatError("front.npz holds no finite front", run_dir)
-    return RunFiles(run_dir, cfg, ref, X, F, g)
 
 
 def _number(key: str, text: str) -> float:
@@ -106,10 +69,6 @@ def perturbed_config(cfg, perturb: dict | None):
     return dataclasses.replace(cfg, episode=e)
 
 
-def eval_key(cfg, seed: int = 0):
-    return jax.random.fold_in(jax.random.key(cfg.seed + seed), EVAL_TAG)
-
-
 def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None = None,
              trials: int = 1, seed: int = 0) -> dict:
     """Re-simulate front solution ``solution`` in ``trials`` worlds; a summary dict."""
@@ -122,20 +81,10 @@ def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None 
         raise GaitevoError(f"--seed {seed}: must be >= 0")
     cfg = perturbed_config(files.cfg, perturb)
     cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=trials))
-    backend = "native" if native else pick_backend("auto")
-    pb = make_problem_from(cfg, files.ref, backend)
-    ev = make_evaluator(pb, cfg.objectives, backend, cfg.microbatch)
-    _, d = ev(files.X[solution:solution + 1], eval_key(cfg, seed))
-    d = {k: np.asarray(v)[0] for k, v in d.items()}
-    walked = d["fell"] == 0
-    return {"solution": solution, "backend": ev.backend, "trials": trials,
-            "duration_s": float(d["duration_s"].mean()), "fell": bool(d["fell"][0]),
-            "distance_m": float(d["distance_m"].mean()),
-            "heading_deg": float(d["heading_deg"].mean()),
-            "lateral_m": float(d["lateral_m"].mean()),
-            "reference_distance_m": float(pb.context.reference_distance_m),
-            "mean_correction_rad": float(d["mean_correction_rad"].mean()),
-            "episode_s": float(pb.episode_s), "walk_share": float(walked.mean()),
+    res = resimulate(cfg, files.ref, files.X[solution:solution + 1],
+                     "native" if native else pick_backend("auto"), seed)
+    return {"solution": solution, "backend": res.backend, "trials": trials, **res.row(0),
+            "episode_s": float(res.problem.episode_s),
             "perturb": {k: v for k, v in (perturb or {}).items()}}
 
 

@@ -30,79 +30,12 @@ import numpy as np
 
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import REGISTRY, natural_values
-from gaitevo.rollout import make_evaluator
+from gaitevo.runner.build import RunFiles, open_run, resimulate
 from gaitevo.runner.checkpoint import is_locked
 from gaitevo.runner.config import to_dict
-from gaitevo.runner.evaluate import RunFiles, eval_key, open_run
-from gaitevo.runner.run import make_problem_from
 
 UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
 VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
-
-
-def one_world(cfg, ref):
-    """The native problem and evaluator of one controller in one world (for
-    :func:`simulate`; building them compiles the evaluator's JAX parts)."""
-    import dataclasses
-    cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=1))
-    pb = make_problem_from(cfg, ref, "native")
-    return pb, make_evaluator(pb, cfg.objectives, "native")
-
-
-RECORD_LIMIT_BYTES = 256 * 2**20  # front_rows records every solution's motion up to this size
-
-
-class Recorder:
-    """A native run's ``on_step`` hook keeping ``qpos`` of episodes ``ids`` after
-    every control step: ``q[t, i]`` (float64, frozen once episode ``ids[i]``
-    has fallen), ``alive[i]``, the steps it ended standing, and ``active[i]``,
-    the steps it was simulated (its fall step included)."""
-
-    def __init__(self, ids, n_steps: int, nq: int):
-        self.ids = np.asarray(ids)
-        self.q = np.zeros((n_steps, len(self.ids), nq))
-        self.alive = np.zeros(len(self.ids), int)
-        self.active = np.zeros(len(self.ids), int)
-        self._up = np.ones(len(self.ids), bool)
-
-    def __call__(self, t, runner, alive):
-        self.q[t] = runner.qpos[self.ids]
-        self.active += self._up
-        self._up = alive[self.ids].copy()
-        self.alive += self._up
-
-    def motion(self, i: int):
-        """Episode ``ids[i]``: ``(qpos[T, nq]`` of the ``T`` steps it ended
-        standing, ``qpos[n, nq]`` of all ``n`` steps it was simulated``)``."""
-        return self.q[:self.alive[i], i], self.q[:self.active[i], i]
-
-
-def record_motions(cfg, ref, X: np.ndarray, world=None):
-    """Native re-simulation of controllers ``X[n, P]``, each in the first of the
-    run's evaluation worlds, with their motions recorded: ``(problem, stats,
-    recorder)`` (:class:`Recorder`, row ``i`` for ``X[i]``); ``world``:
-    :func:`one_world`'s pair, to reuse between calls."""
-    import jax.numpy as jnp
-
-    from gaitevo.rollout.engine import trial_keys
-    pb, ev = world or one_world(cfg, ref)
-    first = trial_keys(eval_key(cfg), cfg.episode.trials)[:1]
-    rec = Recorder(np.arange(len(X)), pb.n_steps, pb.model.nq)
-    st = ev.host_stats(np.asarray(X, np.float32), None, keys=jnp.repeat(first, len(X), axis=0),
-                       on_step=rec)
-    return pb, st, rec
-
-
-def simulate(cfg, ref, params: np.ndarray, render: bool = False, fps: int = VIDEO_FPS,
-             world=None):
-    """Native re-simulation of one controller ``params[1, P]`` in the first of
-    the run's evaluation worlds: ``(problem, stats, qpos[T, nq], frames, frame_dt_s)``
-    (``qpos`` of the steps it ended standing; ``frames`` only with ``render``);
-    ``world``: :func:`one_world`'s pair, to reuse between calls."""
-    pb, st, rec = record_motions(cfg, ref, params[:1], world)
-    traj, shown = rec.motion(0)
-    frames, frame_dt = render_motion(pb, shown, fps) if render else ([], 0.0)
-    return pb, st, traj.copy(), list(frames), frame_dt
 
 
 def render_motion(pb, qpos, fps: int = VIDEO_FPS):
@@ -121,20 +54,17 @@ def render_motion(pb, qpos, fps: int = VIDEO_FPS):
 
 def front_rows(files: RunFiles, record: bool = False):
     """The run's scores and a native re-simulation of every front solution:
-    ``(rows, problem, recorder)``; with ``record`` (and the front's motions
-    within :data:`RECORD_LIMIT_BYTES`) the recorder holds every solution's
-    motion in its first evaluation world, else it is ``None``."""
+    ``(rows, resim)`` (:class:`~gaitevo.runner.build.Resim`; with ``record``
+    its recorder holds every solution's motion in its first evaluation world,
+    within the size limit). ``on_front``: whether the re-simulated objectives
+    of no other solution dominate the solution's own."""
     cfg = files.cfg
-    pb = make_problem_from(cfg, files.ref, "native")
-    ev = make_evaluator(pb, cfg.objectives, "native")
-    N, K = len(files.X), cfg.episode.trials
-    rec = None
-    if record and N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
-        rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
-    _, d = ev(files.X, eval_key(cfg), on_step=rec)
+    res = resimulate(cfg, files.ref, files.X, "native", record=record)
+    pb = res.problem
     run_vals = natural_values(files.F, cfg.objectives)
+    front = non_dominated(res.F)
     rows = []
-    for k in range(N):
+    for k in range(len(files.X)):
         row = {"solution": k}
         for j, name in enumerate(cfg.objectives):
             o = REGISTRY[name]
@@ -143,17 +73,18 @@ def front_rows(files: RunFiles, record: bool = False):
                 row["run_walking_time_s"] = v * pb.episode_s
             else:
                 row[f"run_{name}_{o.unit if o.unit != '1' else 'ratio'}"] = v
-        row.update({"duration_s": float(d["duration_s"][k].mean()),
-                    "fell": bool(d["fell"][k].max() > 0),
-                    "distance_m": float(d["distance_m"][k].mean()),
-                    "reference_distance_m": float(pb.context.reference_distance_m),
-                    "heading_deg": float(d["heading_deg"][k].mean()),
-                    "lateral_m": float(d["lateral_m"][k].mean()),
-                    "mean_correction_rad": float(d["mean_correction_rad"][k].mean()),
-                    "energy_j": float(d["energy_j"][k].mean()),
-                    "walk_share": float(np.mean(d["fell"][k] == 0))})
+        row.update(res.row(k))
+        row["on_front"] = bool(front[k])
         rows.append(row)
-    return rows, pb, rec
+    return rows, res
+
+
+def non_dominated(F) -> np.ndarray:
+    """``bool[N]``: rows of ``F[N, M]`` (minimised) that no other row dominates."""
+    F = np.asarray(F, np.float64)
+    le = np.all(F[:, None, :] <= F[None, :, :], axis=-1)
+    lt = np.any(F[:, None, :] < F[None, :, :], axis=-1)
+    return ~np.any(le & lt, axis=0)
 
 
 def choose(rows) -> list[int]:
@@ -227,6 +158,10 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
         write_video(out / f"video_{k}.mp4", frames, fps=1.0 / frame_dt)
 
 
+def _ids(ids, most: int = 8) -> str:
+    return ", ".join(map(str, ids[:most])) + (", ..." if len(ids) > most else "")
+
+
 def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
     """Write ``RUN_DIR/export/`` (module docstring); returns its path."""
     from gaitevo.runner.motion_export import write_asf
@@ -245,16 +180,18 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
     tmp.mkdir()
     try:
         # One native batch scores the front and records its motions (each
-        # solution's first world, the one `simulate` uses), so the chosen
-        # solutions' files need no second simulation.
-        rows, pb, rec = front_rows(files, record=True)
+        # solution's first world), so the chosen solutions' files need no
+        # second simulation.
+        rows, res = front_rows(files, record=True)
+        pb, rec = res.problem, res.recorder
         _tables(tmp, files, rows)
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
         if rec is not None:
             motions = {k: rec.motion(k) for k in chosen}
         elif chosen:  # a front too large to record whole: the chosen solutions again
-            pb, _, rec = record_motions(files.cfg, files.ref, files.X[chosen])
+            rec = resimulate(files.cfg, files.ref, files.X[chosen], "native",
+                             record=True).recorder
             motions = {k: rec.motion(i) for i, k in enumerate(chosen)}
         for k in chosen:
             _solution(tmp, files, k, rows[k], video, pb, *motions[k])
@@ -267,5 +204,10 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
         shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    off = [r["solution"] for r in rows if not r["on_front"]]
+    if off:
+        log(f"gaitevo: {files.run_dir}: {len(off)} of {len(rows)} front solutions are "
+            f"dominated when re-simulated ({_ids(off)}; scored at a shorter curriculum horizon "
+            "or in other worlds); front.csv marks them on_front false")
     log(f"wrote {out}: front of {len(rows)}, solutions {chosen}")
     return out

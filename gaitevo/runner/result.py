@@ -14,11 +14,17 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
 
+from gaitevo.errors import GaitevoError
 from gaitevo.objectives import natural_values
+from gaitevo.runner.build import open_run, resimulate
+from gaitevo.runner.evaluate import evaluate
+from gaitevo.runner.export import export, render_motion
+from gaitevo.viz.video import write_video
 
 
 @dataclasses.dataclass
@@ -85,34 +91,26 @@ class RunResult:
                  trials: int = 1, seed: int = 0) -> dict:
         """Re-simulate front controller ``k`` (:func:`gaitevo.runner.evaluate.evaluate`):
         walking time, distance, heading, mean correction, share of trials walked."""
-        from gaitevo.runner.evaluate import evaluate
         return evaluate(self.run_dir, k, native=native, perturb=perturb, trials=trials,
                         seed=seed)
 
     def video(self, k: int, path, fps: int = 25) -> Path:
         """An mp4 of controller ``k`` walking, at real time; returns its path."""
-        from gaitevo.runner.evaluate import open_run
-        from gaitevo.runner.export import simulate
-        from gaitevo.viz.video import write_video
         files = open_run(self.run_dir)
-        _, _, _, frames, frame_dt = simulate(files.cfg, files.ref, files.X[k:k + 1],
-                                             render=True, fps=fps)
-        if not frames:
-            from gaitevo.errors import GaitevoError
+        res = resimulate(files.cfg, files.ref, files.X[k:k + 1], "native", record=True)
+        _, shown = res.recorder.motion(0)
+        frames, frame_dt = render_motion(res.problem, shown, fps)
+        if not frame_dt:
             raise GaitevoError("no frames rendered (no OpenGL: try MUJOCO_GL=egl or osmesa)")
         return write_video(path, frames, fps=1.0 / frame_dt)
 
     def export(self, solutions=None, video: bool = True) -> Path:
         """``RUN_DIR/export/`` (:func:`gaitevo.runner.export.export`)."""
-        from gaitevo.runner.export import export
         return export(self.run_dir, solutions=solutions, video=video, log=lambda *_: None)
 
 
 def load_run(path) -> RunResult:
     """A finished (or checkpointed) run read back from its folder."""
-    import json
-
-    from gaitevo.runner.evaluate import open_run
     files = open_run(path)
     metrics = Path(path) / "metrics.jsonl"
     history = [json.loads(line) for line in metrics.read_text().splitlines()] \

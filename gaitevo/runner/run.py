@@ -16,7 +16,6 @@ folder, and removes what it created if it fails before its first checkpoint.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 from pathlib import Path
@@ -24,55 +23,17 @@ from pathlib import Path
 import jax
 
 from gaitevo.errors import ConfigError, GaitevoError
-from gaitevo.reference import build_reference, load_reference, save_reference
-from gaitevo.robot import load_robot, resolve_solver
-from gaitevo.rollout import make_evaluator, make_problem, pick_backend
+from gaitevo.reference import load_reference
+from gaitevo.rollout import make_evaluator
 from gaitevo.runner import files as io
+from gaitevo.runner.build import load_robot_of, make_problem_from, make_reference, resolved
+from gaitevo.runner.export import export
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
-from gaitevo.runner.config import Config, config_from_dict, load_config, load_run_config
+from gaitevo.runner.config import (Config, config_from_dict, load_config, load_run_config,
+                                   to_dict)
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
-from gaitevo.runner.memory import check_memory
+from gaitevo.runner.memory import check_memory, estimate_bytes
 from gaitevo.runner.result import RunResult
-
-
-MIN_LEGS_PER_S = 0.5  # a walk covers at least half a leg length a second
-
-
-def make_reference(cfg: Config, robot):
-    """The run's reference: built-in, a saved ``.npz``, or built from a capture."""
-    r = cfg.reference
-    if not r.files:
-        from gaitevo.reference.normative import normative_reference
-        return normative_reference(robot, r)
-    from gaitevo.mocap.data import resolve_files
-    files = resolve_files(r.files)
-    if len(files) == 1 and files[0].suffix == ".npz":
-        return load_reference(files[0])
-    return build_reference(files, robot, r)
-
-
-def resolved(cfg: Config) -> Config:
-    """``cfg`` with its physics solver fixed for the backend it runs on, so the
-    saved config re-simulates the same physics anywhere (``evaluate --native``)."""
-    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
-    return dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics, solver=solver))
-
-
-def make_problem_from(cfg: Config, ref, backend: str | None = None):
-    """The :class:`~gaitevo.rollout.Problem` of ``cfg`` on ``ref``."""
-    try:
-        robot = load_robot(cfg.robot)
-    except ConfigError as e:
-        raise ConfigError(f"robot: {e}") from None
-    pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
-                      backend or pick_backend(cfg.backend))
-    span = ref.n_steps * ref.control_dt
-    speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
-    if speed < need:
-        raise ConfigError(f"reference: it travels {ref.distance_m():.2f} m in {span:g} s "
-                          f"({speed:.3f} m/s), under the {need:.3f} m/s a walk of this robot's "
-                          "legs covers; a reference that does not travel cannot teach walking")
-    return pb
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
@@ -175,11 +136,7 @@ def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
         ref = load_reference(Path(run_dir) / "reference.npz")
     else:
         cfg = resolved(cfg)
-        try:
-            robot = load_robot(cfg.robot)
-        except ConfigError as e:
-            raise ConfigError(f"robot: {e}") from None
-        ref = make_reference(cfg, robot)
+        ref = make_reference(cfg, load_robot_of(cfg))
     engine = make_engine([cfg], ref)
     check_memory(engine)
     return cfg, ref, engine
@@ -216,7 +173,6 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
         created.undo()
         raise
     if cfg.export:
-        from gaitevo.runner.export import export
         export(run_dir, log=log)
     return RunResult.from_run(cfg, run_dir, hist[0], g)
 
@@ -237,7 +193,6 @@ def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
 
 
 def _plain(cfg: Config) -> dict:
-    from gaitevo.runner.config import to_dict
     return to_dict(cfg)
 
 
@@ -263,7 +218,6 @@ def check(config, overrides=()) -> str:
     except ConfigError as e:
         raise ConfigError(str(e), path) from None
     pb = engine.pb
-    from gaitevo.runner.memory import estimate_bytes
     return (f"{path}: ok: {cfg.robot} on {', '.join(ref.meta.get('source', []))}, "
             f"{pb.context.reference_distance_m:.2f} m over {pb.episode_s:g} s, population "
             f"{cfg.population} x {cfg.episode.trials} trials, {pb.n_params} weights, backend "

@@ -37,7 +37,8 @@ from gaitevo.robot import load_robot
 from gaitevo.runner import files as io
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import config_from_dict, to_dict
-from gaitevo.runner.run import drive, make_engine, make_reference, resolved, start
+from gaitevo.runner.build import make_reference, resolved
+from gaitevo.runner.run import drive, make_engine, start
 from gaitevo.yamlio import read_yaml_mapping
 
 GROUP_FREE = ("seed", "name", "algorithm", "output_dir")

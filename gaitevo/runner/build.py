@@ -1,0 +1,191 @@
+"""From a config and a reference to a problem and an evaluator, and back from a run folder.
+
+The one place the runner builds what it simulates: :func:`make_reference`,
+:func:`make_problem_from` and :func:`resolved` for a new run; :func:`open_run`
+for a run folder; and :func:`resimulate`, the re-simulation of a front that
+``gaitevo evaluate``, ``gaitevo export`` and :class:`~gaitevo.runner.result.RunResult`
+all use, with its one result row (:meth:`Resim.row`).
+
+Evaluation worlds are drawn from a key of their own
+(``fold_in(key(seed), EVAL_TAG)``, a tag no generation reaches), so the
+pushes, noise and physics a controller is tested in are independent of
+those it was evolved in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from gaitevo.errors import ConfigError, GaitevoError, InputFormatError
+from gaitevo.reference import build_reference, load_reference
+from gaitevo.robot import load_robot, resolve_solver
+from gaitevo.rollout import make_evaluator, make_problem, pick_backend
+from gaitevo.runner.config import Config, load_run_config
+
+MIN_LEGS_PER_S = 0.5  # a walk covers at least half a leg length a second
+EVAL_TAG = 2**31 - 1
+RECORD_LIMIT_BYTES = 256 * 2**20  # resimulate records motions up to this size
+
+
+def load_robot_of(cfg: Config):
+    """``cfg.robot`` loaded, its errors under the key ``robot``."""
+    try:
+        return load_robot(cfg.robot)
+    except ConfigError as e:
+        raise ConfigError(f"robot: {e}") from None
+
+
+def make_reference(cfg: Config, robot):
+    """The run's reference: built-in, a saved ``.npz``, or built from a capture."""
+    r = cfg.reference
+    if not r.files:
+        from gaitevo.reference.normative import normative_reference
+        return normative_reference(robot, r)
+    from gaitevo.mocap.data import resolve_files
+    files = resolve_files(r.files)
+    if len(files) == 1 and files[0].suffix == ".npz":
+        return load_reference(files[0])
+    return build_reference(files, robot, r)
+
+
+def resolved(cfg: Config) -> Config:
+    """``cfg`` with its physics solver fixed for the backend it runs on, so the
+    saved config re-simulates the same physics anywhere (``evaluate --native``)."""
+    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
+    return dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics, solver=solver))
+
+
+def make_problem_from(cfg: Config, ref, backend: str | None = None):
+    """The :class:`~gaitevo.rollout.Problem` of ``cfg`` on ``ref``; refuses a
+    reference that does not travel (it cannot teach walking)."""
+    robot = load_robot_of(cfg)
+    pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
+                      backend or pick_backend(cfg.backend))
+    span = ref.n_steps * ref.control_dt
+    speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
+    if speed < need:
+        raise ConfigError(f"reference: it travels {ref.distance_m():.2f} m in {span:g} s "
+                          f"({speed:.3f} m/s), under the {need:.3f} m/s a walk of this robot's "
+                          "legs covers; a reference that does not travel cannot teach walking")
+    return pb
+
+
+# ------------------------------------------------------------ run folders
+
+
+@dataclasses.dataclass
+class RunFiles:
+    """What a run folder holds: its config, reference and first front."""
+
+    run_dir: Path
+    cfg: Config
+    ref: object
+    X: np.ndarray
+    F: np.ndarray
+    generation: int
+
+
+def open_run(run_dir) -> RunFiles:
+    """A finished (or checkpointed) run's config, reference and front."""
+    run_dir = Path(run_dir)
+    for f in ("config.yaml", "reference.npz", "front.npz"):
+        if not (run_dir / f).exists():
+            raise GaitevoError(f"not a finished gaitevo run (no {f})", run_dir)
+    cfg = load_run_config(run_dir / "config.yaml")
+    ref = load_reference(run_dir / "reference.npz")
+    try:
+        with np.load(run_dir / "front.npz") as z:
+            X, F, g = z["X"], z["F"], int(z["generation"])
+    except Exception as e:  # noqa: BLE001 - any damage: one line
+        raise InputFormatError(f"front.npz unreadable ({type(e).__name__})", run_dir) from None
+    if X.ndim != 2 or len(X) == 0 or len(X) != len(F) or not np.all(np.isfinite(X)):
+        raise InputFormatError("front.npz holds no finite front", run_dir)
+    return RunFiles(run_dir, cfg, ref, X, F, g)
+
+
+# ----------------------------------------------------------- re-simulation
+
+
+def eval_key(cfg: Config, seed: int = 0):
+    """The key of the evaluation worlds (module docstring)."""
+    return jax.random.fold_in(jax.random.key(cfg.seed + seed), EVAL_TAG)
+
+
+class Recorder:
+    """A native run's ``on_step`` hook keeping ``qpos`` of episodes ``ids`` after
+    every control step: ``q[t, i]`` (float64, frozen once episode ``ids[i]``
+    has fallen), ``alive[i]``, the steps it ended standing, and ``active[i]``,
+    the steps it was simulated (its fall step included)."""
+
+    def __init__(self, ids, n_steps: int, nq: int):
+        self.ids = np.asarray(ids)
+        self.q = np.zeros((n_steps, len(self.ids), nq))
+        self.alive = np.zeros(len(self.ids), int)
+        self.active = np.zeros(len(self.ids), int)
+        self._up = np.ones(len(self.ids), bool)
+
+    def __call__(self, t, runner, alive):
+        self.q[t] = runner.qpos[self.ids]
+        self.active += self._up
+        self._up = alive[self.ids].copy()
+        self.alive += self._up
+
+    def motion(self, i: int):
+        """Episode ``ids[i]``: ``(qpos[T, nq]`` of the ``T`` steps it ended
+        standing, ``qpos[n, nq]`` of all ``n`` steps it was simulated``)``."""
+        return self.q[:self.alive[i], i], self.q[:self.active[i], i]
+
+
+@dataclasses.dataclass
+class Resim:
+    """Controllers re-simulated in the evaluation worlds (:func:`resimulate`).
+
+    Attributes:
+      problem: the problem simulated. backend: its backend's name.
+      F: ``float32[N, M]`` their objectives (minimisation form, aggregated over trials).
+      diag: ``{name: [N, K]}`` per-trial figures (:func:`gaitevo.rollout.engine.diagnostics`).
+      recorder: every controller's motion in its first world, or ``None``.
+    """
+
+    problem: object
+    backend: str
+    F: np.ndarray
+    diag: dict
+    recorder: Recorder | None
+
+    def row(self, k: int) -> dict:
+        """Controller ``k``'s result over its trials (means; ``fell``: in any
+        trial), every key with its unit."""
+        d = {name: np.asarray(v)[k] for name, v in self.diag.items()}
+        return {"duration_s": float(d["duration_s"].mean()),
+                "fell": bool(d["fell"].max() > 0),
+                "distance_m": float(d["distance_m"].mean()),
+                "reference_distance_m": float(self.problem.context.reference_distance_m),
+                "heading_deg": float(d["heading_deg"].mean()),
+                "lateral_m": float(d["lateral_m"].mean()),
+                "mean_correction_rad": float(d["mean_correction_rad"].mean()),
+                "energy_j": float(d["energy_j"].mean()),
+                "walk_share": float(np.mean(d["fell"] == 0))}
+
+
+def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,
+               record: bool = False) -> Resim:
+    """Controllers ``X[N, P]`` in ``cfg``'s episode, each in the ``K =
+    episode.trials`` evaluation worlds of ``seed`` (the same K for all);
+    ``record``: keep each controller's motion in its first world (native
+    backend, within :data:`RECORD_LIMIT_BYTES`; else ``recorder`` is ``None``)."""
+    X = np.asarray(X, np.float32)
+    pb = make_problem_from(cfg, ref, backend)
+    ev = make_evaluator(pb, cfg.objectives, backend, cfg.microbatch)
+    N, K = len(X), cfg.episode.trials
+    rec = None
+    if record and ev.backend == "native" and \
+            N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
+        rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
+    F, d = ev(X, eval_key(cfg, seed), on_step=rec)
+    return Resim(pb, ev.backend, F, d, rec)
+
