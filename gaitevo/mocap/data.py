@@ -9,8 +9,9 @@ A config or the command line can name a capture instead of giving its path:
 
 The data folders, in order: each entry of ``$GAITEVO_DATA`` (``:``-separated),
 the user cache (``$GAITEVO_CACHE``, default ``~/.cache/gaitevo``, where
-``gaitevo mocap fetch`` puts trials), and the workspace's sample folder
-(``../shared/mocap`` beside a source checkout). Anything else is a path: ``~``
+``gaitevo mocap fetch`` puts trials), and the workspace's sample folders
+(``../shared/mocap`` and ``../shared`` beside a source checkout, so that
+``data:robots/robotis_op3/scene.xml`` names the workspace's OP3). Anything else is a path: ``~``
 and environment variables expand, and a relative path is relative to the
 working folder (or, in a config file, to the config's folder).
 """
@@ -37,10 +38,23 @@ def search_path() -> list[Path]:
     out = [Path(p).expanduser() for p in os.environ.get("GAITEVO_DATA", "").split(os.pathsep)
            if p]
     out.append(cache_dir())
-    sample = REPO.parent / "shared" / "mocap"
-    if (REPO / "pyproject.toml").exists() and sample.is_dir():
-        out.append(sample)
+    shared = REPO.parent / "shared"
+    if (REPO / "pyproject.toml").exists():
+        out += [d for d in (shared / "mocap", shared) if d.is_dir()]
     return out
+
+
+def data_name(path) -> str | None:
+    """``data:REL`` for a file below a data folder (the first that holds it), else None."""
+    p = Path(path).resolve()
+    for d in search_path():
+        try:
+            rel = p.relative_to(d.resolve())
+        except (ValueError, OSError):
+            continue
+        if resolve_name(f"data:{rel.as_posix()}") == [d / rel]:
+            return f"data:{rel.as_posix()}"
+    return None
 
 
 def _cmu(subject: str, trial: str) -> list[Path]:

@@ -9,7 +9,9 @@
   beside it, or the built-in one whose ``model_names`` holds the MJCF's model
   name (``robotis_op3`` for ROBOTIS OP3), or ``joint_map`` names one;
 * ``menagerie:NAME`` (``NAME``'s default scene, from the ``mujoco-menagerie``
-  package and its cache), with the built-in YAML that names it.
+  package and its cache), with the built-in YAML that names it;
+* ``data:REL/PATH``: an MJCF or robot YAML below a data folder
+  (:mod:`gaitevo.mocap.data`), as a run folder names the workspace's robots.
 
 Adding a robot is one folder with a ``robot.yaml``. Its keys: ``name``,
 ``mjcf``, ``model_names``, ``root_body``, ``torso_body``, ``imu`` (sensor names
@@ -145,10 +147,16 @@ def resolve_robot(robot: str | Path, joint_map: str | None = None) -> tuple[Path
             if raw.get("mjcf") == text or name in (raw.get("model_names") or ()):
                 return (Path(joint_map) if joint_map else y), xml
         return _yaml_for_mjcf(xml, joint_map), xml
+    if text.startswith("data:"):
+        from gaitevo.mocap.data import resolve_name
+        try:
+            text = str(resolve_name(text)[0])
+        except InputFormatError as e:
+            raise ConfigError(f"robot {e}") from None
     p = Path(text).expanduser()
     if not p.exists():
         raise ConfigError(f"unknown robot {text!r}: not one of {sorted(builtin())}, not "
-                          "menagerie:NAME and no such file")
+                          "menagerie:NAME or data:PATH, and no such file")
     if p.suffix.lower() == ".xml":
         return _yaml_for_mjcf(p, joint_map), p
     return p, None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import shutil
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitevo.errors import GaitevoError
 from gaitevo.reference import save_reference
 from gaitevo.runner.config import save_config
 
@@ -53,7 +55,39 @@ def write_front(run_dir: Path, algo_state, objectives) -> None:
     os.replace(tmp, run_dir / "front.npz")
 
 
+ROBOT_COPY_LIMIT_BYTES = 64 * 2**20
+
+
+def portable_robot(robot: str, run_dir: Path) -> str:
+    """How a run folder names its robot so that it re-simulates wherever it is
+    moved: a built-in name, ``menagerie:NAME`` or ``data:PATH`` as it is; a file
+    below a data folder as ``data:PATH``; any other file as a copy of its
+    folder (the MJCF with its includes, meshes and robot YAML) in
+    ``RUN_DIR/robot/``, named relative to the run folder."""
+    from gaitevo.mocap.data import data_name
+    from gaitevo.robot.spec import builtin
+    if robot in builtin() or robot.split(":", 1)[0] in ("menagerie", "data"):
+        return robot
+    src = Path(robot)
+    name = data_name(src)
+    if name is not None:
+        return name
+    files = [f for f in src.parent.rglob("*") if f.is_file()]
+    size = sum(f.stat().st_size for f in files)
+    if size > ROBOT_COPY_LIMIT_BYTES:
+        raise GaitevoError(f"robot folder {src.parent} holds {size / 2**20:.0f} MiB, more than "
+                           f"the {ROBOT_COPY_LIMIT_BYTES / 2**20:.0f} MiB a run folder copies; "
+                           "put it below a data folder (GAITEVO_DATA) to name it as data:PATH")
+    dest = run_dir / "robot"
+    shutil.rmtree(dest, ignore_errors=True)
+    shutil.copytree(src.parent, dest, ignore=shutil.ignore_patterns("__pycache__", ".git"))
+    return f"robot/{src.name}"
+
+
 def save_run_inputs(run_dir: Path, cfg, ref) -> None:
+    """``config.yaml`` (the robot named portably: :func:`portable_robot`) and
+    ``reference.npz``: what the folder needs to resume, export and evaluate."""
+    cfg = dataclasses.replace(cfg, robot=portable_robot(cfg.robot, run_dir))
     save_config(cfg, run_dir / "config.yaml")
     save_reference(run_dir / "reference.npz", ref)
 

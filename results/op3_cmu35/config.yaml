@@ -1,5 +1,5 @@
 name: op3_cmu35
-robot: ../../../shared/robots/robotis_op3/scene.xml
+robot: data:robots/robotis_op3/scene.xml
 reference:
   files:
   - cmu:35_01
