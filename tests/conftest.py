@@ -16,15 +16,29 @@ NEEDED = [ASF, AMC, BVH, SHARED / "mocap" / "more" / "16_15.amc",
           SHARED / "robots" / "robotis_op3" / "scene.xml"]
 
 
-def pytest_configure(config):
-    """The tests run on real captures and a real robot: without them, one line
-    saying which data they need and where, instead of many unrelated failures."""
+#: What in a test module's source says it reads ../shared (captures by path or
+#: name, the OP3, the committed results that name it).
+READS_SHARED = ("ASF", "AMC", "BVH", "CMU", "SHARED", "cmu:", "data:", "ref35", "kin35",
+                "robotis_op3", "results/", "MORE")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Without ../shared, the tests that read real captures or the OP3 skip, each
+    saying in one line what it needs and where; the rest (the built-in gait and
+    robot, the search, the configs) run."""
     missing = [p for p in NEEDED if not p.is_file()]
-    if missing:
-        pytest.exit(f"the tests read real data from {SHARED} (mocap/cmu: 35.asf, 35_01.amc, "
-                    f"02_01.bvh; mocap/more; robots/robotis_op3), missing: "
-                    f"{', '.join(str(p.relative_to(SHARED.parent)) for p in missing)}",
-                    returncode=2)
+    if not missing:
+        return
+    why = (f"reads real data from {SHARED} (mocap/cmu, mocap/more, robots/robotis_op3); "
+           f"missing: {', '.join(str(p.relative_to(SHARED.parent)) for p in missing)}")
+    reads = {}
+    for item in items:
+        path = Path(str(item.fspath))
+        if path not in reads:
+            text = path.read_text()
+            reads[path] = any(word in text for word in READS_SHARED)
+        if reads[path]:
+            item.add_marker(pytest.mark.skip(reason=why))
 
 
 def _raw():

@@ -18,7 +18,7 @@ from gaitevo.schema import param, require
 pytestmark = pytest.mark.timeout(600)
 
 TINY = {"population": 8, "generations": 4, "episode": {"duration_s": 1.0}, "backend": "native",
-        "checkpoint": {"every": 2}}
+        "checkpoint": {"every": 2}, "stop_at_walker": False, "export": False}
 
 
 @pytest.fixture

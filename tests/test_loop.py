@@ -68,7 +68,7 @@ def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
               "checkpoint.every=3"]
     sweep = tmp_path / "s.yaml"
     sets = "\n".join(f"  {s.split('=')[0]}: {s.split('=', 1)[1]}" for s in noisy + common)
-    sweep.write_text(f"base: {ROOT / 'configs' / 'default.yaml'}\nset:\n{sets}\n"
+    sweep.write_text(f"base: {ROOT / 'configs' / 'smoke.yaml'}\nset:\n{sets}\n"
                      "zip:\n  seed: [0, 1]\n")
     r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out",
                         str(tmp_path / "sw")], cwd=ROOT, capture_output=True, text=True,

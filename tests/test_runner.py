@@ -163,7 +163,8 @@ def test_run_refuses_to_overwrite(full_run, capsys):
 def test_python_api(tmp_path):
     import gaitevo
     res = gaitevo.run({"population": 8, "generations": 2, "episode": {"duration_s": 0.5},
-                       "backend": "native"}, out=tmp_path / "api", progress=False)
+                       "backend": "native", "stop_at_walker": False, "export": False},
+                      out=tmp_path / "api", progress=False)
     assert res.generation == 2 and res.F.shape[1] == 2 and len(res.X) == len(res.F)
 
 
@@ -171,7 +172,8 @@ def test_time_limit_stops_at_a_checkpoint(tmp_path):
     import gaitevo
     res = gaitevo.run({"population": 8, "generations": 50, "time_limit_s": 1e-3,
                        "checkpoint": {"every": 2}, "episode": {"duration_s": 0.5},
-                       "backend": "native"}, out=tmp_path / "lim", progress=False)
+                       "backend": "native", "stop_at_walker": False, "export": False},
+                      out=tmp_path / "lim", progress=False)
     assert res.generation == 2 and len(res.history) == 3
     with np.load(tmp_path / "lim" / "front.npz") as z:
         assert int(z["generation"]) == 2

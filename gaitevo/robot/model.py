@@ -97,12 +97,9 @@ def _add_proxies(mspec):
 
 
 def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
-               backend: str | None = None):
-    """The robot's ``mujoco.MjModel`` with gaitevo's edits (module docstring).
-
-    ``backend`` (``"mjx"``, ``"native"`` or ``None``) decides what ``solver:
-    auto`` means (:func:`resolve_solver`).
-    """
+               auto_solver: str | None = None):
+    """The robot's ``mujoco.MjModel`` with gaitevo's edits (module docstring);
+    ``auto_solver``: what ``solver: auto`` means (:func:`resolve_solver`)."""
     import mujoco
     mspec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
     if spec.foot_touch is None:
@@ -111,7 +108,7 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
         _add_proxies(mspec)
     model = mspec.compile()
     model.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON,
-                        "cg": mujoco.mjtSolver.mjSOL_CG}[resolve_solver(physics.solver, backend)]
+                        "cg": mujoco.mjtSolver.mjSOL_CG}[resolve_solver(physics.solver, auto_solver)]
     if physics.iterations is not None:
         model.opt.iterations = physics.iterations
     if physics.ls_iterations is not None:
@@ -125,17 +122,14 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
     return model
 
 
-def resolve_solver(solver: str, backend: str | None = None) -> str:
-    """The constraint solver ``"auto"`` stands for: Newton, except for MJX on a
-    machine without GPU (CG: MJX's Newton can freeze in LAPACK Cholesky on
-    small CPUs). Native MuJoCo always gets Newton, so ``evaluate --native`` on
-    a laptop re-simulates a GPU run with the solver it was evolved with.
-    ``backend=None`` (not known yet): CG without a GPU."""
+def resolve_solver(solver: str, auto: str | None = None) -> str:
+    """The constraint solver ``solver`` stands for: ``auto`` is the backend's
+    choice (``auto``, from :meth:`auto_solver` of a backend class), or, with
+    none given, Newton on a machine with a GPU and CG without one (MJX's
+    Newton can freeze in LAPACK Cholesky on small CPUs)."""
     if solver != "auto":
         return solver
-    if backend == "native":
-        return "newton"
-    return "newton" if _has_gpu() else "cg"
+    return auto or ("newton" if _has_gpu() else "cg")
 
 
 def _has_gpu() -> bool:

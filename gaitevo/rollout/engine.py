@@ -26,7 +26,6 @@ this, and a jitted tell.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import time
 
 import jax
@@ -34,34 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.objectives import EpisodeStats, check_names, objective_matrix, objective_values
+from gaitevo.rollout.backends import backend_class, pick_backend  # noqa: F401 (re-exported)
 from gaitevo.rollout.problem import Problem
-
-#: Backend name -> ``"module:Class"`` (imported when first used: MJX is heavy).
-BACKENDS = {"mjx": "gaitevo.rollout.mjx_backend:MjxBackend",
-            "native": "gaitevo.rollout.native_backend:NativeBackend"}
-BACKEND_CHOICES = ("auto", *BACKENDS)
-
-
-def register_backend(name: str, target: str) -> None:
-    """Make ``backend: name`` run on the class ``target`` (``"module:Class"``)."""
-    BACKENDS[name] = target
-
-
-def pick_backend(backend: str) -> str:
-    """The backend ``backend`` names (``auto``: mjx where JAX sees a GPU, else native)."""
-    if backend == "auto":
-        return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
-    if backend not in BACKENDS:
-        from gaitevo.errors import ConfigError
-        raise ConfigError(f"backend must be one of {', '.join(BACKEND_CHOICES)}, "
-                          f"got {backend!r}")
-    return backend
-
-
-def backend_class(name: str):
-    module, cls = BACKENDS[pick_backend(name)].split(":")
-    return getattr(importlib.import_module(module), cls)
-
 
 def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
     """Human-unit figures per episode."""

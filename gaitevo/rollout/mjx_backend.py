@@ -183,6 +183,11 @@ class MjxBackend:
         self._local = jax.jit(self._local_episodes)
 
     @staticmethod
+    def auto_solver() -> str:
+        """Newton on a GPU; CG on a CPU, where MJX's Newton can freeze in LAPACK."""
+        return "newton" if any(d.platform == "gpu" for d in jax.devices()) else "cg"
+
+    @staticmethod
     def physics_steps(xp, steps_run, substeps: int):
         """Physics steps of a batch whose episodes ran ``steps_run`` control steps
         each: every lane is stepped (a stopped one frozen, but computed) until

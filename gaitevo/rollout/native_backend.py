@@ -140,6 +140,12 @@ class NativeBackend:
         self.last_physics_steps = 0
 
     @staticmethod
+    def auto_solver() -> str:
+        """Newton: MuJoCo's default, and what a GPU run evolves with, so a laptop's
+        ``evaluate --native`` re-simulates it with the same solver."""
+        return "newton"
+
+    @staticmethod
     def physics_steps(xp, steps_run, substeps: int):
         """Physics steps of a batch whose episodes ran ``steps_run`` control
         steps each: each simulation is stepped until it stops."""

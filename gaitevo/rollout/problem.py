@@ -11,6 +11,7 @@ from gaitevo.objectives import EpisodeContext
 from gaitevo.policy import PolicyConfig, n_obs, n_params
 from gaitevo.reference.arrays import Reference
 from gaitevo.robot import PhysicsConfig, RobotSpec, load_model
+from gaitevo.rollout.backends import auto_solver
 from gaitevo.rollout.layout import ModelLayout, initial_qpos
 from gaitevo.rollout.logic import EpisodeConfig
 
@@ -71,7 +72,7 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
     if tuple(reference.joint_names) != spec.joint_names:
         raise ConfigError(f"reference was made for joints of {reference.meta.get('robot')!r}, "
                           f"not robot {spec.name!r}")
-    model = load_model(spec, physics, backend)
+    model = load_model(spec, physics, auto_solver(backend))
     layout = ModelLayout.build(spec, model)
     dt = reference.control_dt
     substeps = int(round(dt / model.opt.timestep))

@@ -35,7 +35,7 @@ def replay(ref: Reference, spec: RobotSpec, duration_s: float | None = None,
     A video goes on ``continue_after_fall_s`` past the fall (only the feet collide
     with the floor, so a fallen body would then sink through it).
     """
-    model = load_model(spec, PhysicsConfig(solver=solver), backend="native")
+    model = load_model(spec, PhysicsConfig(solver=solver))
     layout = ModelLayout.build(spec, model)
     data = mujoco.MjData(model)
     data.qpos[:] = initial_qpos(model, layout, ref.arrays.q[0])

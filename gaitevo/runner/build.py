@@ -23,6 +23,7 @@ import numpy as np
 from gaitevo.errors import ConfigError, GaitevoError, InputFormatError
 from gaitevo.reference import build_reference, load_reference
 from gaitevo.robot import load_robot, resolve_solver
+from gaitevo.rollout.backends import auto_solver
 from gaitevo.rollout import make_evaluator, make_problem, pick_backend
 from gaitevo.runner.config import Config, load_run_config
 
@@ -55,7 +56,7 @@ def make_reference(cfg: Config, robot):
 def resolved(cfg: Config) -> Config:
     """``cfg`` with its physics solver fixed for the backend it runs on, so the
     saved config re-simulates the same physics anywhere (``evaluate --native``)."""
-    solver = resolve_solver(cfg.physics.solver, pick_backend(cfg.backend))
+    solver = resolve_solver(cfg.physics.solver, auto_solver(cfg.backend))
     return dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics, solver=solver))
 
 
@@ -183,8 +184,7 @@ def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,
     ev = make_evaluator(pb, cfg.objectives, backend, cfg.microbatch)
     N, K = len(X), cfg.episode.trials
     rec = None
-    if record and ev.backend == "native" and \
-            N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
+    if record and N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
         rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
     F, d = ev(X, eval_key(cfg, seed), on_step=rec)
     return Resim(pb, ev.backend, F, d, rec)

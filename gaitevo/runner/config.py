@@ -37,7 +37,7 @@ from gaitevo.policy.mlp import PolicyConfig
 from gaitevo.reference.options import ReferenceOptions
 from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout.curriculum import CurriculumConfig
-from gaitevo.rollout.engine import BACKEND_CHOICES
+from gaitevo.rollout.backends import BACKEND_CHOICES
 from gaitevo.rollout.logic import EpisodeConfig
 from gaitevo.runner.checkpoint import CheckpointConfig
 from gaitevo.yamlio import read_yaml_mapping

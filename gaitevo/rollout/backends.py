@@ -1,0 +1,46 @@
+"""The backend registry: a name -> the class that runs a batch of episodes.
+
+A backend is a class ``(problem, microbatch, n_devices)`` with
+``episodes(X, keys, horizon, scale, on_step=None)``, ``physics_steps(xp,
+steps_run, substeps)``, ``episode_bytes()`` and ``auto_solver()`` (what
+``physics.solver: auto`` means there); :func:`register_backend` adds one, and
+``backend: NAME`` then selects it in any config.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import jax
+
+#: Backend name -> ``"module:Class"`` (imported when first used: MJX is heavy).
+BACKENDS = {"mjx": "gaitevo.rollout.mjx_backend:MjxBackend",
+            "native": "gaitevo.rollout.native_backend:NativeBackend"}
+BACKEND_CHOICES = ("auto", *BACKENDS)
+
+
+def register_backend(name: str, target: str) -> None:
+    """Make ``backend: name`` run on the class ``target`` (``"module:Class"``)."""
+    BACKENDS[name] = target
+
+
+def pick_backend(backend: str) -> str:
+    """The backend ``backend`` names (``auto``: mjx where JAX sees a GPU, else native)."""
+    if backend == "auto":
+        return "mjx" if any(d.platform == "gpu" for d in jax.devices()) else "native"
+    if backend not in BACKENDS:
+        from gaitevo.errors import ConfigError
+        raise ConfigError(f"backend must be one of {', '.join(BACKEND_CHOICES)}, "
+                          f"got {backend!r}")
+    return backend
+
+
+def backend_class(name: str):
+    """The class that runs backend ``name`` (``auto`` resolved)."""
+    module, cls = BACKENDS[pick_backend(name)].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def auto_solver(name: str | None) -> str | None:
+    """What ``physics.solver: auto`` means on backend ``name`` (None: not known)."""
+    return None if name is None else backend_class(name).auto_solver()
