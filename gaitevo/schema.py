@@ -3,8 +3,7 @@
 gaitevo's config is the stages' own frozen dataclasses nested in
 :class:`gaitevo.runner.config.Config`: there is no second copy of any field.
 A field is declared with :func:`param`, which records its unit and a one-line
-description next to the default (``gaitevo config keys`` and docs/CONFIG.md
-list them), and a dataclass checks its own values in a ``check(self)`` method
+description next to the default (``gaitevo config keys`` lists them), and a dataclass checks its own values in a ``check(self)`` method
 that calls :func:`require`. :func:`validate` runs every ``check`` of a tree,
 innermost first, and reports the first failure with its dotted key::
 

@@ -15,7 +15,7 @@ from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout import EpisodeConfig, PerturbConfig, make_evaluator, make_problem
 from gaitevo.rollout.replay import replay
 
-pytestmark = pytest.mark.timeout(600)  # MJX on CPU can freeze (NOTES-stack.md): fail, not hang
+pytestmark = pytest.mark.timeout(600)  # MJX's Newton can freeze in LAPACK on a CPU: fail, not hang
 
 
 @pytest.fixture(scope="module")

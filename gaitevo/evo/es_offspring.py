@@ -2,10 +2,8 @@ r"""Offspring from an evolution strategy, for NSGA-II's selection (``algorithm.e
 
 NSGA-II's variation (tournament, SBX, mutation) explores around the whole
 front; the front's walking-time end, which a run is waiting for, is one
-individual among N. A weighted-sum evolution strategy reaches long walks in a
-fraction of the generations (CMA-ES found 20 s walkers 2-3 times sooner than
-NSGA-II at equal evaluations, docs/RESULTS.md) but yields one point, not a
-front. Here the two share each generation: a share ``es_share`` of the
+individual among N. A weighted-sum evolution strategy pushes that end directly
+(it follows the gradient of one scalar) but yields one point, not a front. Here the two share each generation: a share ``es_share`` of the
 candidates is sampled by an evosax strategy (SNES or CMA-ES) that minimises
 :math:`w \cdot F` (duration first: ``es_weights``, default 1 for the first
 objective and 0.1 for the rest), the rest comes from NSGA-II's variation, and

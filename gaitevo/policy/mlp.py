@@ -38,11 +38,9 @@ class PolicyConfig:
 
     The default is a single-layer network, :math:`\\delta = \\Delta_{\\max}
     \\tanh(W o + b)`: 10 inputs (with the heading) to 6 corrections, 66 weights.
-    On the QRIO it reached a 20 s walker of every one of the seven walks
-    (the built-in gait and six captures) in 1.3-4.4x fewer generations than
-    the earlier 16-unit tanh hidden layer (262 weights), and with the heading
-    input its walkers hold their course (docs/RESULTS.md). Hidden layers
-    (``hidden: [16]``) remain for controllers that need them.
+    Few weights keep the search space small; the heading input lets a walker
+    hold its course. Hidden layers (``hidden: [16]``) are there for
+    controllers that need more (docs/RESULTS.md compares them).
     """
 
     hidden: tuple[int, ...] = param((), "", "hidden layer widths ([] for a single-layer "

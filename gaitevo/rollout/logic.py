@@ -32,10 +32,8 @@ class FallConfig:
     reference, however long it stays up; ``max_lag_frac`` is the share of the
     reference's pace a walker may give up. At the defaults (0.2 m + 25 %) a
     controller that walks a whole 20 s episode has covered at least
-    :math:`0.75\,x_r - 0.2` m: 71 % of a 6 m reference. Looser (0.3 m + 30 %)
-    let the first QRIO walkers of CMU 02_01, SFU's walk and the built-in gait
-    stop at 66-68 % of the reference's distance, riding the guard
-    (docs/RESULTS.md).
+    :math:`0.75\,x_r - 0.2` m: 71 % of a 6 m reference. A looser guard lets
+    walkers ride it at a shorter stride than the human's.
     """
 
     height_frac: float = param(0.7, "", "a fall: torso below this share of its start height")

@@ -93,3 +93,42 @@ def plot_curve(path, x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> 
     if len(ys) > 1:
         ax.legend(fontsize=8)
     return _finish(plt, fig, ax, path, title)
+
+
+def plot_robustness(path: str | os.PathLike, rob: dict) -> Path:
+    """Share of worlds walked per kind (bars), and where the falls happened: the
+    direction of the last push before each fall (polar histogram, 0 deg =
+    forward, 90 deg = left) and the gait phase at each fall."""
+    plt = _plt()
+    kinds = rob["kinds"]
+    fig = plt.figure(figsize=(13, 4))
+    ax = fig.add_subplot(1, 3, 1)
+    names = list(kinds)
+    share = [100 * kinds[k]["walk_share"] for k in names]
+    ax.barh(names[::-1], share[::-1], color="#4a7ab0")
+    for i, v in enumerate(share[::-1]):
+        ax.text(min(v + 1, 88), i, f"{v:.0f}%", va="center", fontsize=8)
+    ax.set_xlim(0, 100)
+    ax.axvline(90, color="k", lw=0.8, ls="--")
+    ax.set_xlabel(f"worlds walked for {rob['episode_s']:g} s (%, of {rob['trials']})")
+    ax.tick_params(labelsize=8)
+    falls = [f for k in names for f in kinds[k]["falls"]]
+    pushed = [f["push_deg"] for f in falls if "push_deg" in f]
+    pax = fig.add_subplot(1, 3, 2, projection="polar")
+    if pushed:
+        bins = np.linspace(-np.pi, np.pi, 17)
+        h, _ = np.histogram(np.radians(pushed), bins)
+        pax.bar(bins[:-1], h, width=np.diff(bins), align="edge", color="#c0504d", alpha=0.8)
+    pax.set_title("last push before a fall (0 = forward, 90 = left)", fontsize=9)
+    pax.tick_params(labelsize=7)
+    hax = fig.add_subplot(1, 3, 3)
+    if falls:
+        hax.hist([f["phase"] for f in falls], bins=10, range=(0, 1), color="#9bbb59")
+    hax.set_xlabel("gait phase at the fall (0 = left heel strike)")
+    hax.set_ylabel("falls")
+    fig.suptitle(f"solution {rob['solution']}: robustness", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

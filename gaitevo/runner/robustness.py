@@ -1,0 +1,122 @@
+"""How robust a walker is: the share of perturbed worlds it walks, per kind, and where it falls.
+
+:func:`robustness` re-simulates one front solution (native MuJoCo,
+:func:`gaitevo.runner.build.resimulate`) in ``trials`` evaluation worlds for
+each kind of :data:`KINDS` (one perturbation at a time, then all of them at
+once), drawn apart from the worlds it was evolved in. A world counts as
+walked when the controller neither falls nor lags the paced reference for the
+whole episode. For every fall it records the time, the gait phase of the
+reference at that step (0 at left heel strike) and, in worlds with pushes, the
+last push that began before the fall: its direction in the robot's start
+frame (0 deg pushes forward, 90 deg to the left) and how long before the fall
+it began.
+
+``gaitevo evaluate RUN --robustness`` prints the table and writes
+``robustness.json`` and ``robustness.png``; every export writes them for its
+best walker; ``gaitevo.load_run(RUN).robustness(k)`` returns the dict.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from gaitevo.rollout import PerturbConfig
+from gaitevo.rollout.engine import episode_keys
+from gaitevo.rollout.perturb import draw
+from gaitevo.runner.build import eval_key, open_run, resimulate
+from gaitevo.runner.evaluate import parse_perturb
+
+PUSH = "push={n},push_s=0.1,push_every=2,push_jitter=1"
+
+#: Kind -> ``--perturb`` text: the worlds of the robustness table.
+KINDS = {
+    "push 10 N": PUSH.format(n=10),
+    "noise 0.10": "noise=0.1",
+    "start pose 0.02 rad": "init=0.02",
+    "friction x0.7-1.3": "friction=0.7:1.3",
+    "masses x0.9-1.1": "mass=0.9:1.1",
+    "motors x0.9-1.1": "motor=0.9:1.1",
+    "all at once": ",".join([PUSH.format(n=10), "noise=0.1", "init=0.02", "friction=0.7:1.3",
+                             "mass=0.9:1.1", "motor=0.9:1.1"]),
+    "push 20 N": PUSH.format(n=20),
+}
+DEFAULT_TRIALS = 50
+
+
+def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
+    """Every fall of a one-controller re-simulation: time, phase, last push."""
+    d = {k: np.asarray(v)[0] for k, v in res.diag.items()}
+    p = cfg.episode.perturb
+    draws = None
+    if p.pushes:
+        keys = episode_keys(eval_key(cfg, seed), 1, trials)
+        sizes = (len(pb.layout.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
+        draws = jax.vmap(lambda k: draw(k, p, *sizes))(keys)
+        t0, f = np.asarray(draws.push_t0), np.asarray(draws.push_f)
+    phase = pb.reference.arrays.phase
+    out = []
+    for w in np.flatnonzero(d["fell"] > 0):
+        t = float(d["duration_s"][w])
+        step = min(int(round(t / pb.dt)), pb.n_steps - 1)
+        fall = {"world": int(w), "time_s": t, "phase": float(phase[step])}
+        if draws is not None:
+            before = np.flatnonzero(t0[w] <= t + pb.dt)
+            if len(before):
+                i = before[-1]
+                fall["push_deg"] = float(np.degrees(np.arctan2(f[w, i, 1], f[w, i, 0])))
+                fall["push_n"] = float(np.hypot(*f[w, i]))
+                fall["push_before_s"] = float(t + pb.dt - t0[w, i])
+        out.append(fall)
+    return out
+
+
+def robustness(run_dir, solution: int, trials: int = DEFAULT_TRIALS, seed: int = 0,
+               kinds: dict | None = None, files=None) -> dict:
+    """Solution ``solution`` of the run in ``trials`` worlds of each kind
+    (module docstring); a JSON-ready dict."""
+    files = files or open_run(run_dir)
+    rows = {}
+    for name, text in (kinds or KINDS).items():
+        e = dataclasses.replace(files.cfg.episode, perturb=PerturbConfig(**parse_perturb(text)),
+                                trials=trials)
+        cfg = dataclasses.replace(files.cfg, episode=e)
+        res = resimulate(cfg, files.ref, files.X[solution:solution + 1], "native", seed)
+        row = res.row(0)
+        walked = (np.asarray(res.diag["fell"])[0] == 0)
+        rows[name] = {"perturb": text, "walk_share": float(walked.mean()),
+                      "duration_s": row["duration_s"], "distance_m": row["distance_m"],
+                      "heading_deg": row["heading_deg"],
+                      "falls": _falls(res, res.problem, cfg, trials, seed)}
+    return {"solution": solution, "trials": trials, "seed": seed,
+            "episode_s": float(files.cfg.episode.duration_s), "kinds": rows,
+            "combined_walk_share": rows.get("all at once", {}).get("walk_share")}
+
+
+def table(rob: dict) -> str:
+    """The robustness dict as a plain-text table."""
+    lines = [f"solution {rob['solution']}: share of {rob['trials']} worlds walked for "
+             f"{rob['episode_s']:g} s",
+             f"{'kind':22s} {'walked':>7s} {'mean time':>10s} {'falls: mean phase':>18s}"]
+    for name, r in rob["kinds"].items():
+        falls = r["falls"]
+        ph = f"{np.mean([f['phase'] for f in falls]):.2f}" if falls else "-"
+        lines.append(f"{name:22s} {100 * r['walk_share']:6.0f}% {r['duration_s']:9.2f}s "
+                     f"{ph:>18s}")
+    return "\n".join(lines)
+
+
+def write(out_dir, rob: dict) -> tuple[Path, Path]:
+    """``robustness.json`` and ``robustness.png`` in ``out_dir``."""
+    from gaitevo.viz.plots import plot_robustness
+    out_dir = Path(out_dir)
+    j = out_dir / "robustness.json"
+    tmp = j.with_name(j.name + ".tmp")
+    tmp.write_text(json.dumps(rob, indent=1))
+    tmp.replace(j)
+    png = plot_robustness(out_dir / "robustness.png", rob)
+    return j, png
