@@ -38,15 +38,33 @@ def cmd_sweep(a) -> int:
 
 def cmd_export(a) -> int:
     from gaitevo.runner.export import export
-    export(a.run_dir, solutions=a.solution, video=not a.no_video)
+    from gaitevo.errors import GaitevoError
+    if not 0 <= a.robustness_trials <= 10_000:
+        raise GaitevoError(f"--robustness-trials {a.robustness_trials}: must be in [0, 10000]")
+    export(a.run_dir, solutions=a.solution, video=not a.no_video,
+           robustness_trials=a.robustness_trials)
     return 0
 
 
 def cmd_evaluate(a) -> int:
+    if a.robustness:
+        from pathlib import Path
+
+        from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness, table, write
+        if a.perturb is not None:
+            from gaitevo.errors import GaitevoError
+            raise GaitevoError("--robustness draws its own worlds of every kind; "
+                               "leave out --perturb")
+        rob = robustness(a.run_dir, a.solution, trials=a.trials or DEFAULT_TRIALS, seed=a.seed)
+        paths = write(Path(a.run_dir), rob, suffix=f"_{a.solution}")
+        print(json.dumps(rob) if a.json else table(rob))
+        if not a.json:
+            print(f"wrote {paths[0]} and {paths[1]}")
+        return 0
     from gaitevo.runner.evaluate import evaluate, parse_perturb, summary_line
     perturb = parse_perturb(a.perturb) if a.perturb is not None else None
-    res = evaluate(a.run_dir, a.solution, native=a.native, perturb=perturb, trials=a.trials,
-                   seed=a.seed)
+    res = evaluate(a.run_dir, a.solution, native=a.native, perturb=perturb,
+                   trials=a.trials or 1, seed=a.seed)
     print(json.dumps(res) if a.json else summary_line(res))
     return 0
 
@@ -100,18 +118,24 @@ def add_run_commands(sub) -> None:
     e.add_argument("--solution", type=int, action="append",
                    help="front index to export (repeatable; default: best and least-modified)")
     e.add_argument("--no-video", action="store_true", help="skip the mp4 videos")
+    e.add_argument("--robustness-trials", type=int, default=50, metavar="N",
+                   help="worlds per kind of the best walker's robustness table (0: none)")
     e.set_defaults(func=cmd_export)
     v = sub_parser(sub, "evaluate", "re-simulate one front solution, optionally perturbed",
                    "  gaitevo evaluate runs/default --solution 0 --native\n"
                    "  gaitevo evaluate runs/default --solution 0 --native --perturb push=10 "
-                   "--trials 50\n")
+                   "--trials 50\n  gaitevo evaluate runs/default --solution 0 --robustness\n")
     v.add_argument("run_dir", help="a finished run folder")
     v.add_argument("--solution", type=int, required=True, help="index into the front")
     v.add_argument("--native", action="store_true", help="native MuJoCo instead of MJX")
     v.add_argument("--perturb", help="exactly these perturbations: push=N or LO:HI, push_s, "
                    "push_every, noise, init (rad), friction, mass, motor (scales or LO:HI), "
                    "com (m), delay (p); default: the run's own")
-    v.add_argument("--trials", type=int, default=1, help="independent worlds")
+    v.add_argument("--trials", type=int, help="independent worlds (default: 1; 50 a kind "
+                   "with --robustness)")
+    v.add_argument("--robustness", action="store_true", help="the share of worlds walked "
+                   "under each kind of perturbation and all at once, and where it falls "
+                   "(native; writes RUN/robustness_K.json and .png)")
     v.add_argument("--seed", type=int, default=0, help="offset of the evaluation worlds' seed")
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.set_defaults(func=cmd_evaluate)

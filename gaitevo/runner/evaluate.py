@@ -69,16 +69,21 @@ def perturbed_config(cfg, perturb: dict | None):
     return dataclasses.replace(cfg, episode=e)
 
 
-def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None = None,
-             trials: int = 1, seed: int = 0) -> dict:
-    """Re-simulate front solution ``solution`` in ``trials`` worlds; a summary dict."""
-    files = open_run(run_dir)
+def check_request(files, solution: int, trials: int, seed: int) -> None:
+    """A re-simulation's solution, trials and seed are in range (one clear line)."""
     if not 0 <= solution < len(files.X):
         raise GaitevoError(f"--solution {solution}: the front has {len(files.X)} solutions")
     if not 1 <= trials <= 10_000:
         raise GaitevoError(f"--trials {trials}: must be in [1, 10000]")
     if seed < 0:
         raise GaitevoError(f"--seed {seed}: must be >= 0")
+
+
+def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None = None,
+             trials: int = 1, seed: int = 0) -> dict:
+    """Re-simulate front solution ``solution`` in ``trials`` worlds; a summary dict."""
+    files = open_run(run_dir)
+    check_request(files, solution, trials, seed)
     cfg = perturbed_config(files.cfg, perturb)
     cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=trials))
     res = resimulate(cfg, files.ref, files.X[solution:solution + 1],

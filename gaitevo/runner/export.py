@@ -15,6 +15,9 @@ run that a live process still holds:
   viewers), ``solution_K.bvh`` (Blender, bvhio), ``joints_K.png`` and
   ``video_K.mp4`` at real time.
 * ``front.png``, ``hypervolume.png``.
+* ``robustness.json`` / ``robustness.png``: the best walker's share of
+  perturbed worlds walked, per kind and all at once, and where it fell
+  (:mod:`gaitevo.runner.robustness`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ from gaitevo.objectives import REGISTRY, natural_values
 from gaitevo.runner.build import RunFiles, open_run, resimulate
 from gaitevo.runner.checkpoint import is_locked
 from gaitevo.runner.config import to_dict
+from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness, table
+from gaitevo.runner.robustness import write as write_robustness
 
 UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
 VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
@@ -87,13 +92,17 @@ def non_dominated(F) -> np.ndarray:
     return ~np.any(le & lt, axis=0)
 
 
-def choose(rows) -> list[int]:
-    """The best walker (longest, then farthest, then least correction) and the
-    least-modified one."""
-    best = max(rows, key=lambda r: (r["duration_s"], r["distance_m"],
+def best_walker(rows) -> int:
+    """The re-simulated front's best walker: longest, then farthest, then least
+    correction."""
+    return max(rows, key=lambda r: (r["duration_s"], r["distance_m"],
                                     -r["mean_correction_rad"]))["solution"]
+
+
+def choose(rows) -> list[int]:
+    """The best walker and the least-modified solution."""
     least = min(rows, key=lambda r: r["mean_correction_rad"])["solution"]
-    return sorted({best, least})
+    return sorted({best_walker(rows), least})
 
 
 def _tables(out: Path, files: RunFiles, rows: list[dict]) -> None:
@@ -162,8 +171,11 @@ def _ids(ids, most: int = 8) -> str:
     return ", ".join(map(str, ids[:most])) + (", ..." if len(ids) > most else "")
 
 
-def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
-    """Write ``RUN_DIR/export/`` (module docstring); returns its path."""
+def export(run_dir, solutions=None, video: bool = True, log=print,
+           robustness_trials: int = DEFAULT_TRIALS) -> Path:
+    """Write ``RUN_DIR/export/`` (module docstring); returns its path.
+    ``robustness_trials``: worlds per kind of the best walker's robustness
+    table (0: none)."""
     from gaitevo.runner.motion_export import write_asf
     files = open_run(run_dir)
     pid = is_locked(files.run_dir)
@@ -197,6 +209,10 @@ def export(run_dir, solutions=None, video: bool = True, log=print) -> Path:
             _solution(tmp, files, k, rows[k], video, pb, *motions[k])
         if chosen:
             write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
+        if robustness_trials:
+            rob = robustness(files.run_dir, best_walker(rows), robustness_trials, files=files)
+            write_robustness(tmp, rob)
+            log(table(rob))
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():
             os.replace(out, old)

@@ -24,6 +24,7 @@ from gaitevo.objectives import natural_values
 from gaitevo.runner.build import open_run, resimulate
 from gaitevo.runner.evaluate import evaluate
 from gaitevo.runner.export import export, render_motion
+from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness
 from gaitevo.viz.video import write_video
 
 
@@ -93,6 +94,11 @@ class RunResult:
         walking time, distance, heading, mean correction, share of trials walked."""
         return evaluate(self.run_dir, k, native=native, perturb=perturb, trials=trials,
                         seed=seed)
+
+    def robustness(self, k: int, trials: int = DEFAULT_TRIALS, seed: int = 0) -> dict:
+        """Controller ``k``'s share of perturbed worlds walked, per kind and all at
+        once, and where it fell (:func:`gaitevo.runner.robustness.robustness`)."""
+        return robustness(self.run_dir, k, trials, seed)
 
     def video(self, k: int, path, fps: int = 25) -> Path:
         """An mp4 of controller ``k`` walking, at real time; returns its path."""

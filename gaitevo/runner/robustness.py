@@ -29,7 +29,7 @@ from gaitevo.rollout import PerturbConfig
 from gaitevo.rollout.engine import episode_keys
 from gaitevo.rollout.perturb import draw
 from gaitevo.runner.build import eval_key, open_run, resimulate
-from gaitevo.runner.evaluate import parse_perturb
+from gaitevo.runner.evaluate import check_request, parse_perturb
 
 PUSH = "push={n},push_s=0.1,push_every=2,push_jitter=1"
 
@@ -80,6 +80,7 @@ def robustness(run_dir, solution: int, trials: int = DEFAULT_TRIALS, seed: int =
     """Solution ``solution`` of the run in ``trials`` worlds of each kind
     (module docstring); a JSON-ready dict."""
     files = files or open_run(run_dir)
+    check_request(files, solution, trials, seed)
     rows = {}
     for name, text in (kinds or KINDS).items():
         e = dataclasses.replace(files.cfg.episode, perturb=PerturbConfig(**parse_perturb(text)),
@@ -110,13 +111,13 @@ def table(rob: dict) -> str:
     return "\n".join(lines)
 
 
-def write(out_dir, rob: dict) -> tuple[Path, Path]:
-    """``robustness.json`` and ``robustness.png`` in ``out_dir``."""
+def write(out_dir, rob: dict, suffix: str = "") -> tuple[Path, Path]:
+    """``robustness{suffix}.json`` and ``robustness{suffix}.png`` in ``out_dir``."""
     from gaitevo.viz.plots import plot_robustness
     out_dir = Path(out_dir)
-    j = out_dir / "robustness.json"
+    j = out_dir / f"robustness{suffix}.json"
     tmp = j.with_name(j.name + ".tmp")
     tmp.write_text(json.dumps(rob, indent=1))
     tmp.replace(j)
-    png = plot_robustness(out_dir / "robustness.png", rob)
+    png = plot_robustness(out_dir / f"robustness{suffix}.png", rob)
     return j, png
