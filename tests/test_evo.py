@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from gaitevo.evo import (ALGORITHMS, NSGA2, NSGA2Config, config_class, crowding_distance,
                          hypervolume, make_algorithm, non_dominated_rank, rank_general, survive)
 from gaitevo.evo import run as evo_run
+from gaitevo.evo import ranking_kernels  # noqa: F401  (registers the kernel peelings in IMPLS)
 from gaitevo.evo.ranking import IMPLS
 
 
