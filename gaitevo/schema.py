@@ -78,15 +78,16 @@ def validate(obj, prefix: str = ""):
     return obj
 
 
-def describe(cls, prefix: str = "") -> list[tuple[str, str, str, object]]:
+def describe(cls, prefix: str = "", values=None) -> list[tuple[str, str, str, object]]:
     """``(dotted key, unit, description, default)`` of every leaf field of a
-    config dataclass, nested ones included (a tagged field lists its default
-    class's fields)."""
+    config dataclass, nested ones included (a nested section lists its default
+    instance's values); ``values``: an instance whose values are the defaults."""
     out = []
     for f in dataclasses.fields(cls):
-        default = f.default if f.default is not dataclasses.MISSING else None
+        default = getattr(values, f.name) if values is not None else (
+            f.default if f.default is not dataclasses.MISSING else None)
         if dataclasses.is_dataclass(default):
-            out += describe(type(default), f"{prefix}{f.name}.")
+            out += describe(type(default), f"{prefix}{f.name}.", default)
         else:
             out.append((prefix + f.name, f.metadata.get("unit", ""), f.metadata.get("doc", ""),
                         default))

@@ -54,7 +54,7 @@ class NSGA2Config(AlgorithmConfig):
     migrants: int = param(2, "", "individuals each island sends per migration")
     ranking: str = param("xla", "", "front peeling: xla (portable), or the GPU kernels pallas, "
                          "chain or auto (probed once at start-up; opt-in)")
-    es: str = param("snes", "", "a share of each generation's candidates from an evolution "
+    es: str = param("none", "", "a share of each generation's candidates from an evolution "
                     "strategy on a duration-first weighted sum: none, snes or cmaes")
     es_share: float = param(0.5, "", "that share (es other than none)")
     es_sigma: float = param(0.1, "", "the strategy's initial step size (weight units)")

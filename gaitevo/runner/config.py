@@ -56,7 +56,7 @@ class Config:
     curriculum: CurriculumConfig = CurriculumConfig()
     objectives: tuple[str, ...] = param(("duration", "modification"), "",
                                         "one to three of gaitevo.objectives.REGISTRY")
-    algorithm: AlgorithmConfig = NSGA2Config()
+    algorithm: AlgorithmConfig = NSGA2Config(es="snes")
     population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
     generations: int = param(400, "", "generations in all (resume can extend)",
                              max_value=10**7)
@@ -126,17 +126,21 @@ def _number(value, tp, key, meta):
     return value
 
 
-def _convert(value, tp, key, meta=None):
+def _convert(value, tp, key, meta=None, default=None):
+    """``value`` as type ``tp``; a mapping for a dataclass section fills the keys
+    it lacks from ``default``, the enclosing dataclass's default for that field
+    (so :class:`Config`'s defaults hold, however little a config names)."""
     meta = meta or {}
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if isinstance(tp, type) and issubclass(tp, AlgorithmConfig):
         if not isinstance(value, dict):
             raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
-        return _build(config_class(str(value.get("name", tp.name))), value, key + ".")
+        cls = config_class(str(value.get("name", getattr(default, "name", tp.name))))
+        return _build(cls, value, key + ".", default if type(default) is cls else None)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
-        return _build(tp, value, key + ".")
+        return _build(tp, value, key + ".", default if type(default) is tp else None)
     if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
         if value is None and type(None) in args:
             return None
@@ -179,7 +183,9 @@ def all_keys(cls=Config, prefix="") -> list[str]:
     return sorted(set(out))
 
 
-def _build(cls, raw: dict, prefix: str = ""):
+def _build(cls, raw: dict, prefix: str = "", base=None):
+    """``cls`` from the mapping ``raw``; keys it lacks from ``base`` (an instance
+    of ``cls``) or else from the class's defaults."""
     fields = _fields(cls)
     kwargs = {}
     for k, v in raw.items():
@@ -189,8 +195,10 @@ def _build(cls, raw: dict, prefix: str = ""):
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise ConfigError(f"unknown key {full!r}{hint}")
         tp, f = fields[k]
-        kwargs[k] = _convert(v, tp, full, f.metadata)
-    return cls(**kwargs)
+        default = getattr(base, k) if base is not None else (
+            f.default if f.default is not dataclasses.MISSING else None)
+        kwargs[k] = _convert(v, tp, full, f.metadata, default)
+    return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
 
 
 def apply_overrides(raw: dict, overrides) -> dict:
