@@ -276,18 +276,25 @@ def load_config(path: str | os.PathLike, overrides=(), defaults: dict | None = N
     return config_from_dict(raw, str(path), overrides, base=path.parent)
 
 
-#: Keys a run folder's ``config.yaml`` may lack because gaitevo added them, or
-#: changed their default, after the run was written, with the value such runs
-#: were made with (a resolved config holds every key of its day). The default
-#: controller observes the heading since 2026-12-17; runs written before have
-#: no ``controller.heading`` and did not.
-RUN_FOLDER_DEFAULTS = {"controller": {"heading": False}}
+#: Keys a run folder's ``config.yaml`` may lack because gaitevo added them after
+#: the run was written, with the value such runs were made with (a resolved
+#: config holds every key of its day, and a key added later had its first
+#: default then). ``NSGA2_RUN_FOLDER_DEFAULTS`` is the same for the keys of an
+#: ``nsga2`` algorithm section.
+RUN_FOLDER_DEFAULTS = {"controller": {"heading": False}, "curriculum": {"start_s": None},
+                       "stop_at_walker": False, "export": False}
+NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none"}
 
 
 def load_run_config(path: str | os.PathLike) -> Config:
     """A run folder's resolved ``config.yaml``: keys added since it was written
     take the value the run was made with (:data:`RUN_FOLDER_DEFAULTS`)."""
-    return load_config(path, defaults=RUN_FOLDER_DEFAULTS)
+    raw = read_yaml_mapping(Path(path), ConfigError, "config")
+    algo = raw.get("algorithm")
+    defaults = copy.deepcopy(RUN_FOLDER_DEFAULTS)
+    if isinstance(algo, dict) and algo.get("name", "nsga2") == "nsga2":
+        defaults["algorithm"] = dict(NSGA2_RUN_FOLDER_DEFAULTS)
+    return load_config(path, defaults=defaults)
 
 
 def to_dict(cfg) -> dict:
