@@ -51,6 +51,8 @@ class PolicyConfig:
     joint_errors: bool = param(False, "", "also observe (target - measured) of those joints")
     heading: bool = param(True, "", "also observe the torso's yaw from the start (to hold "
                           "a course)")
+    velocity: bool = param(False, "", "also observe the IMU's forward and sideways velocity "
+                           "(m/s, its own frame: what a push changes first)")
 
     def check(self):
         require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")

@@ -19,6 +19,7 @@ from gaitevo.robot.spec import RobotSpec
 from gaitevo.schema import param, require
 
 AUTO_TOUCH = ("gaitevo_l_touch", "gaitevo_r_touch")
+VELOCIMETER = "gaitevo_velocimeter"
 SOLVERS = ("auto", "newton", "cg")
 
 
@@ -80,6 +81,17 @@ def _add_touch(mspec, spec: RobotSpec):
                          objname=f"gaitevo_{side}_sole", name=sensor)
 
 
+def _add_velocimeter(mspec, spec: RobotSpec):
+    """A velocimeter at the IMU's site (the site its gyro reads), for
+    ``controller.velocity``; sensors take no part in the dynamics."""
+    import mujoco
+    gyro = next((s for s in mspec.sensors if s.name == spec.imu["gyro"]), None)
+    if gyro is None or gyro.objtype != mujoco.mjtObj.mjOBJ_SITE:
+        raise ValueError(f"IMU gyro {spec.imu['gyro']!r} is not a site sensor")
+    mspec.add_sensor(type=mujoco.mjtSensor.mjSENS_VELOCIMETER, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                     objname=gyro.objname, name=VELOCIMETER)
+
+
 def _add_proxies(mspec):
     import mujoco
 
@@ -104,6 +116,7 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
     mspec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
     if spec.foot_touch is None:
         _add_touch(mspec, spec)
+    _add_velocimeter(mspec, spec)
     if spec.visual_proxies:
         _add_proxies(mspec)
     model = mspec.compile()

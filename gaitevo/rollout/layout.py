@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from gaitevo.robot import RobotSpec, touch_sensors
+from gaitevo.robot.model import VELOCIMETER
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,7 +26,8 @@ class ModelLayout:
       torso_body: body id whose height and tilt decide a fall.
       root_body: body id of the free-floating root.
       root_qpos: qpos address of the root's free joint (x, y, z, quaternion).
-      quat, gyro, acc: ``int[4] / int[3] / int[3]`` sensordata addresses.
+      quat, gyro, acc, vel: ``int[4] / int[3] / int[3] / int[3]`` sensordata
+        addresses (``vel``: the velocimeter gaitevo adds at the IMU).
       touch: ``int[2]`` sensordata addresses of (left, right) foot touch.
       weight_n: robot weight, N (normalises foot forces).
       foot_geoms: ``int[K]`` geoms that touch the floor (to set the start height).
@@ -39,6 +41,7 @@ class ModelLayout:
     quat: np.ndarray
     gyro: np.ndarray
     acc: np.ndarray
+    vel: np.ndarray
     touch: np.ndarray
     weight_n: float
     foot_geoms: np.ndarray
@@ -70,7 +73,7 @@ class ModelLayout:
             torso_body=int(torso), root_body=int(root),
             root_qpos=int(model.jnt_qposadr[model.body_jntadr[root]]),
             quat=sensor(spec.imu["quat"], 4), gyro=sensor(spec.imu["gyro"], 3),
-            acc=sensor(spec.imu["accelerometer"], 3),
+            acc=sensor(spec.imu["accelerometer"], 3), vel=sensor(VELOCIMETER, 3),
             touch=np.concatenate([sensor(n, 1) for n in touch_sensors(spec)]),
             weight_n=float(model.body_subtreemass[root] * -model.opt.gravity[2]),
             foot_geoms=np.array(sorted(foot_geoms)))

@@ -183,7 +183,8 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     err = (q_ref - c.qpos[..., qj])[..., cj] if pb.policy.joint_errors else None
     sd = c.sensordata
     obs = observe(xp, sd[..., L.quat], sd[..., L.gyro], sd[..., L.touch], L.weight_n,
-                  T.phase[t], err, pb.policy.heading)
+                  T.phase[t], err, pb.policy.heading,
+                  sd[..., L.vel] if pb.policy.velocity else None)
     if noise is not None:
         obs = obs + noise
     delta = policy_apply(xp, pb.policy, params, obs)
