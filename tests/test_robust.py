@@ -60,7 +60,7 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
     keys = jax.random.split(jax.random.key(3), 5)
     scale = np.array([1.0, 0.5, 0.0, 1.0, 0.2], np.float32)
     assert Pt.is_neutral(pb.episode.perturb)
-    fast, sampled = ev.host_draws(keys, scale), ev._draws(keys, scale)
+    fast, sampled = ev.impl.host_draws(keys, scale), ev.impl._draws(keys, scale)
     for name in Pt.Draw._fields:
         if name != "k_obs":
             np.testing.assert_array_equal(getattr(fast, name), np.asarray(getattr(sampled, name)),
