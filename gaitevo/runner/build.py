@@ -29,7 +29,6 @@ from gaitevo.runner.config import Config, load_run_config
 
 MIN_LEGS_PER_S = 0.5  # a walk covers at least half a leg length a second
 EVAL_TAG = 2**31 - 1
-RECORD_LIMIT_BYTES = 256 * 2**20  # resimulate records motions up to this size
 
 
 def load_robot_of(cfg: Config):
@@ -174,17 +173,19 @@ class Resim:
 
 
 def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,
-               record: bool = False) -> Resim:
+               record: bool = False, record_limit_bytes: int | None = None) -> Resim:
     """Controllers ``X[N, P]`` in ``cfg``'s episode, each in the ``K =
     episode.trials`` evaluation worlds of ``seed`` (the same K for all);
     ``record``: keep each controller's motion in its first world (native
-    backend, within :data:`RECORD_LIMIT_BYTES`; else ``recorder`` is ``None``)."""
+    backend; ``T * nq`` float64 a controller), unless they would take more than
+    ``record_limit_bytes`` (then ``recorder`` is ``None``)."""
     X = np.asarray(X, np.float32)
     pb = make_problem_from(cfg, ref, backend)
     ev = make_evaluator(pb, cfg.objectives, backend, cfg.microbatch)
     N, K = len(X), cfg.episode.trials
     rec = None
-    if record and N * pb.n_steps * pb.model.nq * 8 <= RECORD_LIMIT_BYTES:
+    size = N * pb.n_steps * pb.model.nq * 8
+    if record and (record_limit_bytes is None or size <= record_limit_bytes):
         rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
     F, d = ev(X, eval_key(cfg, seed), on_step=rec)
     return Resim(pb, ev.backend, F, d, rec)

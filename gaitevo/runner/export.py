@@ -57,6 +57,9 @@ def render_motion(pb, qpos, fps: int = VIDEO_FPS):
         return [], 0.0
 
 
+RECORD_LIMIT_BYTES = 256 * 2**20  # front_rows records every solution's motion up to this size
+
+
 def front_rows(files: RunFiles, record: bool = False):
     """The run's scores and a native re-simulation of every front solution:
     ``(rows, resim)`` (:class:`~gaitevo.runner.build.Resim`; with ``record``
@@ -64,7 +67,8 @@ def front_rows(files: RunFiles, record: bool = False):
     within the size limit). ``on_front``: whether the re-simulated objectives
     of no other solution dominate the solution's own."""
     cfg = files.cfg
-    res = resimulate(cfg, files.ref, files.X, "native", record=record)
+    res = resimulate(cfg, files.ref, files.X, "native", record=record,
+                     record_limit_bytes=RECORD_LIMIT_BYTES)
     pb = res.problem
     run_vals = natural_values(files.F, cfg.objectives)
     front = non_dominated(res.F)
