@@ -1,7 +1,8 @@
 """The committed CMU runs re-simulate to what their exports report (native MuJoCo, no GPU):
 ``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively),
-``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise) and
-``results/op3_cmu35`` (the ROBOTIS OP3, default recipe)."""
+``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
+``results/op3_cmu35`` (the ROBOTIS OP3, default recipe) and ``results/builtin_robust``
+(the built-in gait, evolved in randomised worlds)."""
 
 import json
 from pathlib import Path
@@ -52,3 +53,20 @@ def test_committed_op3_walker_walks_the_whole_episode():
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
     assert res["distance_m"] == pytest.approx(rows[-1]["best_distance_m"], abs=1e-4)
     assert res["heading_deg"] == pytest.approx(rows[-1]["best_heading_deg"], abs=0.01)
+
+
+@pytest.mark.timeout(300)
+def test_committed_robust_walker_takes_its_pushes():
+    """``results/builtin_robust``: the built-in gait evolved in four randomised worlds a
+    generation with the velocity input; it walks the nominal 20 s, and its committed
+    robustness table re-simulates exactly (the 10 N pushes, 50 worlds)."""
+    from gaitevo.runner.robustness import KINDS, robustness
+    run = RESULTS / "builtin_robust"
+    table = json.loads((run / "robustness.json").read_text())
+    res = evaluate(run, table["solution"], native=True, perturb={})  # nominal world
+    assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
+    assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
+    push = robustness(run, table["solution"], table["trials"],
+                      kinds={"push 10 N": KINDS["push 10 N"]})["kinds"]["push 10 N"]
+    assert push == table["kinds"]["push 10 N"]
+    assert push["walk_share"] >= 0.8

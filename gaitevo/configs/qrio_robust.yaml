@@ -5,11 +5,16 @@
 # cannot carry it); the worlds are drawn anew each generation. Perturbations grow
 # with the curriculum's horizon from 30 % to full strength, past what it is tested
 # with (docs/RESULTS.md: 10 N pushes, noise 0.10, 0.02 rad, friction x0.7-1.3,
-# masses x0.9-1.1, each alone, 50 worlds drawn apart from these).
+# masses x0.9-1.1, each alone, 50 worlds drawn apart from these). The controller
+# also observes the IMU's forward and sideways velocity, what a push changes first:
+# on the built-in gait that found walkers of 86-94 % of the 10 N push worlds where
+# the same search without it found none in 14 minutes (docs/RESULTS.md).
 name: qrio_robust
 robot: qrio
 reference:
   files: [cmu:35_01]
+controller:
+  velocity: true
 episode:
   duration_s: 20.0
   trials: 4
