@@ -64,13 +64,11 @@ def put_model(pb: Problem, device=None):
     return mx, d0
 
 
-MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_gainprm",
-                "actuator_biasprm", "actuator_forcerange")
 
 
 def perturbed_model(mx, dr: P.Draw):
     """``mx`` with one episode's friction, masses, centres of mass and motor gains."""
-    fields = {k: getattr(mx, k) for k in MODEL_FIELDS}
+    fields = {k: getattr(mx, k) for k in S.MODEL_FIELDS}
     return mx.replace(**S.scaled_model_fields(jnp, fields, dr))
 
 
@@ -88,14 +86,13 @@ def make_episode(problem: Problem):
     qj = jnp.asarray(L.qpos_joint)
     qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
     torso = L.torso_body
-    sizes = (len(L.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
 
     def read(d):
         return S.Reading(d.qpos, d.qvel, d.sensordata, d.xpos[torso, 2], d.xmat[torso, 2, 2],
                          d.actuator_force)
 
     def episode(params, key, horizon, scale):
-        dr = P.draw(key, pcfg, *sizes, scale=scale)
+        dr = P.draw(key, pcfg, *pb.draw_sizes, scale=scale)
         model = perturbed_model(mx, dr) if pcfg.model_varies else mx
         d = d0.replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=T.q_ref[0])
         d = mjx.forward(model, d)

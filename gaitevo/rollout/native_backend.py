@@ -25,8 +25,6 @@ from gaitevo.rollout import perturb as P
 from gaitevo.rollout import step as S
 from gaitevo.rollout.problem import Problem
 
-MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_gainprm",
-                "actuator_biasprm", "actuator_forcerange")
 
 
 def default_threads() -> int:
@@ -53,7 +51,7 @@ class NativeRunner:
         if not self.pb.episode.perturb.model_varies:
             return
         b, m = self.batch, self.pb.model
-        fields = {k: b.expand(k) for k in MODEL_FIELDS}
+        fields = {k: b.expand(k) for k in S.MODEL_FIELDS}
         for k, v in fields.items():
             v[:] = getattr(m, k)[None]
         scaled = S.scaled_model_fields(np, {k: v[:n] for k, v in fields.items()}, dr)
@@ -161,15 +159,14 @@ class NativeBackend:
 
     def draws(self, keys, scale):
         pb = self.pb
-        sizes = (len(pb.layout.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
-        return jax.vmap(lambda k, s: P.draw(k, pb.episode.perturb, *sizes, scale=s))(keys, scale)
+        return jax.vmap(lambda k, s: P.draw(k, pb.episode.perturb, *pb.draw_sizes,
+                                            scale=s))(keys, scale)
 
     def host_draws(self, keys, scale) -> P.Draw:
         """The draws of episodes ``keys[E]`` (class docstring)."""
         pb = self.pb
         if P.is_neutral(pb.episode.perturb):
-            return P.neutral_draws(pb.episode.perturb, len(keys), len(pb.layout.qpos_joint),
-                                   pb.model.nbody, pb.model.nu, pb.episode_s)
+            return P.neutral_draws(pb.episode.perturb, len(keys), *pb.draw_sizes)
         return self._draws(keys, jnp.asarray(scale, jnp.float32))
 
     def obs_noise(self, draws: P.Draw):

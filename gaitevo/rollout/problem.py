@@ -57,6 +57,12 @@ class Problem:
         return self.n_steps * self.dt
 
     @property
+    def draw_sizes(self) -> tuple[int, int, int, float]:
+        """What :func:`gaitevo.rollout.perturb.draw` needs of the problem: joints,
+        bodies, actuators and the episode's length (s)."""
+        return len(self.layout.qpos_joint), self.model.nbody, self.model.nu, self.episode_s
+
+    @property
     def pace_x(self) -> np.ndarray:
         """``float[n_steps]``: ``(1 - max_lag_frac) * ref_x``; the lag that
         :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the

@@ -125,6 +125,11 @@ def add_at(xp, a, idx, v):
     return a.at[..., idx].add(v)
 
 
+#: The model fields a world randomises (:func:`scaled_model_fields`).
+MODEL_FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "actuator_gainprm",
+                "actuator_biasprm", "actuator_forcerange")
+
+
 def scaled_model_fields(xp, fields: dict, dr: Draw) -> dict:
     """The world's friction, link masses, inertias, centres of mass and motor
     strengths applied to model ``fields`` (``geom_friction``, ``body_mass``,

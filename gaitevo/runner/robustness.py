@@ -55,8 +55,7 @@ def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
     draws = None
     if p.pushes:
         keys = episode_keys(eval_key(cfg, seed), 1, trials)
-        sizes = (len(pb.layout.qpos_joint), pb.model.nbody, pb.model.nu, pb.episode_s)
-        draws = jax.vmap(lambda k: draw(k, p, *sizes))(keys)
+        draws = jax.vmap(lambda k: draw(k, p, *pb.draw_sizes))(keys)
         t0, f = np.asarray(draws.push_t0), np.asarray(draws.push_f)
     phase = pb.reference.arrays.phase
     out = []
