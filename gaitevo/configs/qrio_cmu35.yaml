@@ -21,12 +21,18 @@ reference:
   ramp_in_s: 1.0
 controller:
   hidden: [16]
+  velocity: false
   max_delta_rad: 0.5
 episode:
   duration_s: 20.0
   fall:
     max_lag_m: 0.3
     max_lag_frac: 0.2
+  # one world, the robot's own (the default evolves in four randomised ones)
+  trials: 1
+  aggregate: mean
+  perturb: {push_n: [0, 0], sensor_noise: 0, init_noise_rad: 0, friction: [1, 1],
+            mass: [1, 1], com_m: 0, motor_strength: [1, 1], delay_p: 0}
 objectives: [duration, modification]
 algorithm:
   name: nsga2

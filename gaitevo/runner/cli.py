@@ -42,7 +42,7 @@ def cmd_export(a) -> int:
     if not 0 <= a.robustness_trials <= 10_000:
         raise GaitevoError(f"--robustness-trials {a.robustness_trials}: must be in [0, 10000]")
     export(a.run_dir, solutions=a.solution, video=not a.no_video,
-           robustness_trials=a.robustness_trials)
+           robustness_trials=a.robustness_trials, controller=a.controller)
     return 0
 
 
@@ -66,6 +66,17 @@ def cmd_evaluate(a) -> int:
     res = evaluate(a.run_dir, a.solution, native=a.native, perturb=perturb,
                    trials=a.trials or 1, seed=a.seed)
     print(json.dumps(res) if a.json else summary_line(res))
+    return 0
+
+
+def cmd_view(a) -> int:
+    from gaitevo.errors import GaitevoError
+    from gaitevo.runner.view import view
+    if a.seconds is not None and not (0 < a.seconds <= 1e6):
+        raise GaitevoError(f"--seconds {a.seconds:g}: must be in (0, 1e6]")
+    if not 0 <= a.push <= 1000:
+        raise GaitevoError(f"--push {a.push:g}: must be in [0, 1000] N")
+    view(a.run_dir, a.solution, a.seconds, a.push)
     return 0
 
 
@@ -120,6 +131,9 @@ def add_run_commands(sub) -> None:
     e.add_argument("--no-video", action="store_true", help="skip the mp4 videos")
     e.add_argument("--robustness-trials", type=int, default=50, metavar="N",
                    help="worlds per kind of the best walker's robustness table (0: none)")
+    e.add_argument("--controller", type=int, default=None, metavar="K",
+                   help="front index written as the standalone controller (controller.json, "
+                   "robot.mjb, play_controller.py; default: the best walker)")
     e.set_defaults(func=cmd_export)
     v = sub_parser(sub, "evaluate", "re-simulate one front solution, optionally perturbed",
                    "  gaitevo evaluate runs/default --solution 0 --native\n"
@@ -139,6 +153,15 @@ def add_run_commands(sub) -> None:
     v.add_argument("--seed", type=int, default=0, help="offset of the evaluation worlds' seed")
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.set_defaults(func=cmd_evaluate)
+    w = sub_parser(sub, "view", "watch a walker in MuJoCo's interactive viewer, in real time",
+                   "  gaitevo view runs/default\n  gaitevo view runs/default --solution 3\n")
+    w.add_argument("run_dir", help="a finished run folder")
+    w.add_argument("--solution", type=int, default=None,
+                   help="index into the front (default: the longest walk)")
+    w.add_argument("--push", type=float, default=20.0, metavar="N",
+                   help="force of an arrow key's push on the torso, N (0.1 s)")
+    w.add_argument("--seconds", type=float, default=None, help="close after this long")
+    w.set_defaults(func=cmd_view)
     c = sub_parser(sub, "config", "list or show the shipped configs, or every config key",
                    "  gaitevo config list\n  gaitevo config show qrio_cmu35\n"
                    "  gaitevo config keys\n")

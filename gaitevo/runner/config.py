@@ -39,9 +39,21 @@ from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout.curriculum import CurriculumConfig
 from gaitevo.rollout.backends import BACKEND_CHOICES
 from gaitevo.rollout.logic import EpisodeConfig
+from gaitevo.rollout.perturb import PerturbConfig
 from gaitevo.runner.checkpoint import CheckpointConfig
 from gaitevo.yamlio import read_yaml_mapping
 from gaitevo.schema import Invalid, finite, param, require, validate
+
+
+#: The worlds a default run evolves in (``episode.perturb``): pushes of up to 15 N
+#: for 0.1 s every 2 s (up to 1 s late, in random directions), sensor noise 0.12,
+#: start pose 0.025 rad, friction x0.6-1.4, link masses x0.85-1.15 and centres of
+#: mass 5 mm, motor strength x0.9-1.1: a little past what a walker is tested
+#: with (:mod:`gaitevo.runner.robustness`). docs/RESULTS.md has the A/B.
+ROBUST_WORLDS = PerturbConfig(push_n=(0.0, 15.0), push_s=0.1, push_every_s=2.0,
+                              push_jitter_s=1.0, sensor_noise=0.12, init_noise_rad=0.025,
+                              friction=(0.6, 1.4), mass=(0.85, 1.15), com_m=0.005,
+                              motor_strength=(0.9, 1.1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,9 +63,13 @@ class Config:
     name: str = param("default", "", "run name (the run folder under output_dir)")
     robot: str = param("qrio", "", "built-in robot, robot YAML, MJCF path or menagerie:NAME")
     reference: ReferenceOptions = ReferenceOptions()
-    controller: PolicyConfig = PolicyConfig()
-    episode: EpisodeConfig = EpisodeConfig()
-    curriculum: CurriculumConfig = CurriculumConfig()
+    controller: PolicyConfig = PolicyConfig(velocity=True)
+    # each controller walks 4 randomised worlds a generation (the same 4 for all);
+    # its walking time is the lower quartile of the 4
+    episode: EpisodeConfig = EpisodeConfig(perturb=ROBUST_WORLDS, trials=4,
+                                           aggregate="quantile", aggregate_q=0.25)
+    # perturbations grow with the horizon, from 30 % at 2 s to full strength at 20 s
+    curriculum: CurriculumConfig = CurriculumConfig(perturb_start=0.3)
     objectives: tuple[str, ...] = param(("duration", "modification"), "",
                                         "one to three of gaitevo.objectives.REGISTRY")
     algorithm: AlgorithmConfig = NSGA2Config(es="snes")
@@ -71,6 +87,11 @@ class Config:
     output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
     stop_at_walker: bool = param(True, "", "stop (with a checkpoint) at the generation a "
                                  "controller first walked the whole episode in every trial")
+    walker_worlds: int = param(16, "", "randomised worlds: a walker must also walk "
+                               "walker_share of this many fresh worlds to stop the run (0: "
+                               "no such check)", max_value=4096)
+    walker_share: float = param(0.6, "", "share of the walker_worlds fresh worlds, at full "
+                                "perturbation strength, that a walker must walk")
     export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 
@@ -87,6 +108,9 @@ class Config:
                 f"must be one of {', '.join(BACKEND_CHOICES)}")
         require(self.microbatch is None or 1 <= self.microbatch <= 2**24, "microbatch",
                 "must be >= 1 (or null)")
+        require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
+        require(finite(self.walker_share) and 0 < self.walker_share <= 1, "walker_share",
+                "must be in (0, 1]")
         require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")
         for o in self.objectives:
             require(o in OBJECTIVES, "objectives",
@@ -281,8 +305,12 @@ def load_config(path: str | os.PathLike, overrides=(), defaults: dict | None = N
 #: config holds every key of its day, and a key added later had its first
 #: default then). ``NSGA2_RUN_FOLDER_DEFAULTS`` is the same for the keys of an
 #: ``nsga2`` algorithm section.
-RUN_FOLDER_DEFAULTS = {"controller": {"heading": False}, "curriculum": {"start_s": None},
-                       "stop_at_walker": False, "export": False}
+RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False},
+                       "episode": {"trials": 1, "aggregate": "mean",
+                                   "perturb": {k: list(v) if isinstance(v, tuple) else v for k, v
+                                               in dataclasses.asdict(PerturbConfig()).items()}},
+                       "curriculum": {"start_s": None, "perturb_start": 1.0},
+                       "stop_at_walker": False, "export": False, "walker_worlds": 0}
 NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none"}
 
 

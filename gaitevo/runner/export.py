@@ -18,11 +18,15 @@ run that a live process still holds:
 * ``robustness.json`` / ``robustness.png``: the best walker's share of
   perturbed worlds walked, per kind and all at once, and where it fell
   (:mod:`gaitevo.runner.robustness`).
+* ``controller.json``, ``robot.mjb``, ``play_controller.py``: the best walker
+  (or ``--controller K``) as a standalone controller, with a player that needs
+  only ``mujoco`` and ``numpy`` (:mod:`gaitevo.runner.standalone`).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import shutil
@@ -33,6 +37,7 @@ import numpy as np
 
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import REGISTRY, natural_values
+from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner.build import RunFiles, open_run, resimulate
 from gaitevo.runner.checkpoint import is_locked
 from gaitevo.runner.config import to_dict
@@ -58,6 +63,7 @@ def render_motion(pb, qpos, fps: int = VIDEO_FPS):
 
 
 RECORD_LIMIT_BYTES = 256 * 2**20  # front_rows records every solution's motion up to this size
+FRONT_WORLDS = 16  # a randomised run's front is re-simulated in at least this many worlds
 
 
 def front_rows(files: RunFiles, record: bool = False):
@@ -65,8 +71,12 @@ def front_rows(files: RunFiles, record: bool = False):
     ``(rows, resim)`` (:class:`~gaitevo.runner.build.Resim`; with ``record``
     its recorder holds every solution's motion in its first evaluation world,
     within the size limit). ``on_front``: whether the re-simulated objectives
-    of no other solution dominate the solution's own."""
-    cfg = files.cfg
+    of no other solution dominate the solution's own. A run evolved in
+    randomised worlds is re-simulated in at least :data:`FRONT_WORLDS` of them,
+    so its best walker is chosen on more than its few training worlds."""
+    cfg, e = files.cfg, files.cfg.episode
+    if not is_neutral(e.perturb) and e.trials < FRONT_WORLDS:
+        cfg = dataclasses.replace(cfg, episode=dataclasses.replace(e, trials=FRONT_WORLDS))
     res = resimulate(cfg, files.ref, files.X, "native", record=record,
                      record_limit_bytes=RECORD_LIMIT_BYTES)
     pb = res.problem
@@ -97,9 +107,10 @@ def non_dominated(F) -> np.ndarray:
 
 
 def best_walker(rows) -> int:
-    """The re-simulated front's best walker: longest, then farthest, then least
-    correction."""
-    return max(rows, key=lambda r: (r["duration_s"], r["distance_m"],
+    """The re-simulated front's best walker: the largest share of worlds
+    walked for the whole episode, then the longest mean walk, then farthest,
+    then least correction."""
+    return max(rows, key=lambda r: (r["walk_share"], r["duration_s"], r["distance_m"],
                                     -r["mean_correction_rad"]))["solution"]
 
 
@@ -171,15 +182,81 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
         write_video(out / f"video_{k}.mp4", frames, fps=1.0 / frame_dt)
 
 
+def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
+                 rob: dict | None, own: dict | None = None) -> Path:
+    """``report.html``: the export in one self-contained page (:mod:`gaitevo.viz.report`)."""
+    import yaml
+    from gaitevo.viz.report import run_page
+    cfg, run = files.cfg, files.run_dir
+    mpath = run / "metrics.jsonl"
+    metrics = [json.loads(line) for line in mpath.read_text().splitlines() if line.strip()] \
+        if mpath.exists() else []
+    if rob is None:  # an earlier table of this solution, if there is one
+        old = run / f"robustness_{best}.json"
+        rob = json.loads(old.read_text()) if old.exists() else None
+    sim_path = out / "similarity.json"
+    sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
+    b = rows[best]
+    n_worlds = cfg.episode.trials if is_neutral(cfg.episode.perturb) else \
+        max(cfg.episode.trials, FRONT_WORLDS)
+    summary = [("robot", cfg.robot),
+               ("reference", ", ".join(cfg.reference.files) or "built-in normative gait"),
+               ("generations", files.generation),
+               ("wall time", f"{metrics[-1]['wall_s']:.0f} s" if metrics else "-"),
+               ("physics steps", f"{sum(m['physics_steps'] for m in metrics):,.0f}"),
+               ("worlds a generation", f"{cfg.episode.trials} ("
+                + ("randomised" if not is_neutral(cfg.episode.perturb) else "the robot's own")
+                + ")"),
+               ("front", f"{len(rows)} solutions, {sum(r['on_front'] for r in rows)} on the "
+                "re-simulated front"),
+               (f"best walker (solution {best})",
+                f"walked {b['duration_s']:.2f} s of {cfg.episode.duration_s:g} s, "
+                f"{100 * b['walk_share']:.0f} % of {n_worlds} worlds; "
+                f"{b['distance_m']:.2f} m of the reference's {b['reference_distance_m']:.2f} m, "
+                f"heading {b['heading_deg']:+.1f} deg, {b['lateral_m']:+.2f} m sideways, "
+                f"mean correction {b['mean_correction_rad']:.3f} rad")]
+    if own is not None:
+        summary.append((f"solution {own['solution']} in the robot's own world",
+                        f"walked {own['walked_s']:.2f} s, {own['distance_m']:.2f} m, heading "
+                        f"{own['heading_deg']:+.1f} deg, {own['lateral_m']:+.2f} m sideways"))
+    if rob:
+        summary.append(("robustness", ", ".join(f"{k} {100 * v['walk_share']:.0f} %"
+                                                for k, v in rob["kinds"].items())))
+    images = {}
+    for cap, name in ((f"Joint curves of solution {best}: reference and achieved", f"joints_{best}.png"),
+                      ("Where it falls", "robustness.png"), ("Front (matplotlib)", "front.png")):
+        if (out / name).exists():
+            images[cap] = out / name
+    video = out / f"video_{best}.mp4"
+    commands = [f"gaitevo run {run}/config.yaml --out {run.name}_again   # the same run again",
+                f"gaitevo export {run}",
+                f"gaitevo view {run} --solution {best}   # MuJoCo's viewer, real time",
+                f"gaitevo evaluate {run} --solution {best} --robustness",
+                f"python {run}/export/play_controller.py {run}/export/controller.json"
+                "   # mujoco + numpy only"]
+    page = run_page({"name": f"{cfg.name}: {run}", "lead": "gaitevo run report, written by "
+                     "<code>gaitevo export</code>; everything below is embedded in this file.",
+                     "summary": summary, "config_yaml": yaml.safe_dump(to_dict(cfg),
+                                                                       sort_keys=False),
+                     "rows": rows, "best": best, "metrics": metrics, "robustness": rob,
+                     "similarity": sim, "images": images,
+                     "video": video if video.exists() else None, "commands": commands})
+    path = out / "report.html"
+    path.write_text(page)
+    return path
+
+
 def _ids(ids, most: int = 8) -> str:
     return ", ".join(map(str, ids[:most])) + (", ..." if len(ids) > most else "")
 
 
 def export(run_dir, solutions=None, video: bool = True, log=print,
-           robustness_trials: int = DEFAULT_TRIALS) -> Path:
+           robustness_trials: int = DEFAULT_TRIALS, controller: int | None = None) -> Path:
     """Write ``RUN_DIR/export/`` (module docstring); returns its path.
     ``robustness_trials``: worlds per kind of the best walker's robustness
-    table (0: none)."""
+    table (0: none). ``controller``: the solution written as a standalone
+    controller (:mod:`gaitevo.runner.standalone`; default: the best walker)."""
+    from gaitevo.runner.standalone import own_world, write_controller
     from gaitevo.runner.motion_export import write_asf
     files = open_run(run_dir)
     pid = is_locked(files.run_dir)
@@ -190,33 +267,39 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
     for k in chosen or ():
         if not 0 <= k < len(files.X):
             raise GaitevoError(f"--solution {k}: the front has {len(files.X)} solutions")
+    if controller is not None and not 0 <= controller < len(files.X):
+        raise GaitevoError(f"--controller {controller}: the front has {len(files.X)} solutions")
     out = files.run_dir / "export"
     tmp = files.run_dir / f"export.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()
     try:
-        # One native batch scores the front and records its motions (each
-        # solution's first world), so the chosen solutions' files need no
-        # second simulation.
-        rows, res = front_rows(files, record=True)
-        pb, rec = res.problem, res.recorder
+        # One native batch scores the front; the chosen solutions' motions
+        # (tables, AMC/BVH, joint curves, videos) are then recorded in the
+        # robot's own world, where a walker shows its walk.
+        rows, res = front_rows(files)
+        pb = res.problem
         _tables(tmp, files, rows)
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
-        if rec is not None:
-            motions = {k: rec.motion(k) for k in chosen}
-        elif chosen:  # a front too large to record whole: the chosen solutions again
-            rec = resimulate(files.cfg, files.ref, files.X[chosen], "native",
+        if chosen:
+            rec = resimulate(own_world(files.cfg), files.ref, files.X[chosen], "native",
                              record=True).recorder
             motions = {k: rec.motion(i) for i, k in enumerate(chosen)}
-        for k in chosen:
-            _solution(tmp, files, k, rows[k], video, pb, *motions[k])
-        if chosen:
+            for k in chosen:
+                _solution(tmp, files, k, rows[k], video, pb, *motions[k])
             write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
+        best = best_walker(rows)
+        k_ctrl = best if controller is None else controller
+        c = write_controller(tmp, files, k_ctrl)
+        log(f"controller {k_ctrl}: controller.json + play_controller.py (mujoco and numpy "
+            f"only; walks {c['expected']['walked_s']:.2f} s in the robot's own world)")
+        rob = None
         if robustness_trials:
-            rob = robustness(files.run_dir, best_walker(rows), robustness_trials, files=files)
+            rob = robustness(files.run_dir, best, robustness_trials, files=files)
             write_robustness(tmp, rob)
             log(table(rob))
+        write_report(tmp, files, rows, best, rob, {**c["expected"], "solution": k_ctrl})
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():
             os.replace(out, old)

@@ -28,7 +28,8 @@ def write_metrics(run_dir: Path, history: list) -> None:
     _atomic_text(run_dir / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in history))
     tmp = run_dir / "metrics.csv.tmp"
     with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(history[0]))
+        w = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in history for k in r)),
+                           restval="")
         w.writeheader()
         w.writerows(history)
     os.replace(tmp, run_dir / "metrics.csv")

@@ -25,6 +25,7 @@ import jax
 from gaitevo.errors import ConfigError, GaitevoError
 from gaitevo.reference import load_reference
 from gaitevo.rollout import make_evaluator
+from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner import files as io
 from gaitevo.runner.build import load_robot_of, make_problem_from, make_reference, resolved
 from gaitevo.runner.export import export
@@ -93,14 +94,24 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         if bar is not None:
             bar.update_to(g, new[0])
         walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
+        if walker and cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb):
+            # in randomised worlds a walker of K worlds must also walk fresh ones
+            shares, steps = engine.validate(states, g, cfg.walker_worlds)
+            for h, v in zip(hist, shares):
+                h[-1]["walker_check_share"] = v
+                h[-1]["physics_steps"] += steps / len(hist)
+            walker = all(v >= cfg.walker_share for v in shares)
         if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
                 ck.save(g, s, {"generation": g, "history": h})
                 io.write_metrics(d, h)
                 io.write_front(d, s.algo, cfg.objectives)
             if walker and g < total:
+                check = hist[0][-1].get("walker_check_share")
                 log(f"gaitevo: {dirs[0]}: a walker of the whole episode at generation {g} "
-                    f"({hist[0][-1]['wall_s']:.0f} s)")
+                    f"({hist[0][-1]['wall_s']:.0f} s)" + (
+                        "" if check is None else f"; it walked {100 * check:.0f} % of "
+                        f"{cfg.walker_worlds} fresh worlds"))
                 break
             if limit and time.perf_counter() - t_start >= limit and g < total:
                 log(f"gaitevo: {dirs[0]}: time_limit_s {limit:g} reached at generation {g}")

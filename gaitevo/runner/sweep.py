@@ -185,5 +185,25 @@ def sweep(path, out=None, log=print) -> list[dict]:
         log(f"{r['run']:36s} {r['group_size']:5d} {r['generations']:5d} "
             f"{r['final_hypervolume']:9.4f} {r['best_duration_s']:9.2f} "
             f"{r['best_distance_m']:9.2f} {r['wall_s']:9.1f}")
-    log(f"wrote {root / 'summary.csv'}")
+    write_sweep_report(root, name, rows)
+    log(f"wrote {root / 'summary.csv'} and {root / 'report.html'}")
     return rows
+
+
+def write_sweep_report(root: Path, name: str, rows: list[dict]) -> Path:
+    """``report.html`` comparing the members: the summary table, each member's
+    best walking time over generations, and links to members' own reports
+    (``RUN/export/report.html``, where they were exported)."""
+    from gaitevo.viz.report import sweep_page
+    members = []
+    for r in rows:
+        d = root / r["run"]
+        h = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
+        rep = d / "export" / "report.html"
+        members.append({"label": r["run"], **{k: v for k, v in r.items() if k != "run"},
+                        "curve": ([m["generation"] for m in h],
+                                  [m["best_duration_s"] for m in h]),
+                        "report": f"{r['run']}/export/report.html" if rep.exists() else None})
+    path = root / "report.html"
+    path.write_text(sweep_page(name, members))
+    return path

@@ -1,0 +1,17 @@
+# The quick search: gaitevo's defaults in one world, the robot's own (no pushes,
+# no sensor noise, nominal friction, masses and motors), without the velocity
+# input. It finds a controller that walks the whole 20 s in about 40 generations
+# (1-2 minutes on 2 CPU cores), and the export's robustness table shows what that
+# buys: such a walker falls to most 10 N pushes (docs/RESULTS.md). The default
+# (`gaitevo run default`) is the robust search.
+#   gaitevo run nominal
+name: nominal
+controller:
+  velocity: false
+episode:
+  trials: 1
+  aggregate: mean
+  perturb: {push_n: [0, 0], sensor_noise: 0, init_noise_rad: 0, friction: [1, 1],
+            mass: [1, 1], com_m: 0, motor_strength: [1, 1], delay_p: 0}
+curriculum:
+  perturb_start: 1.0

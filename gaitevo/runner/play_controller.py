@@ -1,0 +1,148 @@
+#!/usr/bin/env python
+"""Play a gaitevo walker: the controller in controller.json on MuJoCo. Needs only mujoco, numpy.
+
+    python play_controller.py controller.json            # prints time walked, distance, heading
+    python play_controller.py controller.json --view     # MuJoCo's viewer, in real time
+    python play_controller.py controller.json --qpos q.npy   # saves qpos after every control step
+
+Every control step (``control_dt`` s) it reads the torso IMU (orientation, angular velocity,
+velocimeter) and the feet's touch sensors, builds the observation ``o``, adds the network's
+corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips
+them to the actuators' ranges and runs ``substeps`` physics steps. It stops at a fall: torso
+low or tilted, or lagging the pace the reference walks. Plain code, to port to a robot's loop.
+"""
+import argparse
+import json
+import math
+import os
+import time
+
+import mujoco
+import numpy as np
+
+
+def load(path):
+    """The controller (a dict of numpy arrays and numbers) and its MuJoCo model."""
+    with open(path) as f:
+        c = arrays(json.load(f))
+    model = mujoco.MjModel.from_binary_path(os.path.join(os.path.dirname(path) or ".",
+                                                         c["model_file"]))
+    return c, model
+
+
+def arrays(c):
+    """``c`` (controller.json's content) with its tables and weights as float64 arrays."""
+    c = dict(c)
+    for k in ("q_ref", "phase", "pace_x", "qpos0", "ctrl_lo", "ctrl_hi"):
+        c[k] = np.asarray(c[k], dtype=np.float64)
+    c["layers"] = [(np.asarray(L["W"], np.float64), np.asarray(L["b"], np.float64))
+                   for L in c["network"]["layers"]]
+    return c
+
+
+def observe(c, sd, qpos, t):
+    """The network's input at control step ``t`` from sensordata ``sd`` and ``qpos``."""
+    s, a = c["observation"], c["sensors"]
+    w, x, y, z = sd[a["quat"]]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    phase = c["phase"][t]
+    parts = [np.stack([roll, pitch]) / s["roll_pitch_scale_rad"],
+             sd[a["gyro"]] / s["gyro_scale_radps"], sd[a["touch"]] / s["weight_n"],
+             np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)])]
+    if s["heading"]:
+        parts.append(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))[None]
+                     / s["heading_scale_rad"])
+    if s["velocity"]:
+        parts.append(sd[a["vel"]][:2] / s["velocity_scale_mps"])
+    if s["joint_errors"]:
+        err = c["q_ref"][t] - qpos[c["qpos_joint"]]
+        parts.append(err[c["corrected"]] / s["joint_error_scale_rad"])
+    o = np.concatenate(parts)
+    return np.clip(np.where(np.isfinite(o), o, 0.0), -10.0, 10.0)
+
+
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda v: np.maximum(v, 0),
+               "elu": lambda v: np.where(v > 0, v, np.exp(np.minimum(v, 0)) - 1),
+               "sigmoid": lambda v: 1 / (1 + np.exp(-v))}
+
+
+def corrections(c, o):
+    """The corrections (rad) of the corrected joints: the network, then a bounded tanh."""
+    h = o
+    for i, (W, b) in enumerate(c["layers"]):
+        h = np.einsum("i,ij->j", h, W) + b  # h @ W, summed in the order gaitevo sums
+        if i < len(c["layers"]) - 1:
+            h = ACTIVATIONS[c["network"]["activation"]](h)
+    d = c["network"]["max_delta_rad"] * np.tanh(h)
+    return np.where(np.isfinite(d), d, 0.0)
+
+
+def play(c, model, seconds=None, on_step=None, data=None):
+    """One episode from the start pose; returns what gaitevo reports of it."""
+    data = mujoco.MjData(model) if data is None else data
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = c["qpos0"]
+    data.qvel[:] = 0
+    data.ctrl[:] = c["q_ref"][0]
+    mujoco.mj_forward(model, data)
+    f, torso, root = c["fall"], c["torso_body"], c["root_qpos"]
+    z0, x0, y0 = data.xpos[torso, 2], data.qpos[root], data.qpos[root + 1]
+    qpos, sd = data.qpos.copy(), data.sensordata.copy()  # the last accepted state
+    n = len(c["q_ref"]) if seconds is None else min(len(c["q_ref"]),
+                                                     int(round(seconds / c["control_dt"])))
+    steps = 0
+    for t in range(n):
+        ctrl = c["q_ref"][t].copy()
+        ctrl[c["corrected"]] += corrections(c, observe(c, sd, qpos, t))
+        data.ctrl[:] = np.clip(ctrl, c["ctrl_lo"], c["ctrl_hi"])
+        for _ in range(c["substeps"]):
+            mujoco.mj_step(model, data)
+        finite = np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+        tz, up = data.xpos[torso, 2], data.xmat[torso, 8]
+        fell = (tz < f["height_frac"] * z0 or up < math.cos(f["tilt_rad"]) or not finite
+                or not (np.isfinite(tz) and np.isfinite(up)))
+        if f["max_lag_m"] is not None:
+            fell = fell or not (c["pace_x"][t] - (data.qpos[root] - x0) <= f["max_lag_m"])
+        if finite:
+            qpos, sd = data.qpos.copy(), data.sensordata.copy()
+        if on_step is not None:
+            on_step(t, data, qpos)
+        if fell:
+            break
+        steps += 1
+    w, x, y, z = qpos[root + 3:root + 7]
+    return {"walked_s": steps * c["control_dt"], "fell": steps < n,
+            "distance_m": float(qpos[root] - x0), "lateral_m": float(qpos[root + 1] - y0),
+            "heading_deg": math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("controller", help="controller.json (its model file beside it)")
+    ap.add_argument("--seconds", type=float, default=None, help="at most this long (s)")
+    ap.add_argument("--view", action="store_true", help="MuJoCo's passive viewer, real time")
+    ap.add_argument("--qpos", help="save qpos after every control step (.npy)")
+    a = ap.parse_args()
+    c, model = load(a.controller)
+    rows, data, viewer = [], mujoco.MjData(model), None
+    if a.view:
+        from mujoco import viewer as mjviewer
+        viewer = mjviewer.launch_passive(model, data)
+    start = time.perf_counter()
+
+    def on_step(t, data, qpos):
+        rows.append(qpos.copy())
+        if viewer is not None:  # real time: wait for the wall clock to catch up
+            viewer.sync()
+            time.sleep(max(0.0, start + (t + 1) * c["control_dt"] - time.perf_counter()))
+    r = play(c, model, a.seconds, on_step, data)
+    if a.qpos:
+        np.save(a.qpos, np.array(rows))
+    print(f"walked {r['walked_s']:.2f} s ({'fell' if r['fell'] else 'did not fall'}), "
+          f"{r['distance_m']:.2f} m forward, {r['lateral_m']:+.2f} m sideways, "
+          f"heading {r['heading_deg']:+.1f} deg")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,118 @@
+"""A walker that leaves gaitevo: ``controller.json``, the compiled robot and a reference player.
+
+:func:`write_controller` writes, for one front solution:
+
+- ``controller.json``: the network's weights (per layer ``W[in, out]`` and
+  ``b[out]``, float32 values as JSON numbers), its activation and correction
+  bound, the observation's scales and sensor addresses, the corrected joints'
+  and the actuators' names and indices, the control period and physics
+  substeps, the reference joint targets ``q_ref[T, nu]`` and gait phase at the
+  control rate, the pace the fall test compares with, the start pose, the fall
+  test's limits, and what gaitevo's native re-simulation of it in the robot's
+  own world gave (``expected``);
+- ``robot.mjb``: the compiled MuJoCo model it runs on (gaitevo's sensors, the
+  run's solver, iterations and timestep), bit for bit (``mj_loadModel`` in C);
+- ``play_controller.py``: :mod:`gaitevo.runner.play_controller`, a player of
+  about 140 lines that needs only ``mujoco`` and ``numpy``.
+
+The player reproduces gaitevo's native re-simulation of the robot's own
+world (no perturbation, one trial) step for step (tests/test_standalone.py
+runs it in a virtual environment without gaitevo).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from gaitevo.policy import observation as O
+from gaitevo.policy.mlp import layer_sizes
+from gaitevo.rollout import PerturbConfig
+from gaitevo.runner.build import RunFiles, resimulate
+
+PLAYER = Path(__file__).with_name("play_controller.py")
+FORMAT = 1
+
+
+def own_world(cfg):
+    """``cfg`` with one trial in the robot's own world (no perturbation)."""
+    return dataclasses.replace(cfg, episode=dataclasses.replace(
+        cfg.episode, perturb=PerturbConfig(), trials=1))
+
+
+def _layers(policy, n_obs: int, x: np.ndarray) -> list[dict]:
+    sizes, k, out = layer_sizes(policy, n_obs), 0, []
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        W = x[k:k + a * b].reshape(a, b)
+        k += a * b
+        out.append({"W": W.astype(float).tolist(), "b": x[k:k + b].astype(float).tolist()})
+        k += b
+    return out
+
+
+def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
+    """Solution ``k``'s ``controller.json`` content and the native
+    re-simulation (:class:`~gaitevo.runner.build.Resim`, motion recorded) it
+    was checked against."""
+    cfg = own_world(files.cfg)
+    res = resim or resimulate(cfg, files.ref, files.X[k:k + 1], "native", record=True)
+    pb, L, row = res.problem, res.problem.layout, res.row(0)
+    m = pb.model
+    name = lambda obj, i: mujoco.mj_id2name(m, obj, int(i))  # noqa: E731
+    f = pb.episode.fall
+    c = {
+        "format": FORMAT, "what": "a gaitevo walker; play it with play_controller.py",
+        "run": str(files.run_dir), "solution": int(k), "generation": int(files.generation),
+        "robot": cfg.robot, "model_file": "robot.mjb",
+        "control_dt": float(pb.dt), "substeps": int(pb.substeps),
+        "physics": {"timestep_s": float(m.opt.timestep), "solver": cfg.physics.solver,
+                    "iterations": int(m.opt.iterations),
+                    "ls_iterations": int(m.opt.ls_iterations)},
+        "actuators": [name(mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)],
+        "corrected": [int(i) for i in pb.corrected],
+        "corrected_joints": [pb.spec.joint_names[i] for i in pb.corrected],
+        "qpos_joint": [int(i) for i in L.qpos_joint],
+        "torso_body": int(L.torso_body), "root_qpos": int(L.root_qpos),
+        "sensors": {"quat": L.quat.tolist(), "gyro": L.gyro.tolist(), "touch": L.touch.tolist(),
+                    "vel": L.vel.tolist()},
+        "observation": {"roll_pitch_scale_rad": O.ROLL_PITCH_SCALE_RAD,
+                        "gyro_scale_radps": O.GYRO_SCALE_RADPS, "weight_n": float(L.weight_n),
+                        "heading": bool(pb.policy.heading),
+                        "heading_scale_rad": O.HEADING_SCALE_RAD,
+                        "velocity": bool(pb.policy.velocity),
+                        "velocity_scale_mps": O.VELOCITY_SCALE_MPS,
+                        "joint_errors": bool(pb.policy.joint_errors),
+                        "joint_error_scale_rad": O.JOINT_ERROR_SCALE_RAD, "n_obs": int(pb.n_obs),
+                        "order": "roll, pitch, gyro xyz, touch L R, sin/cos 2 pi phase, "
+                                 "[yaw], [v_x v_y], [joint errors]; clipped to +-10"},
+        "network": {"sizes": layer_sizes(pb.policy, pb.n_obs),
+                    "activation": pb.policy.activation,
+                    "max_delta_rad": float(pb.policy.max_delta_rad),
+                    "layers": _layers(pb.policy, pb.n_obs, np.asarray(files.X[k], np.float32))},
+        "fall": {"height_frac": f.height_frac, "tilt_rad": f.tilt_rad,
+                 "max_lag_m": float(f.max_lag_m) if np.isfinite(f.max_lag_m) else None},
+        "qpos0": np.asarray(pb.qpos0, float).tolist(),
+        "ctrl_lo": np.asarray(pb.ctrl_lo, float).tolist(),
+        "ctrl_hi": np.asarray(pb.ctrl_hi, float).tolist(),
+        "q_ref": np.asarray(pb.reference.arrays.q[:pb.n_steps], float).tolist(),
+        "phase": np.asarray(pb.reference.arrays.phase[:pb.n_steps], float).tolist(),
+        "pace_x": np.asarray(pb.pace_x, float).tolist(),
+        "expected": {"walked_s": row["duration_s"], "distance_m": row["distance_m"],
+                     "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"]},
+    }
+    return c, res
+
+
+def write_controller(out_dir, files: RunFiles, k: int) -> dict:
+    """``controller.json``, ``robot.mjb`` and ``play_controller.py`` in ``out_dir`` (module docstring); returns the dict."""
+    out = Path(out_dir)
+    c, res = controller_dict(files, k)
+    mujoco.mj_saveModel(res.problem.model, str(out / c["model_file"]), None)
+    (out / "controller.json").write_text(json.dumps(c))
+    shutil.copyfile(PLAYER, out / "play_controller.py")
+    return c

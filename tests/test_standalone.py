@@ -1,0 +1,122 @@
+"""The standalone controller: controller.json + robot.mjb + play_controller.py, without gaitevo.
+
+The committed robust walker (``results/builtin_robust``) is written out as a
+standalone controller; the player runs in a fresh virtual environment that
+has mujoco and numpy (and mujoco's own dependencies) and no gaitevo, and must
+reproduce gaitevo's native re-simulation of that walker in the robot's own
+world: the time walked, the distance, the heading and every qpos value of
+every control step, to float64 round-off.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN = ROOT / "results" / "builtin_robust"
+
+
+def _dists(*names) -> set:
+    """``names`` and every distribution they require (with the extras asked
+    for), installed here."""
+    from importlib import metadata
+    from packaging.requirements import Requirement
+    seen, todo = set(), [(n, ()) for n in names]
+    while todo:
+        n, extras = todo.pop()
+        try:
+            d = metadata.distribution(n)
+        except metadata.PackageNotFoundError:
+            continue
+        key = (d.metadata["Name"].lower(), tuple(sorted(extras)))
+        if key in seen:
+            continue
+        seen.add(key)
+        for r in d.requires or ():
+            req = Requirement(r)
+            if req.marker is None or any(req.marker.evaluate({"extra": e})
+                                         for e in ("", *extras)):
+                todo.append((req.name, tuple(req.extras)))
+    return {n for n, _ in seen}
+
+
+def _clean_venv(where: Path) -> Path:
+    """A venv with no gaitevo: only mujoco, numpy and what they require,
+    linked from this environment's site-packages."""
+    from importlib import metadata
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(where)], check=True)
+    links = where / "links"
+    links.mkdir()
+    for name in _dists("mujoco", "numpy"):
+        d = metadata.distribution(name)
+        for top in {f.parts[0] for f in d.files or ()}:
+            src = Path(d.locate_file(top))
+            if src.exists() and not (links / top).exists() and top != "..":
+                (links / top).symlink_to(src)
+    assert not (links / "gaitevo").exists()
+    site = next((where / "lib").glob("python*/site-packages"))
+    (site / "deps.pth").write_text(str(links) + "\n")
+    return where / "bin" / "python"
+
+
+@pytest.mark.timeout(300)
+def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
+    from gaitevo.runner.build import open_run
+    from gaitevo.runner.standalone import controller_dict, write_controller
+    files = open_run(RUN)
+    out = tmp_path / "controller"
+    out.mkdir()
+    c = write_controller(out, files, 0)
+    assert sorted(p.name for p in out.iterdir()) == ["controller.json", "play_controller.py",
+                                                     "robot.mjb"]
+    assert len((out / "play_controller.py").read_text().splitlines()) <= 150
+    on_disk = json.loads((out / "controller.json").read_text())
+    assert on_disk["corrected_joints"] and len(on_disk["q_ref"]) == 1000
+    assert on_disk["network"]["sizes"] == [12, 6]  # the velocity input: 9 + yaw + 2
+
+    py = _clean_venv(tmp_path / "venv")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    no = subprocess.run([str(py), "-c", "import gaitevo"], capture_output=True, env=env,
+                        cwd=tmp_path)
+    assert no.returncode != 0 and b"No module named 'gaitevo'" in no.stderr
+    r = subprocess.run([str(py), str(out / "play_controller.py"), str(out / "controller.json"),
+                        "--qpos", str(tmp_path / "q.npy")], capture_output=True, text=True,
+                       env=env, cwd=tmp_path, timeout=240)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("walked 20.00 s (did not fall)")
+
+    _, res = controller_dict(files, 0)
+    _, gaitevo_q = res.recorder.motion(0)
+    q = np.load(tmp_path / "q.npy")
+    assert q.shape == gaitevo_q.shape == (1000, res.problem.model.nq)
+    np.testing.assert_allclose(q, gaitevo_q, rtol=0, atol=1e-9)
+    e = c["expected"]
+    assert abs(e["walked_s"] - 20.0) < 1e-6 and e["distance_m"] > 5.0
+    x0 = on_disk["qpos0"][on_disk["root_qpos"]]
+    assert abs((q[-1, on_disk["root_qpos"]] - x0) - e["distance_m"]) < 1e-9
+
+
+def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path):
+    """A controller that falls (the front's least-modified end, in a shorter
+    reference): the player's time walked and final pose are gaitevo's."""
+    from gaitevo.runner.build import open_run
+    from gaitevo.runner.standalone import controller_dict, write_controller
+    sys.path.insert(0, str(ROOT / "gaitevo" / "runner"))
+    import play_controller as P
+    files = open_run(RUN)
+    k = int(np.argmax(files.F[:, 0]))  # the shortest walk of the front
+    write_controller(tmp_path, files, k)
+    c, model = P.load(str(tmp_path / "controller.json"))
+    rows = []
+    r = P.play(c, model, on_step=lambda t, d, q: rows.append(q.copy()))
+    _, res = controller_dict(files, k)
+    row = res.row(0)
+    assert r["fell"] == row["fell"] and r["fell"]
+    assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
+    assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
+    np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
