@@ -208,7 +208,9 @@ def test_export_and_evaluate(full_run):
     assert np.all(np.isfinite(kin.end))
     for f in ("front.png", "hypervolume.png", f"joints_{k}.png", f"video_{k}.mp4"):
         assert (ex / f).stat().st_size > 1000, f
-    r = cli("evaluate", str(full_run), "--solution", str(k), "--native", "--json")
+    # the same worlds as the export's re-simulation (front.json says how many)
+    r = cli("evaluate", str(full_run), "--solution", str(k), "--native", "--json",
+            "--trials", str(js["worlds"]))
     assert r.returncode == 0, r.stderr[-2000:]
     res = json.loads(r.stdout)
     for key in ("duration_s", "fell", "distance_m", "reference_distance_m", "mean_correction_rad"):

@@ -16,6 +16,9 @@ modification  minimise   rad     mean over alive steps and corrected joints of |
 progress      maximise   1       forward root travel / the reference's over the episode
 energy        minimise   W       mean mechanical power Σ|τ·q̇| over alive time
 tracking      minimise   rad     RMS of (target - measured) over alive steps, all joints
+human         minimise   rad     RMS of (human - measured) over alive steps, all joints:
+                                 the human's angle at the same gait phase, without the
+                                 robot's stance, amplitude and crouch changes
 ============  =========  ======  ===================================================
 
 Per-step sums the backends accumulate are the table :data:`STEP_STATS`
@@ -41,7 +44,8 @@ class StepInputs(NamedTuple):
     Attributes:
       delta: corrections, rad. q_ref: reference targets, rad. q: measured
       joint angles after the step, rad. tau: actuator forces, N·m.
-      qvel: joint velocities, rad/s. dt: control period, s.
+      qvel: joint velocities, rad/s. dt: control period, s. q_human: the
+      human's joint angles at this step's gait phase, rad (None: not known).
     """
 
     delta: object
@@ -50,6 +54,7 @@ class StepInputs(NamedTuple):
     tau: object
     qvel: object
     dt: float
+    q_human: object = None
 
 
 #: Per-step sums over alive steps: name -> ``fn(xp, StepInputs) -> float[...]``.
@@ -57,6 +62,8 @@ STEP_STATS: dict[str, Callable] = {
     "abs_correction_sum": lambda xp, s: xp.mean(xp.abs(s.delta), axis=-1),
     "energy_j": lambda xp, s: xp.sum(xp.abs(s.tau * s.qvel), axis=-1) * s.dt,
     "sq_tracking_sum": lambda xp, s: xp.mean((s.q_ref - s.q) ** 2, axis=-1),
+    "sq_human_sum": lambda xp, s: xp.mean(((s.q_ref if s.q_human is None else s.q_human)
+                                           - s.q) ** 2, axis=-1),
 }
 
 
@@ -137,6 +144,10 @@ for _o in [
     Objective("tracking", -1, "rad",
               lambda xp, s, c: xp.sqrt(s.sums["sq_tracking_sum"] / _alive(xp, s)), 1e3,
               "RMS joint tracking error", lambda c: 1.0),
+    Objective("human", -1, "rad",
+              lambda xp, s, c: xp.sqrt(s.sums["sq_human_sum"] / _alive(xp, s)), 1e3,
+              "RMS distance of the joints to the human's at the same gait phase",
+              lambda c: 1.0),
 ]:
     register_objective(_o)
 

@@ -51,6 +51,19 @@ class Reference(NamedTuple):
     arrays: ReferenceArrays
     q_human: np.ndarray  # float32[T, J] mapped angles before clipping (for plots)
     meta: dict
+    #: float32[N, J]: the human's gait cycle on the robot's joints, without the
+    #: robot's stance, amplitude and crouch, at N phases i / N (None in files
+    #: written before it was kept)
+    human_cycle: np.ndarray | None = None
+
+    def human_at(self, phase) -> np.ndarray:
+        """``float[T, J]``: :attr:`human_cycle` at gait phases ``phase[T]`` (linear)."""
+        c = np.asarray(self.human_cycle, np.float64)
+        N = len(c)
+        f = np.asarray(phase, np.float64) * N
+        i0 = np.floor(f).astype(int) % N
+        w = (f - np.floor(f))[:, None]
+        return c[i0] * (1 - w) + c[(i0 + 1) % N] * w
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -95,8 +108,9 @@ def save_reference(path: str | os.PathLike, ref: Reference) -> Path:
     arrays = {k: np.asarray(v) for k, v in ref.arrays._asdict().items()}
     meta = dict(ref.meta, format_version=FORMAT_VERSION)
     with open(tmp, "wb") as f:
+        extra = {} if ref.human_cycle is None else {"human_cycle": np.asarray(ref.human_cycle)}
         np.savez_compressed(f, q_human=np.asarray(ref.q_human), meta=np.array(json.dumps(meta)),
-                            **arrays)
+                            **arrays, **extra)
     os.replace(tmp, path)
     return path
 
@@ -125,4 +139,8 @@ def load_reference(path: str | os.PathLike) -> Reference:
     for k in ReferenceArrays._fields:
         if not np.all(np.isfinite(getattr(arrays, k))):
             raise InputFormatError(f"reference array {k!r} has non-finite values", path)
-    return Reference(arrays=arrays, q_human=data["q_human"], meta=meta)
+    cyc = data.get("human_cycle")
+    if cyc is not None and (cyc.ndim != 2 or cyc.shape[1] != J or len(cyc) < 2
+                            or not np.all(np.isfinite(cyc))):
+        raise InputFormatError("reference array 'human_cycle' is malformed", path)
+    return Reference(arrays=arrays, q_human=data["q_human"], meta=meta, human_cycle=cyc)

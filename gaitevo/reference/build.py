@@ -283,7 +283,8 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
                                  * amp),
         "mean_speed_mps": float(np.mean(cycle.root_vel[:, 0]) * ratio / s * amp),
     })
-    ref = Reference(arrays=arrays, q_human=q_h.astype(np.float32), meta=meta)
+    ref = Reference(arrays=arrays, q_human=q_h.astype(np.float32), meta=meta,
+                    human_cycle=np.asarray(cycle.q, np.float32))
     meta["reference_distance_m"] = ref.distance_m()
     return ref
 
@@ -300,22 +301,43 @@ def _drop_tpose(kin: Kinematics, jump_m: float = 0.05) -> tuple[Kinematics, int]
     return (kin.drop_frames(n) if n else kin), n
 
 
+def walk_stretch(paths, opts: ReferenceOptions = ReferenceOptions()):
+    """The capture's walk: ``(kin, dropped, walk)``, the kinematics of the stretch
+    the reference is made from (the longest steady walk, or ``opts.trim_s``),
+    the leading frames dropped and the walk detector's findings."""
+    from gaitevo.errors import InputFormatError
+    from gaitevo.mocap import load_kinematics
+    from gaitevo.reference.gait import foot_contacts
+    from gaitevo.reference.walk import check_alternation, frame_rate_hint, trim_span, walk_span
+    kin = load_kinematics(*paths, bvh_unit=opts.bvh_unit_value, skeleton_map=opts.skeleton_map)
+    if opts.frame_time_s is not None:
+        kin = dataclasses.replace(kin, frame_rate_hz=1.0 / opts.frame_time_s)
+    kin, dropped = _drop_tpose(kin)
+    fs, source = kin.frame_rate_hz, kin.source
+    try:
+        if opts.trim_s is not None:
+            a, b, walk = trim_span(opts.trim_s, kin.n_frames, fs, source)
+        else:
+            a, b, walk = walk_span(kin.root_position()[:, :2], fs, kin.leg_length_m(), source)
+    except InputFormatError as e:
+        hint = frame_rate_hint(kin.foot_points()[:, :, 0, 2], fs)
+        if hint:
+            raise InputFormatError(f"{e.message}; {hint}", source) from None
+        raise
+    span = kin.frames(a, b)
+    walk.update(check_alternation(foot_contacts(span, opts.contact_height_m), fs, source))
+    return span, dropped, walk
+
+
 def build_reference(paths: list[str | Path], robot: RobotSpec,
                     opts: ReferenceOptions = ReferenceOptions()) -> Reference:
     """Reference arrays from mocap files (``[asf, amc]``, ``[bvh]``): the
     skeleton mapped by meaning, the gait cycle taken from the longest steady
     walk (or ``opts.trim_s``), refused if it does not travel."""
-    from gaitevo.mocap import load_kinematics
-    from gaitevo.reference.walk import check_stride, trim_span, walk_span
-    kin = load_kinematics(*paths, bvh_unit=opts.bvh_unit_value, skeleton_map=opts.skeleton_map)
-    kin, dropped = _drop_tpose(kin)
+    from gaitevo.reference.walk import check_stride
+    kin, dropped, walk = walk_stretch(paths, opts)
     fs, source = kin.frame_rate_hz, kin.source
-    if opts.trim_s is not None:
-        a, b, walk = trim_span(opts.trim_s, kin.n_frames, fs, source)
-    else:
-        a, b, walk = walk_span(kin.root_position()[:, :2], fs, kin.leg_length_m(), source)
-    cycle, info = cycle_from_kinematics(kin.frames(a, b), robot, opts.contact_height_m,
-                                        opts.sole_tilt)
+    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m, opts.sole_tilt)
     check_stride(info["stride_length_m_human"], cycle.stride_s, cycle.leg_length_m, source)
     if opts.symmetric:
         cycle = symmetrize(cycle, robot)

@@ -41,6 +41,8 @@ class ReferenceOptions:
     skeleton_map: str | None = param(None, "", "YAML mapping segments to the capture's bone "
                                      "names (gaitevo.mocap.skeleton)")
     bvh_unit: str = param("auto", "m", "BVH length unit in metres, or auto")
+    frame_time_s: float | None = param(None, "s", "the capture's time per frame, where its "
+                                       "file states it wrongly (null: the file's own)")
 
     def check(self):
         require(finite(self.control_hz) and 1 <= self.control_hz <= 1000, "control_hz",
@@ -76,6 +78,9 @@ class ReferenceOptions:
         if self.trim_s is not None:
             a, b = self.trim_s
             require(finite(a, b) and 0 <= a < b, "trim_s", "must be [start, end] s, start < end")
+        require(self.frame_time_s is None or (finite(self.frame_time_s)
+                                              and 1e-4 <= self.frame_time_s <= 1.0),
+                "frame_time_s", "must be in [0.0001, 1] s (or null)")
         if self.bvh_unit != "auto":
             try:
                 u = float(self.bvh_unit)

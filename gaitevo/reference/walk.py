@@ -123,3 +123,79 @@ def check_stride(stride_length_m: float, stride_s: float, leg_m: float, source: 
             f"{stride_length_m:.3f} m, far below the {need:.2f} m a leg of {leg_m:.2f} m "
             "implies for walking (a standing, shuffling or turning-on-the-spot capture?); "
             "pick a walking span with reference.trim_s", source)
+
+
+TOGETHER_S = 0.15  # feet landing this close in time land together (a hop, not a step)
+TOGETHER_PHASE = 0.2  # ... or this close in the stride (a step lands about half-way)
+MAX_FLIGHT = 0.15  # walking has no flight phase: both feet off the floor at most this share
+HUMAN_STRIDE_S = (0.8, 1.6)  # stride times of human walking, s
+
+
+def check_alternation(contact: np.ndarray, fs: float, source: str) -> dict:
+    """Refuse a stretch whose feet do not take turns; ``contact[T, 2]`` (left, right).
+
+    Walking puts one foot down while the other swings, in turn: between two
+    landings of one foot the other lands once, about half a stride away, and
+    one foot is always on the floor. Feet that land together (within
+    :data:`TOGETHER_PHASE` of a stride, or :data:`TOGETHER_S` without a whole
+    stride) at most landings, or both off the floor more than
+    :data:`MAX_FLIGHT` of the time, hop or jump; a foot that never lands
+    shuffles or stands."""
+    c = np.asarray(contact, bool)
+    on = [np.flatnonzero(~c[:-1, f] & c[1:, f]) + 1 for f in range(2)]
+    nL, nR = len(on[0]), len(on[1])
+    if nL == 0 or nR == 0:
+        side = "left" if nL == 0 else "right"
+        raise InputFormatError(
+            f"no walk to learn from: in the walking stretch the {side} foot never lands "
+            f"(landings: {nL} left, {nR} right); standing, shuffling or sliding, not walking; "
+            "pick a walking span with reference.trim_s", source)
+    # where the right foot lands within each left stride: half-way when walking
+    phases = []
+    for a, b in zip(on[0][:-1], on[0][1:]):
+        r = on[1][(on[1] >= a) & (on[1] < b)]
+        phases += [float((t - a) / (b - a)) for t in r]
+    if phases:
+        together = float(np.mean([min(p, 1 - p) < TOGETHER_PHASE for p in phases]))
+        n_land = len(phases)
+    else:  # no whole stride: how close in time the feet land
+        gaps = np.array([np.min(np.abs(on[1] - t)) for t in on[0]]) / fs
+        together, n_land = float(np.mean(gaps < TOGETHER_S)), nL
+    flight = float(np.mean(~c[:, 0] & ~c[:, 1]))
+    if together >= 0.5 or flight > MAX_FLIGHT:
+        what = (f"the left and right feet land together at {int(round(together * n_land))} "
+                f"of {n_land} landings" if together >= 0.5 else
+                f"both feet are off the floor {100 * flight:.0f} % of the time")
+        raise InputFormatError(
+            f"no walk to learn from: both feet move together ({what}): hopping or jumping, "
+            "not walking; pick a walking span with reference.trim_s", source)
+    return {"walk_landings": [nL, nR], "walk_feet_together": together,
+            "walk_flight_share": flight}
+
+
+def frame_rate_hint(heights: np.ndarray, fs: float) -> str | None:
+    """A hint when the feet's rhythm says the frame time is wrong: ``heights[T, 2]``
+    (the ankles' heights, m) rise and fall once a stride; a stride far outside
+    human walking at the file's frame time names the frame time that would
+    make it 1.1 s."""
+    x = np.asarray(heights, float)
+    T = len(x)
+    if T < 20 or np.ptp(x) < 1e-3:
+        return None
+    x = (x - x.mean(0)) / np.maximum(x.std(0), 1e-9)
+    r = np.array([np.mean(np.sum(x[:-k] * x[k:], axis=0) / (T - k)) for k in range(1, T // 2)])
+    below = np.flatnonzero(r < 0)
+    if not len(below):
+        return None
+    k0 = below[0]
+    k = k0 + int(np.argmax(r[k0:]))
+    if r[k] < 0.3:  # no clear rhythm
+        return None
+    period = (k + 1) / fs
+    lo, hi = HUMAN_STRIDE_S
+    if lo / 2 <= period <= hi * 2:
+        return None
+    suggested = (1.0 / fs) * 1.1 / period
+    return (f"its feet repeat every {period:.2f} s at the file's frame time of {1 / fs:.4g} s, "
+            f"far from a human stride ({lo:g}-{hi:g} s): the frame time is likely wrong; "
+            f"set reference.frame_time_s (about {suggested:.4g} s would make a 1.1 s stride)")

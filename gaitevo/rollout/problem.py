@@ -47,6 +47,7 @@ class Problem:
     context: EpisodeContext
     ref_x: np.ndarray
     mjx_impl: str = "jax"
+    human_targets: bool = False  # the episode keeps the human's angles per step (Tables.q_human)
 
     @property
     def dt(self) -> float:
@@ -72,9 +73,14 @@ class Problem:
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
                  policy: PolicyConfig = PolicyConfig(), physics: PhysicsConfig = PhysicsConfig(),
-                 backend: str | None = None) -> Problem:
-    """Resolve everything an episode needs; ``backend`` decides ``solver: auto``."""
+                 backend: str | None = None, human_targets: bool = False) -> Problem:
+    """Resolve everything an episode needs; ``backend`` decides ``solver: auto``;
+    ``human_targets``: keep the human's angles per step (the ``human`` objective)."""
     from gaitevo.errors import ConfigError
+    if human_targets and reference.human_cycle is None:
+        raise ConfigError("objectives: 'human' needs the human's gait cycle, which this "
+                          "reference file does not hold (written by an older gaitevo): build "
+                          "it again from its capture")
     if tuple(reference.joint_names) != spec.joint_names:
         raise ConfigError(f"reference was made for joints of {reference.meta.get('robot')!r}, "
                           f"not robot {spec.name!r}")
@@ -101,4 +107,4 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
                    n_params=n_params(policy, k), context=ctx,
                    ref_x=reference.travel_m(n_steps),
-                   mjx_impl=physics.impl)
+                   mjx_impl=physics.impl, human_targets=human_targets)

@@ -47,6 +47,8 @@ class Tables(NamedTuple):
       q_ref: ``[T, nu]`` reference targets, rad. phase: ``[T]`` gait phase.
       pace_x: ``[T]`` the pace to keep (:attr:`Problem.pace_x`), m.
       lo, hi: ``[nu]`` actuator control ranges, rad.
+      q_human: ``[T, nu]`` the human's joint angles at each step's phase, rad
+        (only where an objective reads them: ``human``).
     """
 
     q_ref: Any
@@ -54,6 +56,7 @@ class Tables(NamedTuple):
     pace_x: Any
     lo: Any
     hi: Any
+    q_human: Any = None
 
 
 def tables(xp, pb: Problem, dtype=None) -> Tables:
@@ -61,8 +64,9 @@ def tables(xp, pb: Problem, dtype=None) -> Tables:
     def arr(a):
         return xp.asarray(np.asarray(a), dtype=dtype)
     ref = pb.reference.arrays
+    human = arr(pb.reference.human_at(ref.phase[: pb.n_steps])) if pb.human_targets else None
     return Tables(arr(ref.q[: pb.n_steps]), arr(ref.phase[: pb.n_steps]), arr(pb.pace_x),
-                  arr(pb.ctrl_lo), arr(pb.ctrl_hi))
+                  arr(pb.ctrl_lo), arr(pb.ctrl_hi), human)
 
 
 class Reading(NamedTuple):
@@ -204,7 +208,8 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
                   T.pace_x[t] - (r.qpos[..., L.root_qpos] - c.x0))
     sums = stats_update(xp, c.sums, active,
                         StepInputs(delta, q_ref, r.qpos[..., qj], r.actuator_force,
-                                   r.qvel[..., vj], pb.dt))
+                                   r.qvel[..., vj], pb.dt,
+                                   None if T.q_human is None else T.q_human[t]))
     keep = active & finite
     alive = c.alive & ~(fell & active)
     return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),

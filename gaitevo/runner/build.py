@@ -64,7 +64,8 @@ def make_problem_from(cfg: Config, ref, backend: str | None = None):
     reference that does not travel (it cannot teach walking)."""
     robot = load_robot_of(cfg)
     pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
-                      backend or pick_backend(cfg.backend))
+                      backend or pick_backend(cfg.backend),
+                      human_targets="human" in cfg.objectives)
     span = ref.n_steps * ref.control_dt
     speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
     if speed < need:

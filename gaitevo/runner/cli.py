@@ -47,6 +47,20 @@ def cmd_export(a) -> int:
 
 
 def cmd_evaluate(a) -> int:
+    if a.similarity:
+        from pathlib import Path
+
+        from gaitevo.runner.build import open_run
+        from gaitevo.runner.evaluate import check_request
+        from gaitevo.runner.similarity import similarity, table, write
+        files = open_run(a.run_dir)
+        check_request(files, a.solution, 1, a.seed)
+        sim = similarity(a.run_dir, a.solution, files=files)
+        paths = write(Path(a.run_dir), sim, suffix=f"_{a.solution}")
+        print(json.dumps(sim) if a.json else table(sim))
+        if not a.json:
+            print(f"wrote {paths[0]} and {paths[1]}")
+        return 0
     if a.robustness:
         from pathlib import Path
 
@@ -150,6 +164,10 @@ def add_run_commands(sub) -> None:
     v.add_argument("--robustness", action="store_true", help="the share of worlds walked "
                    "under each kind of perturbation and all at once, and where it falls "
                    "(native; writes RUN/robustness_K.json and .png)")
+    v.add_argument("--similarity", action="store_true", help="its gait against the human "
+                   "capture's: stride, cadence, step width, stance, symmetry, clearance, sway, "
+                   "joint curves over the gait cycle (native, robot's own world; writes "
+                   "RUN/similarity_K.json and .png)")
     v.add_argument("--seed", type=int, default=0, help="offset of the evaluation worlds' seed")
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.set_defaults(func=cmd_evaluate)

@@ -18,6 +18,9 @@ run that a live process still holds:
 * ``robustness.json`` / ``robustness.png``: the best walker's share of
   perturbed worlds walked, per kind and all at once, and where it fell
   (:mod:`gaitevo.runner.robustness`).
+* ``similarity.json`` / ``similarity.png``: the best walker's gait against the
+  human capture's (:mod:`gaitevo.runner.similarity`).
+* ``report.html``: all of it in one self-contained page (:mod:`gaitevo.viz.report`).
 * ``controller.json``, ``robot.mjb``, ``play_controller.py``: the best walker
   (or ``--controller K``) as a standalone controller, with a player that needs
   only ``mujoco`` and ``numpy`` (:mod:`gaitevo.runner.standalone`).
@@ -120,7 +123,7 @@ def choose(rows) -> list[int]:
     return sorted({best_walker(rows), least})
 
 
-def _tables(out: Path, files: RunFiles, rows: list[dict]) -> None:
+def _tables(out: Path, files: RunFiles, rows: list[dict], worlds: int) -> None:
     cfg = files.cfg
     with open(out / "front.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -129,7 +132,8 @@ def _tables(out: Path, files: RunFiles, rows: list[dict]) -> None:
     units = {k: UNITS.get(k.rsplit("_", 1)[-1], "") for k in rows[0]}
     (out / "front.json").write_text(json.dumps({
         "generation": files.generation, "objectives": list(cfg.objectives),
-        "episode_s": cfg.episode.duration_s, "units": units, "config": to_dict(cfg),
+        "episode_s": cfg.episode.duration_s, "worlds": worlds, "units": units,
+        "config": to_dict(cfg),
         "solutions": rows}, indent=1))
     np.savez(out / "front.npz", X=files.X, F=files.F,
              **{k: np.array([r[k] for r in rows]) for k in rows[0]})
@@ -223,7 +227,9 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
         summary.append(("robustness", ", ".join(f"{k} {100 * v['walk_share']:.0f} %"
                                                 for k, v in rob["kinds"].items())))
     images = {}
-    for cap, name in ((f"Joint curves of solution {best}: reference and achieved", f"joints_{best}.png"),
+    for cap, name in ((f"Gait cycle of solution {best} against the human", "similarity.png"),
+                      (f"Joint curves of solution {best}: reference and achieved",
+                       f"joints_{best}.png"),
                       ("Where it falls", "robustness.png"), ("Front (matplotlib)", "front.png")):
         if (out / name).exists():
             images[cap] = out / name
@@ -279,7 +285,7 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
         # robot's own world, where a walker shows its walk.
         rows, res = front_rows(files)
         pb = res.problem
-        _tables(tmp, files, rows)
+        _tables(tmp, files, rows, pb.episode.trials)
         _plots(tmp, files, rows)
         chosen = choose(rows) if chosen is None else chosen
         if chosen:
@@ -299,6 +305,11 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
             rob = robustness(files.run_dir, best, robustness_trials, files=files)
             write_robustness(tmp, rob)
             log(table(rob))
+        from gaitevo.runner.similarity import similarity, write as write_similarity
+        try:
+            write_similarity(tmp, similarity(files.run_dir, best, files=files))
+        except GaitevoError as e:  # a capture no longer where the run found it
+            log(f"gaitevo: no similarity report: {e}")
         write_report(tmp, files, rows, best, rob, {**c["expected"], "solution": k_ctrl})
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():

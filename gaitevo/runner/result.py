@@ -100,6 +100,12 @@ class RunResult:
         once, and where it fell (:func:`gaitevo.runner.robustness.robustness`)."""
         return robustness(self.run_dir, k, trials, seed)
 
+    def similarity(self, k: int) -> dict:
+        """Controller ``k``'s gait against the human capture's
+        (:func:`gaitevo.runner.similarity.similarity`)."""
+        from gaitevo.runner.similarity import similarity
+        return similarity(self.run_dir, k)
+
     def video(self, k: int, path, fps: int = 25) -> Path:
         """An mp4 of controller ``k`` walking, at real time; returns its path."""
         files = open_run(self.run_dir)

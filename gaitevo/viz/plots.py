@@ -132,3 +132,43 @@ def plot_robustness(path: str | os.PathLike, rob: dict) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def plot_gait_cycle(path, curves: dict, title: str = "") -> Path:
+    """Each joint over a normalised gait cycle (0-100 %, from a left heel strike):
+    the human's mean stride and its between-stride band (one standard
+    deviation), the reference the robot followed and the robot's mean stride.
+    ``curves``: joint -> {``robot``, ``human_mean``, ``human_std``, ``reference``}
+    (degrees, equally many samples)."""
+    plt = _plt()
+    names = list(curves)
+    cols = min(4, max(1, len(names)))
+    rows = max(1, (len(names) + cols - 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.5 * rows), squeeze=False,
+                             sharex=True)
+    for i, name in enumerate(names):
+        ax, c = axes[i // cols][i % cols], curves[name]
+        x = np.linspace(0, 100, len(c["robot"]))
+        m, s = np.asarray(c["human_mean"]), np.asarray(c["human_std"])
+        ax.fill_between(x, m - s, m + s, color="0.8", label="human ±1 sd")
+        ax.plot(x, m, color="0.35", lw=1.4, label="human mean")
+        if c.get("reference") is not None:
+            ax.plot(x, c["reference"], "--", color="tab:orange", lw=1.1, label="reference")
+        ax.plot(x, c["robot"], color="tab:blue", lw=1.6, label="robot")
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for k in range(len(names), rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    if names:
+        axes[0][0].legend(fontsize=6)
+    else:
+        axes[0][0].text(0.5, 0.5, "no whole stride to compare", ha="center", va="center")
+    fig.supxlabel("gait cycle (%), from a left heel strike")
+    fig.supylabel("angle (deg)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,197 @@
+"""How human a walker walks: its gait against the capture's, with one set of definitions.
+
+:func:`similarity` re-simulates one front solution in the robot's own world
+(native MuJoCo), takes its feet, root, torso and joint angles after every
+control step, and compares them with the human's walk
+(:func:`gaitevo.reference.human.human_walk`: the capture retargeted onto the
+robot's joints as the reference is, without the robot's stance, amplitude,
+crouch and time scaling) and with the reference the robot was asked to follow:
+
+- the gait figures of :func:`gaitevo.reference.gait_metrics.gait_metrics`
+  (Froude-normalised stride length and time, step width, stance and double
+  support, step symmetry, foot clearance, torso sway) for human, reference
+  and robot, and the robot-to-human ratios;
+- per hip, knee and ankle joint over the normalised gait cycle: RMSE and DTW
+  (degrees) of the robot's mean stride against the human's mean stride
+  (``vs_human``, no robot changes) and against the reference (``vs_reference``,
+  with them), and the human's between-stride band (one standard deviation);
+- heading and sideways drift: the robot's, and the human path's own.
+
+``gaitevo evaluate RUN --solution K --similarity`` prints it and writes
+``similarity_K.json`` and ``similarity_K.png``; every export writes
+``similarity.json`` and ``similarity.png`` for its best walker;
+``gaitevo.load_run(RUN).similarity(k)`` returns the dict.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from gaitevo.reference import gait_metrics as GM
+from gaitevo.reference.gait import debounce
+from gaitevo.reference.human import human_walk
+from gaitevo.runner.build import load_robot_of, open_run, resimulate
+
+#: the joints compared over the gait cycle: robot joints mapped from these channels
+CURVE_CHANNELS = ("hip_pitch", "hip_roll", "knee", "ankle_pitch", "ankle_roll")
+CONTACT_M = 0.004  # a robot foot is on the floor when its lowest point is this low
+
+
+def _foot_low(model, data, geoms) -> float:
+    low = np.inf
+    for g in geoms:
+        z, size, R = data.geom_xpos[g, 2], model.geom_size[g], data.geom_xmat[g].reshape(3, 3)
+        t = model.geom_type[g]
+        if t == mujoco.mjtGeom.mjGEOM_BOX:
+            low = min(low, z - np.abs(R[2]) @ size)
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            low = min(low, z - size[0] - size[1] * abs(R[2, 2]))
+        else:
+            low = min(low, z - size[0])
+    return float(low)
+
+
+def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
+    """Per control step of ``qpos[T, nq]``: joints, contact, feet, root, torso roll/pitch."""
+    m, L = pb.model, pb.layout
+    d = mujoco.MjData(m)
+    feet_b = [m.body(n).id for n in spec.feet]
+    geoms = [[g for g in L.foot_geoms if m.geom_bodyid[g] == b] for b in feet_b]
+    T = len(qpos)
+    feet, low, rp = np.zeros((T, 2, 3)), np.zeros((T, 2)), np.zeros((T, 2))
+    for t in range(T):
+        d.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(m, d)
+        for f in range(2):
+            feet[t, f] = d.xpos[feet_b[f]]
+            low[t, f] = _foot_low(m, d, geoms[f])
+        R = d.xmat[L.torso_body].reshape(3, 3)
+        rp[t] = [np.arcsin(np.clip(R[2, 1], -1, 1)), -np.arcsin(np.clip(R[2, 0], -1, 1))]
+    contact = np.stack([debounce(low[:, f] < CONTACT_M, 3) for f in range(2)], axis=1)
+    return {"q": qpos[:, L.qpos_joint], "contact": contact, "feet": feet,
+            "root": qpos[:, L.root_qpos:L.root_qpos + 3], "torso_rp": rp, "fs": 1.0 / pb.dt}
+
+
+def _curve_joints(spec) -> list[tuple[int, str]]:
+    out = []
+    for j, name in enumerate(spec.joint_names):
+        e = spec.joint_map.get(name)
+        if e is not None and e.channel and e.channel[2:] in CURVE_CHANNELS:
+            out.append((j, name))
+    return out
+
+
+def _curves(q, spans, joints):
+    c = GM.cycle_curves(np.asarray(q)[:, [j for j, _ in joints]], spans)
+    return np.degrees(c)
+
+
+def similarity(run_dir, solution: int, files=None) -> dict:
+    """Solution ``solution``'s gait against the human's (module docstring), JSON-ready."""
+    files = files or open_run(run_dir)
+    from gaitevo.runner.standalone import own_world
+    cfg = own_world(files.cfg)
+    spec = load_robot_of(cfg)
+    res = resimulate(cfg, files.ref, files.X[solution:solution + 1], "native", record=True)
+    pb, row = res.problem, res.row(0)
+    standing, _ = res.recorder.motion(0)
+    rob = robot_walk(pb, spec, standing)
+    from gaitevo.mocap.data import resolve_files
+    human = human_walk([str(p) for p in resolve_files(cfg.reference.files)]
+                       if cfg.reference.files else [], spec, cfg.reference)
+    ref_q = np.asarray(files.ref.arrays.q[:len(standing)], float)
+    joints = _curve_joints(spec)
+    fig = {}
+    # strides: the human's from its left heel strikes; the robot's and the
+    # reference's by the reference's gait phase (0 at the left heel strike: the
+    # clock the controller walks to; a shuffling robot foot that never leaves
+    # the floor has no heel strike to count)
+    ph = np.asarray(files.ref.arrays.phase[:len(standing)])
+    p_spans = [(int(a), int(b)) for a, b in zip(*(lambda w: (w[:-1], w[1:]))(
+        np.flatnonzero(np.diff(ph) < -0.5) + 1))]
+    h_spans = GM.strides(human.contact[:, 0])
+    m_h = GM.gait_metrics(human.fs, human.contact, human.feet if human.feet is not None
+                          else np.zeros(human.contact.shape + (3,)), human.root, human.leg_m,
+                          human.torso_rp)
+    if human.feet is None:
+        for k in ("step_width", "foot_clearance"):
+            m_h[k] = float("nan")
+    m_r = GM.gait_metrics(rob["fs"], rob["contact"], rob["feet"], rob["root"],
+                          spec.leg_length_m, rob["torso_rp"], spans=p_spans)
+    ratios = {k: (m_r[k] / m_h[k] if np.isfinite(m_h[k]) and m_h[k] != 0 and
+                  np.isfinite(m_r[k]) else None)
+              for k in ("stride_length", "stride_time", "step_width", "double_support",
+                        "foot_clearance")}
+    out_joints = {}
+    robot_spans = p_spans
+    if robot_spans and h_spans:
+        cr = _curves(rob["q"], robot_spans, joints)
+        ch = _curves(human.q, h_spans, joints)
+        cf = _curves(ref_q, p_spans, joints) if p_spans else None
+        for i, (_, name) in enumerate(joints):
+            r_mean, h_mean = cr[:, :, i].mean(0), ch[:, :, i].mean(0)
+            j = {"vs_human_rmse_deg": float(np.sqrt(np.mean((r_mean - h_mean) ** 2))),
+                 "vs_human_dtw_deg": GM.dtw(r_mean, h_mean),
+                 "human_band_deg": float(ch[:, :, i].std(0).mean())}
+            if cf is not None:
+                f_mean = cf[:, :, i].mean(0)
+                j["vs_reference_rmse_deg"] = float(np.sqrt(np.mean((r_mean - f_mean) ** 2)))
+                j["vs_reference_dtw_deg"] = GM.dtw(r_mean, f_mean)
+            out_joints[name] = j
+            fig[name] = {"robot": r_mean.tolist(), "human_mean": h_mean.tolist(),
+                         "human_std": ch[:, :, i].std(0).tolist(),
+                         "reference": None if cf is None else cf[:, :, i].mean(0).tolist()}
+    turn_h, drift_h = GM.heading_and_drift(human.root)
+    summary = {"stride_length_ratio": ratios["stride_length"],
+               "stride_time_ratio": ratios["stride_time"],
+               "joint_dtw_deg": float(np.mean([j["vs_human_dtw_deg"]
+                                               for j in out_joints.values()]))
+               if out_joints else None,
+               "heading_deg": row["heading_deg"], "lateral_m": row["lateral_m"]}
+    return {"solution": int(solution), "human_source": human.source,
+            "walked_s": row["duration_s"], "distance_m": row["distance_m"],
+            "summary": summary,
+            "metrics": {k: {"robot": m_r[k], "human": m_h[k], "ratio": ratios.get(k)}
+                        for k in m_r},
+            "joints": out_joints,
+            "path": {"robot_heading_deg": row["heading_deg"], "robot_lateral_m": row["lateral_m"],
+                     "human_heading_change_deg": turn_h, "human_lateral_drift_m": drift_h},
+            "curves": fig, "strides": {"robot": len(robot_spans), "human": len(h_spans)}}
+
+
+def table(sim: dict) -> str:
+    """The similarity dict as plain text."""
+    lines = [f"solution {sim['solution']}: gait against {sim['human_source']} "
+             f"({sim['strides']['robot']} robot strides, {sim['strides']['human']} human)",
+             f"{'measure':22s} {'robot':>8s} {'human':>8s} {'ratio':>6s}"]
+    for k, v in sim["metrics"].items():
+        if k == "strides":
+            continue
+        r = "-" if v["ratio"] is None else f"{v['ratio']:.2f}"
+        lines.append(f"{k:22s} {v['robot']:8.3f} {v['human']:8.3f} {r:>6s}")
+    for name, j in sim["joints"].items():
+        lines.append(f"{name:22s} DTW {j['vs_human_dtw_deg']:5.1f} deg to the human, "
+                     f"{j.get('vs_reference_dtw_deg', float('nan')):5.1f} to the reference "
+                     f"(human band {j['human_band_deg']:.1f})")
+    p = sim["path"]
+    lines.append(f"heading {p['robot_heading_deg']:+.1f} deg, {p['robot_lateral_m']:+.2f} m "
+                 f"sideways (the human's path: {p['human_heading_change_deg']:+.1f} deg, "
+                 f"{p['human_lateral_drift_m']:+.2f} m)")
+    return "\n".join(lines)
+
+
+def write(out_dir, sim: dict, suffix: str = "") -> tuple[Path, Path]:
+    """``similarity{suffix}.json`` and ``similarity{suffix}.png`` in ``out_dir``."""
+    from gaitevo.viz.plots import plot_gait_cycle
+    out_dir = Path(out_dir)
+    j = out_dir / f"similarity{suffix}.json"
+    tmp = j.with_name(j.name + ".tmp")
+    tmp.write_text(json.dumps(sim, indent=1))
+    tmp.replace(j)
+    png = plot_gait_cycle(out_dir / f"similarity{suffix}.png", sim["curves"],
+                          title=f"solution {sim['solution']} against {Path(sim['human_source']).name}")
+    return j, png
