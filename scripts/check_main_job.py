@@ -1,6 +1,7 @@
-"""The README's main job end to end: ``gaitevo run default`` finds a 20 s walker.
+"""The README's first command end to end: ``gaitevo run nominal`` finds a 20 s walker.
 
-Runs the built-in default (no overrides but ``--out``), then checks what the
+Runs the quick job on the built-in gait (no overrides but ``--out``; ``--config
+default`` for the robust search), then checks what the
 README promises and prints a table (and writes JSON): the generation and wall
 time of the first walker, its distance and heading, the curriculum's first and
 last horizon. Exit status 1 when a promise does not hold. Minutes on 2 cores::
@@ -22,10 +23,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/check_main_job")
     ap.add_argument("--json", default="main_job.json")
+    ap.add_argument("--config", default="nominal", help="nominal (the README's first "
+                    "command) or default (the robust search)")
     a = ap.parse_args()
     out = Path(a.out)
     t = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "gaitevo", "run", "default", "--out", str(out)],
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "run", a.config, "--out", str(out)],
                        cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()] \
@@ -41,10 +44,13 @@ def main():
         "walked 20 s in every trial": last.get("best_duration_s", 0) >= 20.0 - 1e-6
         and last.get("best_walk_share") == 1.0,
         "stopped at the walker's own generation": len(rows) > 1
-        and rows[-2]["best_duration_s"] < 20.0,
+        and (rows[-2]["best_duration_s"] < 20.0 or "walker_check_share" in last),
         "travelled > 4.3 m (the distance guard)": last.get("best_distance_m", 0) > 4.3,
         "exported a video": (out / "export" / "video_0.mp4").exists()
         or any((out / "export").glob("video_*.mp4")),
+        "printed the robustness table": "share of 50 worlds walked" in r.stdout,
+        "wrote report.html and controller.json": (out / "export" / "report.html").exists()
+        and (out / "export" / "controller.json").exists(),
     }
     res = {"wall_s": wall, "generation": last.get("generation"),
            "walker_wall_s": last.get("wall_s"), "distance_m": last.get("best_distance_m"),

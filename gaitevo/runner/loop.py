@@ -203,27 +203,34 @@ class Engine:
         X0s = tuple(jnp.asarray(x) for x in X0s)
         return self._init(X0s, self.ev.episodes(*self._inputs0(X0s)))
 
-    def validate(self, states, g: int, worlds: int, most: int = 4) -> tuple[list, float]:
-        """Each member's best share of ``worlds`` fresh worlds (full length, full
-        perturbation strength, drawn from ``fold_in(key, VALID_TAG)`` and ``g``)
-        walked by one of its ``most`` longest-walking controllers, and the
-        physics steps it took (host)."""
-        pb, shares, steps = self.pb, [], 0.0
+    def validate(self, states, g: int, worlds: int, most: int = 4) -> tuple[list, list, float]:
+        """The walker check: up to ``most`` of each member's first-front
+        controllers, longest walk first (then least modification), each in
+        ``worlds`` fresh worlds (full length and perturbation strength, drawn
+        from ``fold_in(key, VALID_TAG)`` and ``g``). Returns each member's best
+        share of worlds walked, that controller's weights, and the physics steps
+        the check took (host)."""
+        pb, shares, winners, steps = self.pb, [], [], 0.0
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
-            j = list(m.cfg.objectives).index("duration") \
-                if "duration" in m.cfg.objectives else 0
-            cand = np.argsort(F[:, j], kind="stable")[:most]  # the longest walks
+            front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
+            names = list(m.cfg.objectives)
+            dur = F[front, names.index("duration")] if "duration" in names else F[front, 0]
+            mod = F[front, names.index("modification")] if "modification" in names \
+                else np.zeros(len(front))
+            cand = front[np.lexsort((mod, dur))][:most]  # F is minimised: -duration first
             key = jax.random.fold_in(jax.random.fold_in(m.key, VALID_TAG), g)
             E = len(cand) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             st = self.ev.episodes(jnp.repeat(jnp.asarray(X[cand]), worlds, axis=0), keys,
                                   jnp.full(E, pb.n_steps, jnp.int32), jnp.ones(E, jnp.float32))
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
-            walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(len(cand), worlds)
-            shares.append(float(walked.mean(axis=1).max()))
+            walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(len(cand), worlds).mean(1)
+            i = int(np.argmax(walked))  # the first of the best, in the order above
+            shares.append(float(walked[i]))
+            winners.append(X[cand[i]])
             steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
-        return shares, steps
+        return shares, winners, steps
 
     def abstract_states(self):
         """States of the right shapes and types, for orbax's restore (no simulation)."""

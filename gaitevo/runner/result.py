@@ -82,7 +82,12 @@ class RunResult:
 
     @property
     def best(self) -> int:
-        """Index of the front's longest walker (the least-corrected among equals)."""
+        """Index of the front's longest walker (the least-corrected among equals);
+        in a randomised run stopped by the walker check, the controller that
+        passed it."""
+        k = self.history[-1].get("walker_check_solution") if self.history else None
+        if k is not None and 0 <= k < len(self.X):
+            return int(k)
         v = self.values
         d = v.get("duration", np.zeros(len(self.X)))
         m = v.get("modification", np.zeros(len(self.X)))

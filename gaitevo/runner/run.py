@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import jax
+import numpy as np
 
 from gaitevo.errors import ConfigError, GaitevoError
 from gaitevo.reference import load_reference
@@ -96,9 +97,11 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
         if walker and cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb):
             # in randomised worlds a walker of K worlds must also walk fresh ones
-            shares, steps = engine.validate(states, g, cfg.walker_worlds)
-            for h, v in zip(hist, shares):
+            shares, winners, steps = engine.validate(states, g, cfg.walker_worlds)
+            for h, v, w, s in zip(hist, shares, winners, states):
+                Xf, _ = io.front_arrays(s.algo)
                 h[-1]["walker_check_share"] = v
+                h[-1]["walker_check_solution"] = int(np.flatnonzero(np.all(Xf == w, axis=1))[0])
                 h[-1]["physics_steps"] += steps / len(hist)
             walker = all(v >= cfg.walker_share for v in shares)
         if g % every == 0 or g == total or walker:
