@@ -135,3 +135,45 @@ def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
     with np.load(full / "front.npz") as a, np.load(part / "front.npz") as b:
         np.testing.assert_array_equal(a["X"], b["X"])
         np.testing.assert_array_equal(a["F"], b["F"])
+
+
+CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode.duration_s=1.0",
+           "--set", "reference.duration_s=2.0", "--set", "walker_worlds=4",
+           "--set", "walker_share=0.5", "--set", "checkpoint.every=1", "--set", "export=false",
+           "--set", "time_limit_s=null", "--set", "backend=native",
+           "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_n=[0,8]"]
+
+
+def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
+    """The default's stop (a walker of its K worlds that also walks a share of
+    fresh worlds): the same generations, shares and chosen controller on a
+    second run and after kill -9 and resume; ``RunResult.best`` is the
+    controller that passed."""
+    import gaitevo
+    full = tmp_path / "full"
+    r = _cli("run", "default", "--out", str(full), "--quiet", *CHECKED)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = [json.loads(x) for x in (full / "metrics.jsonl").read_text().splitlines()]
+    checked = [x for x in rows if "walker_check_share" in x]
+    assert checked, "no generation had a walker to check"
+    assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.5
+    assert rows[-1] is checked[-1] or rows[-1] == checked[-1]
+    assert gaitevo.load_run(full).best == checked[-1]["walker_check_solution"]
+    part = tmp_path / "part"
+    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "default", "--out", str(part),
+                          "--quiet", *CHECKED], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while not (part / "front.npz").exists():
+        assert p.poll() is None and time.time() - t0 < 600
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    r = _cli("resume", str(part), "--quiet")
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = [json.loads(x) for x in (part / "metrics.jsonl").read_text().splitlines()]
+    keys = ("hypervolume", "best_duration_s", "walker_check_share", "walker_check_solution",
+            "physics_steps")
+    assert [[x.get(k) for k in keys] for x in got] == [[x.get(k) for k in keys] for x in rows]
+    with np.load(full / "front.npz") as a, np.load(part / "front.npz") as b:
+        np.testing.assert_array_equal(a["X"], b["X"])
