@@ -15,3 +15,4 @@ episode:
             mass: [1, 1], com_m: 0, motor_strength: [1, 1], delay_p: 0}
 curriculum:
   perturb_start: 1.0
+time_limit_s: 600

@@ -73,6 +73,9 @@ class EpisodeConfig:
     aggregate: str = param("mean", "", "how the trials' walking times make the duration "
                            "objective: mean, min or quantile")
     aggregate_q: float = param(0.25, "", "the quantile, for aggregate: quantile")
+    nominal_trial: bool = param(False, "", "in evolution, the first of the trials is the "
+                                "robot's own world (no perturbation), so a walker of the "
+                                "randomised worlds also walks the unperturbed one")
 
     def check(self):
         require(finite(self.duration_s) and self.duration_s > 0, "duration_s", "must be > 0")

@@ -64,10 +64,11 @@ class Config:
     robot: str = param("qrio", "", "built-in robot, robot YAML, MJCF path or menagerie:NAME")
     reference: ReferenceOptions = ReferenceOptions()
     controller: PolicyConfig = PolicyConfig(velocity=True)
-    # each controller walks 4 randomised worlds a generation (the same 4 for all);
-    # its walking time is the lower quartile of the 4
+    # each controller walks 4 worlds a generation (the same 4 for all): the robot's
+    # own and 3 randomised ones; its walking time is the lower quartile of the 4
     episode: EpisodeConfig = EpisodeConfig(perturb=ROBUST_WORLDS, trials=4,
-                                           aggregate="quantile", aggregate_q=0.25)
+                                           aggregate="quantile", aggregate_q=0.25,
+                                           nominal_trial=True)
     # perturbations grow with the horizon, from 30 % at 2 s to full strength at 20 s
     curriculum: CurriculumConfig = CurriculumConfig(perturb_start=0.3)
     objectives: tuple[str, ...] = param(("duration", "modification"), "",
@@ -76,7 +77,7 @@ class Config:
     population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
     generations: int = param(400, "", "generations in all (resume can extend)",
                              max_value=10**7)
-    time_limit_s: float | None = param(600.0, "s", "stop at the first checkpoint past this "
+    time_limit_s: float | None = param(1200.0, "s", "stop at the first checkpoint past this "
                                        "wall time, per invocation (null: none)")
     seed: int = param(0, "", "the run's random seed, 0 <= seed < 2**63")
     backend: str = param("auto", "", "auto (mjx with a GPU, else native), mjx or native")
@@ -90,7 +91,7 @@ class Config:
     walker_worlds: int = param(16, "", "randomised worlds: a walker must also walk "
                                "walker_share of this many fresh worlds to stop the run (0: "
                                "no such check)", max_value=4096)
-    walker_share: float = param(0.6, "", "share of the walker_worlds fresh worlds, at full "
+    walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds, at full "
                                 "perturbation strength, that a walker must walk")
     export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
@@ -306,7 +307,7 @@ def load_config(path: str | os.PathLike, overrides=(), defaults: dict | None = N
 #: default then). ``NSGA2_RUN_FOLDER_DEFAULTS`` is the same for the keys of an
 #: ``nsga2`` algorithm section.
 RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False},
-                       "episode": {"trials": 1, "aggregate": "mean",
+                       "episode": {"trials": 1, "aggregate": "mean", "nominal_trial": False,
                                    "perturb": {k: list(v) if isinstance(v, tuple) else v for k, v
                                                in dataclasses.asdict(PerturbConfig()).items()}},
                        "curriculum": {"start_s": None, "perturb_start": 1.0},

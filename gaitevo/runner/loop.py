@@ -115,6 +115,8 @@ class Engine:
         scale = jnp.concatenate([jnp.full(n * K, C.perturb_scale(self.cur, hh, pb.n_steps,
                                                                  pb.dt)) for n, hh in
                                  zip(sizes, horizons)])
+        if pb.episode.nominal_trial and K > 1:  # trial 0 of every controller: no perturbation
+            scale = jnp.where(jnp.arange(scale.shape[0]) % K == 0, 0.0, scale)
         return X, keys, h, scale
 
     def _split(self, st):

@@ -146,7 +146,12 @@ def similarity(run_dir, solution: int, files=None) -> dict:
                          "human_std": ch[:, :, i].std(0).tolist(),
                          "reference": None if cf is None else cf[:, :, i].mean(0).tolist()}
     turn_h, drift_h = GM.heading_and_drift(human.root)
+    meta = files.ref.meta
+    ref_stride = meta.get("stride_length_m")
+    ref_ratio = (ref_stride / spec.leg_length_m) / m_h["stride_length"] \
+        if ref_stride and np.isfinite(m_h["stride_length"]) and m_h["stride_length"] else None
     summary = {"stride_length_ratio": ratios["stride_length"],
+               "reference_stride_length_ratio": ref_ratio,
                "stride_time_ratio": ratios["stride_time"],
                "joint_dtw_deg": float(np.mean([j["vs_human_dtw_deg"]
                                                for j in out_joints.values()]))
