@@ -63,7 +63,8 @@ def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
     noisy = ["episode.perturb.sensor_noise=0.05", "episode.perturb.init_noise_rad=0.01",
              "episode.perturb.friction=[0.8,1.2]", "episode.perturb.mass=[0.9,1.1]",
              "episode.perturb.push_n=[0,5]", "episode.perturb.push_every_s=0.5",
-             "episode.trials=2"]
+             "episode.perturb.push_jitter_s=0.0", "episode.trials=2",
+             "episode.nominal_trial=false", "curriculum.perturb_start=1.0"]
     common = ["generations=3", "episode.duration_s=1.0", "backend=native", "population=8",
               "checkpoint.every=3"]
     sweep = tmp_path / "s.yaml"

@@ -137,18 +137,19 @@ def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(a["F"], b["F"])
 
 
-CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode.duration_s=1.0",
+CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode.duration_s=1.5",
            "--set", "reference.duration_s=2.0", "--set", "walker_worlds=4",
-           "--set", "walker_share=0.5", "--set", "checkpoint.every=1", "--set", "export=false",
+           "--set", "walker_share=0.75", "--set", "checkpoint.every=1", "--set", "export=false",
            "--set", "time_limit_s=null", "--set", "backend=native",
-           "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_n=[0,8]"]
+           "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_jitter_s=0.1",
+           "--set", "episode.perturb.push_n=[0,8]"]
 
 
 def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     """The default's stop (a walker of its K worlds that also walks a share of
-    fresh worlds): the same generations, shares and chosen controller on a
-    second run and after kill -9 and resume; ``RunResult.best`` is the
-    controller that passed."""
+    fresh worlds): the same generations, shares and chosen controller in a run
+    stopped short and resumed; ``RunResult.best`` is the controller that passed
+    (kill -9 and resume: test_curriculum_survives_kill_and_resume_bit_for_bit)."""
     import gaitevo
     full = tmp_path / "full"
     r = _cli("run", "default", "--out", str(full), "--quiet", *CHECKED)
@@ -156,20 +157,17 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     rows = [json.loads(x) for x in (full / "metrics.jsonl").read_text().splitlines()]
     checked = [x for x in rows if "walker_check_share" in x]
     assert checked, "no generation had a walker to check"
-    assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.5
+    assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.75
+    assert len(checked) > 2  # walkers that failed the check did not stop it
     assert rows[-1] is checked[-1] or rows[-1] == checked[-1]
     assert gaitevo.load_run(full).best == checked[-1]["walker_check_solution"]
+    # the same run stopped two generations short of its walker, then resumed
     part = tmp_path / "part"
-    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "default", "--out", str(part),
-                          "--quiet", *CHECKED], cwd=ROOT, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    while not (part / "front.npz").exists():
-        assert p.poll() is None and time.time() - t0 < 600
-        time.sleep(0.05)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    r = _cli("resume", str(part), "--quiet")
+    stop = rows[-1]["generation"]
+    r = _cli("run", "default", "--out", str(part), "--quiet", *CHECKED,
+             "--set", f"generations={max(stop - 2, 1)}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = _cli("resume", str(part), "--quiet", "--generations", "40")
     assert r.returncode == 0, r.stderr[-3000:]
     got = [json.loads(x) for x in (part / "metrics.jsonl").read_text().splitlines()]
     keys = ("hypervolume", "best_duration_s", "walker_check_share", "walker_check_solution",

@@ -7,6 +7,12 @@ reference:
   duration_s: 2.0
 episode:
   duration_s: 1.0
+  # one world, the robot's own (the default evolves in four, three of them randomised)
+  trials: 1
+  perturb: {push_n: [0, 0], sensor_noise: 0, init_noise_rad: 0, friction: [1, 1],
+            mass: [1, 1], com_m: 0, motor_strength: [1, 1], delay_p: 0}
+controller:
+  velocity: false
 population: 8
 generations: 2
 backend: native

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import sys
 
 
 def _summary(res) -> str:
@@ -91,7 +93,11 @@ def cmd_view(a) -> int:
     if not 0 <= a.push <= 1000:
         raise GaitevoError(f"--push {a.push:g}: must be in [0, 1000] N")
     view(a.run_dir, a.solution, a.seconds, a.push)
-    return 0
+    # MuJoCo's passive viewer can crash in its GLFW teardown at interpreter exit
+    # (seen under Xvfb): the session is over and everything is printed, so leave now
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def cmd_config(a) -> int:
