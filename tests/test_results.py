@@ -56,12 +56,15 @@ def test_committed_op3_walker_walks_the_whole_episode():
 
 
 @pytest.mark.timeout(300)
-def test_committed_robust_walker_takes_its_pushes():
-    """``results/builtin_robust``: the built-in gait evolved in four randomised worlds a
-    generation with the velocity input; it walks the nominal 20 s, and its committed
-    robustness table re-simulates exactly (the 10 N pushes, 50 worlds)."""
+@pytest.mark.parametrize("name", ["builtin_robust", "default_robust"])
+def test_committed_robust_walker_takes_its_pushes(name):
+    """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
+    generation with the velocity input) and ``results/default_robust`` (the default
+    recipe: the robot's own world among the four, the walker check): each walks the
+    nominal 20 s, and its committed robustness table re-simulates exactly (the 10 N
+    pushes, 50 worlds)."""
     from gaitevo.runner.robustness import KINDS, robustness
-    run = RESULTS / "builtin_robust"
+    run = RESULTS / name
     table = json.loads((run / "robustness.json").read_text())
     res = evaluate(run, table["solution"], native=True, perturb={})  # nominal world
     assert not res["fell"] and res["duration_s"] == pytest.approx(20.0)
