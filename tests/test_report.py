@@ -40,10 +40,14 @@ def test_report_renders_in_a_browser(tmp_path):
     out = export(run, robustness_trials=4, log=lambda *a: None)
     page = out / "report.html"
     assert page.stat().st_size > 10_000
-    r = _chromium("--dump-dom", page.as_uri())
-    assert r.returncode == 0, r.stderr[-2000:]
-    dom = r.stdout
-    body = re.search(r"<body[^>]*>", dom).group(0)
+    for attempt in range(4):  # a loaded machine may dump the page before the video decoded
+        r = _chromium("--dump-dom", page.as_uri())
+        assert r.returncode == 0, r.stderr[-2000:]
+        dom = r.stdout
+        body = re.search(r"<body[^>]*>", dom).group(0)
+        if "data-video-s=" in body or "data-video-error" in body:
+            break
+        time.sleep(2)
     assert 'data-loaded="yes"' in body
     sections = dict(re.findall(r'<section id="([^"]+)" data-rendered="(\w+)"', dom))
     for s in ("summary", "front", "video", "robustness", "progress", "config", "reproduce"):

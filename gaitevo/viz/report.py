@@ -38,9 +38,11 @@ window.addEventListener('load', function () {
   document.body.dataset.loaded = 'yes';
 });
 document.querySelectorAll('video').forEach(function (v) {
-  v.addEventListener('loadedmetadata', function () {
+  function seen() {  // the browser decoded the video's metadata
     document.body.dataset.videoS = v.duration.toFixed(2);
-    document.body.dataset.videoSize = v.videoWidth + 'x' + v.videoHeight; });
+    document.body.dataset.videoSize = v.videoWidth + 'x' + v.videoHeight; }
+  v.addEventListener('loadedmetadata', seen);
+  if (v.readyState >= 1) { seen(); }  // it may have loaded before this script ran
   v.addEventListener('error', function () { document.body.dataset.videoError = 'yes'; });
 });
 """
