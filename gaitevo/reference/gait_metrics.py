@@ -37,9 +37,9 @@ G = 9.81
 
 
 def onsets(flags) -> np.ndarray:
-    """Indices where ``flags[T]`` turns on."""
-    c = np.asarray(flags, bool)
-    return np.flatnonzero(~c[:-1] & c[1:]) + 1
+    """Indices where ``flags[T]`` turns on (:func:`gaitevo.reference.gait.heel_strikes`)."""
+    from gaitevo.reference.gait import heel_strikes
+    return np.asarray(heel_strikes(flags), dtype=int)
 
 
 def strides(contact_left, min_frames: int = 2) -> list[tuple[int, int]]:

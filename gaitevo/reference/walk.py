@@ -141,8 +141,9 @@ def check_alternation(contact: np.ndarray, fs: float, source: str) -> dict:
     stride) at most landings, or both off the floor more than
     :data:`MAX_FLIGHT` of the time, hop or jump; a foot that never lands
     shuffles or stands."""
+    from gaitevo.reference.gait_metrics import onsets
     c = np.asarray(contact, bool)
-    on = [np.flatnonzero(~c[:-1, f] & c[1:, f]) + 1 for f in range(2)]
+    on = [onsets(c[:, f]) for f in range(2)]
     nL, nR = len(on[0]), len(on[1])
     if nL == 0 or nR == 0:
         side = "left" if nL == 0 else "right"

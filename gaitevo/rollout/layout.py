@@ -90,12 +90,12 @@ def initial_qpos(model: mujoco.MjModel, layout: ModelLayout, q0: np.ndarray) -> 
     qpos[layout.qpos_joint] = q0
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
-    lowest = min(_lowest_point(model, data, g) for g in layout.foot_geoms)
+    lowest = min(lowest_point(model, data, g) for g in layout.foot_geoms)
     qpos[layout.root_qpos + 2] -= lowest
     return qpos
 
 
-def _lowest_point(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
+def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
     """Height of the lowest point of geom ``g`` (sphere, capsule or box), m."""
     z, size = data.geom_xpos[g, 2], model.geom_size[g]
     R = data.geom_xmat[g].reshape(3, 3)

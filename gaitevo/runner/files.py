@@ -17,7 +17,8 @@ from gaitevo.reference import save_reference
 from gaitevo.runner.config import save_config
 
 
-def _atomic_text(path: Path, text: str) -> None:
+def atomic_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file: never a half file."""
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
@@ -25,7 +26,7 @@ def _atomic_text(path: Path, text: str) -> None:
 
 def write_metrics(run_dir: Path, history: list) -> None:
     """``metrics.jsonl`` and ``metrics.csv``: one row per generation."""
-    _atomic_text(run_dir / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in history))
+    atomic_text(run_dir / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in history))
     tmp = run_dir / "metrics.csv.tmp"
     with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in history for k in r)),

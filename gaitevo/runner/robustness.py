@@ -28,6 +28,7 @@ import numpy as np
 from gaitevo.rollout import PerturbConfig
 from gaitevo.rollout.engine import episode_keys
 from gaitevo.rollout.perturb import draw
+from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import eval_key, open_run, resimulate
 from gaitevo.runner.evaluate import check_request, parse_perturb
 
@@ -115,8 +116,6 @@ def write(out_dir, rob: dict, suffix: str = "") -> tuple[Path, Path]:
     from gaitevo.viz.plots import plot_robustness
     out_dir = Path(out_dir)
     j = out_dir / f"robustness{suffix}.json"
-    tmp = j.with_name(j.name + ".tmp")
-    tmp.write_text(json.dumps(rob, indent=1))
-    tmp.replace(j)
+    atomic_text(j, json.dumps(rob, indent=1))
     png = plot_robustness(out_dir / f"robustness{suffix}.png", rob)
     return j, png

@@ -34,25 +34,13 @@ import numpy as np
 from gaitevo.reference import gait_metrics as GM
 from gaitevo.reference.gait import debounce
 from gaitevo.reference.human import human_walk
+from gaitevo.rollout.layout import lowest_point
+from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import load_robot_of, open_run, resimulate
 
 #: the joints compared over the gait cycle: robot joints mapped from these channels
 CURVE_CHANNELS = ("hip_pitch", "hip_roll", "knee", "ankle_pitch", "ankle_roll")
 CONTACT_M = 0.004  # a robot foot is on the floor when its lowest point is this low
-
-
-def _foot_low(model, data, geoms) -> float:
-    low = np.inf
-    for g in geoms:
-        z, size, R = data.geom_xpos[g, 2], model.geom_size[g], data.geom_xmat[g].reshape(3, 3)
-        t = model.geom_type[g]
-        if t == mujoco.mjtGeom.mjGEOM_BOX:
-            low = min(low, z - np.abs(R[2]) @ size)
-        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            low = min(low, z - size[0] - size[1] * abs(R[2, 2]))
-        else:
-            low = min(low, z - size[0])
-    return float(low)
 
 
 def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
@@ -68,7 +56,7 @@ def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
         mujoco.mj_kinematics(m, d)
         for f in range(2):
             feet[t, f] = d.xpos[feet_b[f]]
-            low[t, f] = _foot_low(m, d, geoms[f])
+            low[t, f] = min(lowest_point(m, d, g) for g in geoms[f])
         R = d.xmat[L.torso_body].reshape(3, 3)
         rp[t] = [np.arcsin(np.clip(R[2, 1], -1, 1)), -np.arcsin(np.clip(R[2, 0], -1, 1))]
     contact = np.stack([debounce(low[:, f] < CONTACT_M, 3) for f in range(2)], axis=1)
@@ -111,8 +99,8 @@ def similarity(run_dir, solution: int, files=None) -> dict:
     # clock the controller walks to; a shuffling robot foot that never leaves
     # the floor has no heel strike to count)
     ph = np.asarray(files.ref.arrays.phase[:len(standing)])
-    p_spans = [(int(a), int(b)) for a, b in zip(*(lambda w: (w[:-1], w[1:]))(
-        np.flatnonzero(np.diff(ph) < -0.5) + 1))]
+    wraps = np.flatnonzero(np.diff(ph) < -0.5) + 1  # the phase returns to 0
+    p_spans = [(int(a), int(b)) for a, b in zip(wraps[:-1], wraps[1:])]
     h_spans = GM.strides(human.contact[:, 0])
     m_h = GM.gait_metrics(human.fs, human.contact, human.feet if human.feet is not None
                           else np.zeros(human.contact.shape + (3,)), human.root, human.leg_m,
@@ -194,9 +182,7 @@ def write(out_dir, sim: dict, suffix: str = "") -> tuple[Path, Path]:
     from gaitevo.viz.plots import plot_gait_cycle
     out_dir = Path(out_dir)
     j = out_dir / f"similarity{suffix}.json"
-    tmp = j.with_name(j.name + ".tmp")
-    tmp.write_text(json.dumps(sim, indent=1))
-    tmp.replace(j)
+    atomic_text(j, json.dumps(sim, indent=1))
     png = plot_gait_cycle(out_dir / f"similarity{suffix}.png", sim["curves"],
                           title=f"solution {sim['solution']} against {Path(sim['human_source']).name}")
     return j, png
