@@ -187,7 +187,7 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
 
 
 def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
-                 rob: dict | None, own: dict | None = None) -> Path:
+                 rob: dict | None, own: dict | None = None, n_worlds: int = 1) -> Path:
     """``report.html``: the export in one self-contained page (:mod:`gaitevo.viz.report`)."""
     import yaml
     from gaitevo.viz.report import run_page
@@ -201,8 +201,6 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
     sim_path = out / "similarity.json"
     sim = json.loads(sim_path.read_text()) if sim_path.exists() else None
     b = rows[best]
-    n_worlds = cfg.episode.trials if is_neutral(cfg.episode.perturb) else \
-        max(cfg.episode.trials, FRONT_WORLDS)
     summary = [("robot", cfg.robot),
                ("reference", ", ".join(cfg.reference.files) or "built-in normative gait"),
                ("generations", files.generation),
@@ -310,7 +308,8 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
             write_similarity(tmp, similarity(files.run_dir, best, files=files))
         except GaitevoError as e:  # a capture no longer where the run found it
             log(f"gaitevo: no similarity report: {e}")
-        write_report(tmp, files, rows, best, rob, {**c["expected"], "solution": k_ctrl})
+        write_report(tmp, files, rows, best, rob, {**c["expected"], "solution": k_ctrl},
+                     n_worlds=pb.episode.trials)
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():
             os.replace(out, old)
