@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from bench_walkers import files_of  # noqa: E402  (the capture names of the walker benchmark)
+from bench_walkers import files_of, similarity_columns  # noqa: E402  (shared with the walker benchmark)
 
 
 def machine() -> str:
@@ -63,6 +63,7 @@ def one(config, capture, seed, budget_s, sets, trials, root: Path, need, need_al
             "walked_s": float(res.duration_s[k]) if res.duration_s is not None else None,
             "shares": shares,
             "robust": min(single) >= need and shares.get("all at once", 0) >= need_all,
+            **similarity_columns(out, k),
             "run_dir": str(out)}
 
 

@@ -6,7 +6,9 @@ capture, the robot and the seed named; ``--set`` adds more), stopping at the
 generation a 20 s walker appears (``stop_at_walker``) or at the budget, then
 re-simulates the run's longest walker in native MuJoCo. One table (capture, robot, seed,
 time and generation of the first 20 s walker, distance / reference distance, heading
-drift, mean correction) and a JSON file::
+drift, mean correction, and how human the walk is: stride length and cadence against
+the capture's, Froude-normalised, and the joints' DTW distance over the gait cycle,
+from :func:`gaitevo.runner.similarity.similarity`) and a JSON file::
 
     python scripts/bench_walkers.py --budget 900 --seeds 0 1 2 --json bench_walkers.json
     python scripts/bench_walkers.py --captures cmu:35_01 --robots op3 --budget 900
@@ -51,7 +53,23 @@ def files_of(capture: str) -> list[str]:
     return [capture]
 
 
-def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
+def similarity_columns(run_dir, k) -> dict:
+    """The similarity summary of solution ``k`` as benchmark columns (None where the
+    walk has too few strides to measure): stride length and cadence as ratios to the
+    human's (Froude-normalised: 1.0 is the human's), joint DTW (deg), and the walk in
+    the robot's own world (walked s, distance, heading, lateral drift)."""
+    from gaitevo.runner.similarity import similarity
+    sim = similarity(run_dir, k)
+    s, st = sim["summary"], sim["summary"]["stride_time_ratio"]
+    return {"own_world": {"walked_s": sim["walked_s"], "distance_m": sim["distance_m"],
+                          "heading_deg": s["heading_deg"], "lateral_m": s["lateral_m"]},
+            "stride_ratio": s["stride_length_ratio"],
+            "reference_stride_ratio": s["reference_stride_length_ratio"],
+            "cadence_ratio": 1.0 / st if st else None, "joint_dtw_deg": s["joint_dtw_deg"]}
+
+
+def one(capture, robot, seed, budget_s, backend, sets, root: Path,
+        config: str = "default") -> dict:
     import gaitevo
     from gaitevo.robot import load_robot
     from gaitevo.runner.evaluate import evaluate
@@ -60,13 +78,14 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
            "seed": seed, "backend": backend, "time_limit_s": budget_s, "generations": 100000,
            "stop_at_walker": True, "export": False, "checkpoint": {"every": 2}}
     t0 = time.perf_counter()
-    res = gaitevo.run("default", out=root / name, overrides=[f"{k}={v}" for k, v in
+    res = gaitevo.run(config, out=root / name, overrides=[f"{k}={v}" for k, v in
                                                             _flatten(cfg)] + list(sets),
                       progress=False)
     wall = time.perf_counter() - t0
     ep = res.config.episode.duration_s
     first = next((r for r in res.history if r["best_duration_s"] >= ep - 1e-6), None)
-    ev = evaluate(res.run_dir, 0, native=True)
+    k = res.best
+    ev = evaluate(res.run_dir, k, native=True)
     return {"capture": capture, "robot": load_robot(res.config.robot).name, "seed": seed,
             "walker": first is not None, "first_walker_s": first["wall_s"] if first else None,
             "first_walker_generation": first["generation"] if first else None,
@@ -75,7 +94,8 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path) -> dict:
             "distance_m": ev["distance_m"], "reference_distance_m": ev["reference_distance_m"],
             "distance_ratio": ev["distance_m"] / max(ev["reference_distance_m"], 1e-9),
             "heading_deg": ev["heading_deg"], "lateral_m": ev["lateral_m"],
-            "mean_correction_rad": ev["mean_correction_rad"]}
+            "mean_correction_rad": ev["mean_correction_rad"],
+            **similarity_columns(res.run_dir, k)}
 
 
 def _pin(cores) -> None:
@@ -83,13 +103,14 @@ def _pin(cores) -> None:
     os.sched_setaffinity(0, cores.get())
 
 
-def run_all(combos, jobs: int, budget_s, backend, sets, root: Path, log=None) -> list[dict]:
+def run_all(combos, jobs: int, budget_s, backend, sets, root: Path, log=None,
+            config: str = "default") -> list[dict]:
     """:func:`one` for every ``(capture, robot, seed)``, ``jobs`` processes side by
     side, each on ``len(cpus) // jobs`` cores; rows in the order of ``combos``."""
     if jobs <= 1:
         rows = []
         for c in combos:
-            rows.append(one(*c, budget_s, backend, sets, root))
+            rows.append(one(*c, budget_s, backend, sets, root, config))
             if log:
                 log(rows[-1])
         return rows
@@ -104,7 +125,7 @@ def run_all(combos, jobs: int, budget_s, backend, sets, root: Path, log=None) ->
     rows = [None] * len(combos)
     with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin,
                                                 initargs=(cores,)) as pool:
-        futs = {pool.submit(one, *c, budget_s, backend, sets, root): i
+        futs = {pool.submit(one, *c, budget_s, backend, sets, root, config): i
                 for i, c in enumerate(combos)}
         for f in concurrent.futures.as_completed(futs):
             rows[futs[f]] = f.result()
@@ -121,16 +142,23 @@ def _flatten(d, prefix=""):
             yield f"{prefix}{k}", json.dumps(v)
 
 
+def _f(v, w, d):
+    return f"{v:{w}.{d}f}" if v is not None else f"{'-':>{w}s}"
+
+
 def table(rows) -> str:
     head = (f"{'capture':34s} {'robot':5s} {'seed':>4s} {'walker at (s)':>13s} {'gen':>5s} "
-            f"{'dist/ref':>8s} {'heading':>8s} {'corr (rad)':>10s}")
+            f"{'dist/ref':>8s} {'heading':>8s} {'lateral':>8s} {'corr (rad)':>10s} "
+            f"{'stride':>6s} {'cadence':>7s} {'DTW deg':>7s}")
     out = [head]
     for r in rows:
         at = f"{r['first_walker_s']:.0f}" if r["walker"] else f"none ({r['run_wall_s']:.0f})"
         gen = str(r["first_walker_generation"]) if r["walker"] else str(r["generations"])
         out.append(f"{r['capture']:34s} {r['robot']:5s} {r['seed']:4d} {at:>13s} {gen:>5s} "
                    f"{r['distance_ratio']:8.2f} {r['heading_deg']:+8.1f} "
-                   f"{r['mean_correction_rad']:10.4f}")
+                   f"{r['lateral_m']:+8.2f} {r['mean_correction_rad']:10.4f} "
+                   f"{_f(r.get('stride_ratio'), 6, 2)} {_f(r.get('cadence_ratio'), 7, 2)} "
+                   f"{_f(r.get('joint_dtw_deg'), 7, 1)}")
     return "\n".join(out)
 
 
@@ -144,6 +172,8 @@ def main(argv=None) -> int:
     p.add_argument("--budget", type=float, default=900.0, help="seconds per run")
     p.add_argument("--backend", default="auto", help="auto, native or mjx")
     p.add_argument("--set", action="append", default=[], help="more config overrides")
+    p.add_argument("--config", default="default", help="the recipe: a shipped config name "
+                   "or a file (default: the built-in defaults)")
     p.add_argument("--out", help="keep the run folders here (default: a temporary folder)")
     p.add_argument("--jobs", type=int, default=1,
                    help="runs side by side, each pinned to its share of the CPUs")
@@ -154,12 +184,12 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rows = run_all(combos, a.jobs, a.budget, a.backend, a.set, Path(a.out or tmp),
                        log=lambda r: print(table([r]).splitlines()[1], file=sys.stderr,
-                                           flush=True))
+                                           flush=True), config=a.config)
     import platform
     import jax
     info = {"machine": platform.node(), "processor": platform.processor(),
             "cpus": os.cpu_count(), "jax_devices": [str(d) for d in jax.devices()],
-            "budget_s": a.budget, "sets": a.set, "jobs": a.jobs,
+            "budget_s": a.budget, "config": a.config, "sets": a.set, "jobs": a.jobs,
             "cores_per_run": len(os.sched_getaffinity(0)) // max(a.jobs, 1)}
     print(table(rows))
     if a.json:

@@ -101,15 +101,24 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     assert abs((q[-1, on_disk["root_qpos"]] - x0) - e["distance_m"]) < 1e-9
 
 
-def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path):
+@pytest.mark.parametrize("guard", ["fall", "course"])
+def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     """A controller that falls (the front's least-modified end, in a shorter
-    reference): the player's time walked and final pose are gaitevo's."""
+    reference), and a walker held to a course it leaves (heading within 5 deg,
+    10 cm sideways): the player's time walked and final pose are gaitevo's."""
+    import dataclasses
     from gaitevo.runner.build import open_run
     from gaitevo.runner.standalone import controller_dict, write_controller
     sys.path.insert(0, str(ROOT / "gaitevo" / "runner"))
     import play_controller as P
     files = open_run(RUN)
     k = int(np.argmax(files.F[:, 0]))  # the shortest walk of the front
+    if guard == "course":
+        k = int(np.argmin(files.F[:, 0]))  # a 20 s walker, which drifts off the line
+        e = files.cfg.episode
+        fall = dataclasses.replace(e.fall, max_heading_rad=0.087, max_drift_m=0.1)
+        files = dataclasses.replace(files, cfg=dataclasses.replace(
+            files.cfg, episode=dataclasses.replace(e, fall=fall)))
     write_controller(tmp_path, files, k)
     c, model = P.load(str(tmp_path / "controller.json"))
     rows = []
@@ -120,3 +129,6 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path):
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
+    if guard == "course":  # the 20 s walker left the course: turned or sideways
+        assert r["walked_s"] < 19.0
+        assert abs(r["heading_deg"]) > 5.0 or abs(r["lateral_m"]) > 0.1

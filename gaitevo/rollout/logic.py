@@ -27,7 +27,10 @@ class FallConfig:
     tilted more than ``tilt_rad`` from vertical, or a non-finite state; and
     falling behind: forward root travel :math:`x` short of the reference's
     expected travel :math:`x_r(t)` by more than
-    ``max_lag_m + max_lag_frac * x_r(t)``. The last is the distance guard:
+    ``max_lag_m + max_lag_frac * x_r(t)``; and going off course: the root more
+    than ``max_drift_m`` sideways of the reference's straight path (the start's
+    forward axis), or the torso's heading more than ``max_heading_rad`` from it
+    (both off by default). The lag test is the distance guard:
     a robot that stands, shuffles or walks away sideways is not walking the
     reference, however long it stays up; ``max_lag_frac`` is the share of the
     reference's pace a walker may give up. At the defaults (0.2 m + 25 %) a
@@ -42,6 +45,17 @@ class FallConfig:
                              "(.inf: no distance guard)", allow_inf=True)
     max_lag_frac: float = param(0.25, "", "share of the reference's travel a walker may lag "
                                 "on top of max_lag_m")
+    max_drift_m: float = param(float("inf"), "m", "a fall: the root this far sideways of "
+                               "the reference's straight path (.inf: no such guard)",
+                               allow_inf=True)
+    max_heading_rad: float = param(float("inf"), "rad", "a fall: the torso's heading this far "
+                                   "from the reference's direction (.inf: no such guard)",
+                                   allow_inf=True)
+
+    @property
+    def on_course(self) -> bool:
+        """Whether the course guard (``max_drift_m``, ``max_heading_rad``) is on."""
+        return bool(np.isfinite(self.max_drift_m) or np.isfinite(self.max_heading_rad))
 
     def pace_x(self, ref_x):
         """The pace a walker must keep: ``(1 - max_lag_frac) * ref_x`` (m); it falls
@@ -56,6 +70,9 @@ class FallConfig:
         require(self.max_lag_m > 0, "max_lag_m", "must be > 0 (.inf: no limit)")
         require(finite(self.max_lag_frac) and 0 <= self.max_lag_frac < 1, "max_lag_frac",
                 "must be in [0, 1)")
+        require(self.max_drift_m > 0, "max_drift_m", "must be > 0 (.inf: no limit)")
+        require(0 < self.max_heading_rad <= math.pi or self.max_heading_rad == float("inf"),
+                "max_heading_rad", "must be in (0, pi] (.inf: no limit)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +102,8 @@ class EpisodeConfig:
                 "must be in [0, 1]")
 
 
-def fallen(xp, torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None):
+def fallen(xp, torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None,
+           drift_m=None, yaw=None):
     """Boolean fall test; works elementwise on batches.
 
     Args:
@@ -94,18 +112,27 @@ def fallen(xp, torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=Non
       finite_state: whether the whole state is finite.
       lag_m: ``(1 - max_lag_frac) * x_r(t) - x``, m (only used with a finite
         ``cfg.max_lag_m``; ``Problem.pace_x[t]`` is its first term).
+      drift_m: the root's sideways offset from its start, m; yaw: the root's
+        heading, rad (used with a finite ``max_drift_m`` / ``max_heading_rad``).
     """
     low = torso_z < cfg.height_frac * torso_z0
     tilted = up_z < np.cos(cfg.tilt_rad)
     out = low | tilted | ~finite_state | ~xp.isfinite(torso_z) | ~xp.isfinite(up_z)
     if lag_m is not None and np.isfinite(cfg.max_lag_m):
         out = out | ~(lag_m <= cfg.max_lag_m)
+    if drift_m is not None and np.isfinite(cfg.max_drift_m):
+        out = out | ~(xp.abs(drift_m) <= cfg.max_drift_m)
+    if yaw is not None and np.isfinite(cfg.max_heading_rad):
+        out = out | ~(xp.abs(yaw) <= cfg.max_heading_rad)
     return out
 
 
-def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None) -> bool:
+def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None,
+              drift_m=None, yaw=None) -> bool:
+    def a(v):
+        return None if v is None else np.asarray(v)
     return bool(fallen(np, np.asarray(torso_z), torso_z0, np.asarray(up_z),
-                       np.asarray(finite_state), cfg, None if lag_m is None else np.asarray(lag_m)))
+                       np.asarray(finite_state), cfg, a(lag_m), a(drift_m), a(yaw)))
 
 
 def stats_zero(xp, shape=()) -> dict:

@@ -204,8 +204,9 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
         else None
     sim, r = physics(c.sim, applied, push, active)
     finite = xp.all(xp.isfinite(r.qpos), axis=-1) & xp.all(xp.isfinite(r.qvel), axis=-1)
-    fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall,
-                  T.pace_x[t] - (r.qpos[..., L.root_qpos] - c.x0))
+    x, y, yaw = root_pose(xp, r.qpos, L.root_qpos)
+    fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, T.pace_x[t] - (x - c.x0),
+                  y - c.y0, yaw)
     sums = stats_update(xp, c.sums, active,
                         StepInputs(delta, q_ref, r.qpos[..., qj], r.actuator_force,
                                    r.qvel[..., vj], pb.dt,

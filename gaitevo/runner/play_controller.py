@@ -9,7 +9,7 @@ Every control step (``control_dt`` s) it reads the torso IMU (orientation, angul
 velocimeter) and the feet's touch sensors, builds the observation ``o``, adds the network's
 corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips
 them to the actuators' ranges and runs ``substeps`` physics steps. It stops at a fall: torso
-low or tilted, or lagging the pace the reference walks. Plain code, to port to a robot's loop.
+low or tilted, lagging the pace the reference walks, or off its course. Plain code, to port to a robot's loop.
 """
 import argparse
 import json
@@ -104,6 +104,10 @@ def play(c, model, seconds=None, on_step=None, data=None):
                 or not (np.isfinite(tz) and np.isfinite(up)))
         if f["max_lag_m"] is not None:
             fell = fell or not (c["pace_x"][t] - (data.qpos[root] - x0) <= f["max_lag_m"])
+        if f.get("max_drift_m") is not None:  # off course: sideways of the straight path
+            fell = fell or not abs(data.qpos[root + 1] - y0) <= f["max_drift_m"]
+        if f.get("max_heading_rad") is not None:  # off course: turned away from it
+            fell = fell or not abs(yaw(data.qpos, root)) <= f["max_heading_rad"]
         if finite:
             qpos, sd = data.qpos.copy(), data.sensordata.copy()
         if on_step is not None:
@@ -111,10 +115,15 @@ def play(c, model, seconds=None, on_step=None, data=None):
         if fell:
             break
         steps += 1
-    w, x, y, z = qpos[root + 3:root + 7]
     return {"walked_s": steps * c["control_dt"], "fell": steps < n,
             "distance_m": float(qpos[root] - x0), "lateral_m": float(qpos[root + 1] - y0),
-            "heading_deg": math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))}
+            "heading_deg": math.degrees(yaw(qpos, root))}
+
+
+def yaw(qpos, root: int) -> float:
+    """The free root's heading (rad) from its quaternion at ``qpos[root + 3:]``."""
+    w, x, y, z = qpos[root + 3:root + 7]
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def main():

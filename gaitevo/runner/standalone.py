@@ -95,7 +95,8 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
                     "max_delta_rad": float(pb.policy.max_delta_rad),
                     "layers": _layers(pb.policy, pb.n_obs, np.asarray(files.X[k], np.float32))},
         "fall": {"height_frac": f.height_frac, "tilt_rad": f.tilt_rad,
-                 "max_lag_m": float(f.max_lag_m) if np.isfinite(f.max_lag_m) else None},
+                 **{k: float(getattr(f, k)) if np.isfinite(getattr(f, k)) else None
+                    for k in ("max_lag_m", "max_drift_m", "max_heading_rad")}},
         "qpos0": np.asarray(pb.qpos0, float).tolist(),
         "ctrl_lo": np.asarray(pb.ctrl_lo, float).tolist(),
         "ctrl_hi": np.asarray(pb.ctrl_hi, float).tolist(),
