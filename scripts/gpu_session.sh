@@ -19,7 +19,7 @@
 #            its own process and time limit (RUN_LIMIT_S), RUN_SET extra overrides; the
 #            run folders (no checkpoints) are tarred into $OUT.
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
-#   ab:      CPU work beside the GPU's: for each arm "name=key=value,key=value" in AB_ARMS
+#   ab:      CPU work beside the GPU's: for each arm "name=key=value;key=value" in AB_ARMS
 #            (space-separated), scripts/bench_walkers.py --config AB_CONFIG (default
 #            nominal) on AB_CAPTURES, native, one core a run on cores 2-15 (JAX on the CPU),
 #            in the background; "abwait" waits for them. The GPU work stays on cores 0-1.
@@ -38,20 +38,22 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$OUT/card.
 for what in "${@:-latency}"; do
 [[ $what == stash ]] && continue
 if [[ $what == ab ]]; then
-  arms=(${AB_ARMS:-base=}); n=${#arms[@]}; cores=14; per=$(( cores / n ))
+  arms=(${AB_ARMS:-base=}); n=${#arms[@]}; cores=14; per=$(( cores / n )); mkdir -p /tmp/ab
   for i in "${!arms[@]}"; do
-    name=${arms[$i]%%=*}; sets=(); IFS=, read -ra kvs <<< "${arms[$i]#*=}"
+    name=${arms[$i]%%=*}; sets=(); IFS=';' read -ra kvs <<< "${arms[$i]#*=}"
     for kv in "${kvs[@]}"; do [[ -n $kv ]] && sets+=(--set "$kv"); done
     lo=$(( 2 + i * per )); hi=$(( lo + per - 1 ))
     JAX_PLATFORMS=cpu taskset -c $lo-$hi timeout ${AB_LIMIT_S:-560} python3 \
       scripts/bench_walkers.py --config ${AB_CONFIG:-nominal} --backend native \
       --captures ${AB_CAPTURES:-builtin} --seeds ${AB_SEEDS:-0} --jobs $per \
-      --budget ${AB_BUDGET:-240} "${sets[@]}" --json "$OUT/ab_$name.json" \
-      > "$OUT/ab_$name.log" 2>&1 &
+      --budget ${AB_BUDGET:-240} "${sets[@]}" --json "/tmp/ab/ab_$name.json" \
+      > "/tmp/ab/ab_$name.log" 2>&1 &
   done
   continue
 fi
-if [[ $what == abwait ]]; then wait; continue; fi
+if [[ $what == abwait ]]; then
+  wait; tar czf "$OUT/ab_${AB_TAG:-1}.tgz" -C /tmp/ab . ; rm -rf /tmp/ab; continue
+fi
 if [[ $what == latency ]]; then
   b() { timeout 200 taskset -c 0-1 python3 scripts/bench_rollout.py --backend mjx --seconds 1 --no-bare "$@" \
         2>&1 | grep -v warp | tee -a "$OUT/latency.log"; }
