@@ -1,5 +1,5 @@
 """The one generation loop: sharded over every device on every generation, the same
-front on 4 devices as on 1, and a sweep member (noise, randomised physics) equal to its
+front on 2 devices and in 2 processes as on 1, and a sweep member (noise, randomised physics) equal to its
 solo run."""
 
 import json
@@ -28,32 +28,85 @@ def _run(out, *sets, env=None):
     return front, rows
 
 
-def test_mjx_run_on_2_devices_with_a_resume_equals_1_device_bit_for_bit(tmp_path):
+#: The MJX runs of this module: 6 generations of 8 controllers, 0.3 s episodes.
+SETS = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3",
+        "checkpoint.every=3", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
+
+
+def _devices(n):
+    return {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n}", "JAX_PLATFORMS": "cpu"}
+
+
+def _front(out):
+    with np.load(out / "front.npz") as z:
+        X, F = z["X"], z["F"]
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    return X, F, rows
+
+
+@pytest.fixture(scope="module")
+def one_device(tmp_path_factory):
+    """The uninterrupted MJX run on one device: its front and metrics."""
+    out = tmp_path_factory.mktemp("d1") / "run"
+    (X, F), rows = _run(out, *SETS, env=_devices(1))
+    return X, F, rows
+
+
+KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "front_size")
+
+
+def test_mjx_run_on_2_devices_with_a_resume_equals_1_device_bit_for_bit(tmp_path, one_device):
     """`gaitevo run`, MJX backend, 6 generations: the episodes of every generation are
     split over 2 fake CPU devices (microbatch fixes the chunk each device runs; 8
     controllers in chunks of 3 pad the batch differently on 1 and on 2 devices), the
     2-device run is stopped at generation 3 and resumed, and fronts and metrics equal
     the uninterrupted 1-device run's exactly. (Each device compiles the episode once:
     more devices would only make this test slower.)"""
-    sets = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3",
-            "checkpoint.every=3", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
-    env = {n: {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n}",
-               "JAX_PLATFORMS": "cpu"} for n in (1, 2)}
-    (X1, F1), rows1 = _run(tmp_path / "d1", *sets, env=env[1])
-    _run(tmp_path / "d2", *sets, "generations=3", env=env[2])
+    X1, F1, rows1 = one_device
+    _run(tmp_path / "d2", *SETS, "generations=3", env=_devices(2))
     r = subprocess.run([sys.executable, "-m", "gaitevo", "resume", str(tmp_path / "d2"),
                         "--generations", "6", "--quiet"], cwd=ROOT, capture_output=True,
-                       text=True, timeout=850, env=dict(os.environ, **env[2]))
+                       text=True, timeout=850, env=dict(os.environ, **_devices(2)))
     assert r.returncode == 0, r.stderr[-3000:]
-    with np.load(tmp_path / "d2" / "front.npz") as z:
-        X2, F2 = z["X"], z["F"]
-    rows2 = [json.loads(line) for line in
-             (tmp_path / "d2" / "metrics.jsonl").read_text().splitlines()]
+    X2, F2, rows2 = _front(tmp_path / "d2")
     np.testing.assert_array_equal(X1, X2)
     np.testing.assert_array_equal(F1, F2)
-    keys = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "front_size")
-    assert [[r[k] for k in keys] for r in rows1] == [[r[k] for k in keys] for r in rows2]
+    assert [[r[k] for k in KEYS] for r in rows1] == [[r[k] for k in KEYS] for r in rows2]
     assert len(rows1) == 7
+
+
+def test_run_of_two_processes_with_a_resume_equals_one_process_bit_for_bit(tmp_path,
+                                                                          one_device):
+    """`gaitevo run --coordinator ... --num-processes 2 --process-id I`: two processes
+    on this machine (jax.distributed over loopback, one CPU device each) split every
+    generation's episodes between them; process 0 alone writes the run folder and
+    reports, both exit 0; stopped at generation 3 and resumed by two processes (each
+    reads the checkpoint), the front and metrics equal the one-process run's exactly."""
+    import socket
+    out = tmp_path / "run"
+    env = dict(os.environ, **_devices(1))
+    env.pop("XLA_FLAGS")
+    for command in (["run", "configs/smoke.yaml", "--out", str(out),
+                     *[a for s in SETS for a in ("--set", s)], "--set", "generations=3"],
+                    ["resume", str(out), "--generations", "6"]):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        args = [sys.executable, "-m", "gaitevo", *command, "--quiet",
+                "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2"]
+        procs = [subprocess.Popen(args + ["--process-id", str(i)], cwd=ROOT, env=env,
+                                  text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                 for i in (0, 1)]
+        outs = [p.communicate(timeout=850) for p in procs]
+        for p, (o, e) in zip(procs, outs):
+            assert p.returncode == 0, e[-3000:]
+        assert f"{out}: generation" in outs[0][0] and str(out) not in outs[1][0]
+    X1, F1, rows1 = one_device
+    X2, F2, rows2 = _front(out)
+    np.testing.assert_array_equal(X1, X2)
+    np.testing.assert_array_equal(F1, F2)
+    assert [[r[k] for k in KEYS] for r in rows1] == [[r[k] for k in KEYS] for r in rows2]
+    assert len(rows2) == 7
 
 
 def test_noisy_sweep_member_equals_its_solo_run(tmp_path):

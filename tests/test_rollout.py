@@ -1,10 +1,6 @@
 """The population rollout on real MJX and native MuJoCo physics."""
 
 import dataclasses
-import json
-import os
-import subprocess
-import sys
 
 import jax
 import numpy as np
@@ -155,24 +151,6 @@ def test_falling_behind_the_reference_is_a_fall(robot, ref, problem, backend, mj
     assert np.all(lag_at_fall > 0.05)
 
 
-SHARD_SCRIPT = r"""
-import json, sys, jax, numpy as np
-from gaitevo.robot import load_robot, PhysicsConfig
-from gaitevo.reference.normative import normative_reference
-from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
-from gaitevo.policy import init_params
-backend = sys.argv[-1] if sys.argv[-1] in ("mjx", "native") else "mjx"
-r = load_robot()
-pb = make_problem(r, normative_reference(r), EpisodeConfig(duration_s=0.3),
-                  physics=PhysicsConfig(solver="cg"), backend=backend)
-rng = np.random.default_rng(0)
-P = (init_params(pb.policy, pb.n_obs, rng) + 0.3 * rng.normal(size=(6, pb.n_params))).astype(np.float32)
-ev = make_evaluator(pb, ("duration", "modification"), backend=backend, microbatch=2)
-F, d = ev(P, jax.random.key(7))
-print(json.dumps({"devices": len(jax.devices()), "F": F.tolist(), "x": d["distance_m"].tolist()}))
-"""
-
-
 def test_domain_randomisation_changes_physics(robot, ref):
     """Trials are different worlds; a key gives the same worlds again."""
     pb = make_problem(robot, ref, EpisodeConfig(
@@ -188,43 +166,3 @@ def test_domain_randomisation_changes_physics(robot, ref):
     assert not np.array_equal(a.distance_m, c.distance_m)
 
 
-DIST_SCRIPT = r"""
-import json, sys, jax
-pid, n, port = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-jax.config.update("jax_cpu_collectives_implementation", "gloo")
-jax.distributed.initialize(coordinator_address=f"127.0.0.1:{port}", num_processes=n,
-                           process_id=pid)
-exec(compile(open(sys.argv[4]).read(), "shard", "exec"))
-"""
-
-
-def test_two_processes_on_loopback(tmp_path):
-    """jax.distributed over two local processes: every process gets the whole,
-    identical result, within the MJX-vs-native tolerance of native MuJoCo's (the
-    device-count test, bit for bit, is tests/test_loop.py)."""
-    import socket
-    script = tmp_path / "shard.py"
-    script.write_text(SHARD_SCRIPT)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = str(s.getsockname()[1])
-    env = dict(os.environ, JAX_PLATFORMS="cpu")
-    env.pop("XLA_FLAGS", None)
-    procs = [subprocess.Popen([sys.executable, "-c", DIST_SCRIPT, str(i), "2", port, str(script)],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-             for i in range(2)]
-    outs = [p.communicate(timeout=500) for p in procs]
-    for p, (o, e) in zip(procs, outs):
-        assert p.returncode == 0, e[-2000:]
-    res = [json.loads(o.strip().splitlines()[-1]) for o, _ in outs]
-    assert res[0]["devices"] == res[1]["devices"] == 2
-    assert res[0]["F"] == res[1]["F"] and res[0]["x"] == res[1]["x"]
-    # The same controllers in native MuJoCo (no compile), this process.
-    r = subprocess.run([sys.executable, str(script), "native"], capture_output=True, text=True,
-                       env=env, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    one = json.loads(r.stdout.strip().splitlines()[-1])
-    F1, F2 = np.array(one["F"]), np.array(res[0]["F"])
-    assert np.max(np.abs(F2[:, 0] - F1[:, 0])) <= 6 / 15 + 1e-6
-    both = (F1[:, 0] == -1) & (F2[:, 0] == -1)
-    np.testing.assert_allclose(F2[both, 1], F1[both, 1], atol=0.03)

@@ -2,7 +2,6 @@
 walkers, one set of definitions; and the ``human`` objective, checked against
 a recorded episode."""
 
-import dataclasses
 import json
 
 import numpy as np
@@ -61,7 +60,6 @@ def test_human_objective_is_the_rms_distance_to_the_human(tmp_path):
     """The ``human`` objective of a re-simulated controller equals the RMS, over
     its alive steps and all joints, of measured minus the human's angles at
     the reference's phase, computed here from the recorded motion."""
-    import jax
 
     from gaitevo.runner.build import make_problem_from, make_reference, resimulate
     from gaitevo.runner.config import config_from_dict

@@ -118,16 +118,31 @@ def _quiet_unraisable():
 
 
 class Checkpointer:
-    def __init__(self, directory: Path, max_to_keep: int = 2):
+    """The run's checkpoints. In a run of several processes (``jax.distributed``)
+    every process holds the whole state, process 0 alone writes (``writer``) and
+    the others only read, each through an orbax manager of its own process (no
+    barriers between processes: the steps are on a file system they share)."""
+
+    def __init__(self, directory: Path, max_to_keep: int = 2, writer: bool = True):
         import orbax.checkpoint as ocp
         self.ocp = ocp
+        self.writer = writer
         self.dir = Path(directory).resolve()
         self.sums = self.dir.parent / (self.dir.name + ".sha256")
-        self.mgr = ocp.CheckpointManager(
-            self.dir, options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True))
+        me = jax.process_index()
+        opts = dict(max_to_keep=max_to_keep, create=writer, read_only=not writer)
+        if jax.process_count() > 1:
+            opts["multiprocessing_options"] = ocp.options.MultiprocessingOptions(
+                primary_host=me, active_processes={me})
+        self.mgr = ocp.CheckpointManager(self.dir, options=ocp.CheckpointManagerOptions(
+            **opts)) if writer or self.dir.is_dir() else None
 
     def save(self, generation: int, state, meta: dict) -> None:
+        if not self.writer:
+            return
         ocp = self.ocp
+        if jax.process_count() > 1:  # orbax writes only global arrays across processes:
+            state = jax.tree_util.tree_map(np.asarray, state)  # this process's copy, as numpy
         self.mgr.save(int(generation), args=ocp.args.Composite(
             state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)), force=True)
         hook = os.environ.get("GAITEVO_TEST_KILL_IN_SAVE")
@@ -147,7 +162,7 @@ class Checkpointer:
                 f.unlink(missing_ok=True)
 
     def steps(self) -> list[int]:
-        return sorted(self.mgr.all_steps())
+        return [] if self.mgr is None else sorted(self.mgr.all_steps())
 
     def verify(self, step: int) -> str | None:
         """``None`` if step's files match their recorded digest, else what is wrong."""
@@ -165,6 +180,9 @@ class Checkpointer:
     def restore_latest(self, abstract_state):
         """``(generation, state, meta)`` of the newest sound step, or ``None``."""
         ocp = self.ocp
+        if jax.process_count() > 1:  # read as numpy, as written (:meth:`save`)
+            abstract_state = jax.tree_util.tree_map(lambda a: np.zeros(a.shape, a.dtype),
+                                                    abstract_state)
         bad = []
         for step in reversed(self.steps()):
             why = self.verify(step)
@@ -183,15 +201,16 @@ class Checkpointer:
                     return step, r.state, r.meta
                 except Exception as e:  # noqa: BLE001 - any unreadable step: try an older one
                     why = f"{type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}"
-            print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unusable ({why}); "
-                  "falling back to the previous one", file=sys.stderr)
+            if self.writer:
+                print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unusable "
+                      f"({why}); falling back to the previous one", file=sys.stderr)
             bad.append(step)
         self._set_aside(bad)
         return None
 
     def _set_aside(self, steps) -> None:
         """Move unusable steps to ``checkpoints.corrupt/`` (kept, not deleted)."""
-        if not steps:
+        if not steps or not self.writer:
             return
         aside = self.dir.parent / (self.dir.name + ".corrupt")
         aside.mkdir(exist_ok=True)
@@ -203,4 +222,5 @@ class Checkpointer:
         self.mgr.reload()
 
     def close(self):
-        self.mgr.close()
+        if self.mgr is not None:
+            self.mgr.close()

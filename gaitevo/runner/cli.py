@@ -15,20 +15,24 @@ def _summary(res) -> str:
 
 
 def cmd_run(a) -> int:
-    from gaitevo.runner.run import check, run
+    from gaitevo.runner.run import check, join_processes, run, writes
+    join_processes(a.coordinator, a.num_processes, a.process_id)
     if a.check:
         print(check(a.config, a.set or ()))
         return 0
     sets = list(a.set or ()) + (["export=true"] if a.export else [])
     res = run(a.config, out=a.out, overrides=sets, progress=not a.quiet)
-    print(_summary(res))
+    if writes():
+        print(_summary(res))
     return 0
 
 
 def cmd_resume(a) -> int:
-    from gaitevo.runner.run import resume
+    from gaitevo.runner.run import join_processes, resume, writes
+    join_processes(a.coordinator, a.num_processes, a.process_id)
     res = resume(a.run_dir, generations=a.generations, progress=not a.quiet)
-    print(_summary(res))
+    if writes():
+        print(_summary(res))
     return 0
 
 
@@ -117,6 +121,14 @@ def cmd_config(a) -> int:
     return 0
 
 
+def _process_options(p) -> None:
+    g = p.add_argument_group("several processes (jax.distributed; every process runs the same "
+                             "command, process 0 writes the run folder)")
+    g.add_argument("--coordinator", metavar="HOST:PORT", help="process 0's address")
+    g.add_argument("--num-processes", type=int, metavar="N", help="processes in all")
+    g.add_argument("--process-id", type=int, metavar="I", help="this process, 0 to N-1")
+
+
 def add_run_commands(sub) -> None:
     from gaitevo.argparsing import sub_parser
     p = sub_parser(sub, "run", "evolve controllers for a config (a file or a shipped name)",
@@ -130,6 +142,7 @@ def add_run_commands(sub) -> None:
     p.add_argument("--export", action="store_true", help="export the front when done")
     p.add_argument("--check", action="store_true", help="only check the config, robot, "
                    "reference and memory, as a run does before it starts; make no folder")
+    _process_options(p)
     p.set_defaults(func=cmd_run)
     r = sub_parser(sub, "resume", "continue a run from its newest checkpoint",
                    "  gaitevo resume runs/default --generations 60\n")
@@ -137,6 +150,7 @@ def add_run_commands(sub) -> None:
     r.add_argument("--generations", type=int, help="run up to this many generations in all "
                    "(default: the config's)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    _process_options(r)
     r.set_defaults(func=cmd_resume)
     s = sub_parser(sub, "sweep", "run a grid/zip of configs (resumable)",
                    "  gaitevo sweep configs/sweep_example.yaml --out runs/sweep\n")

@@ -12,10 +12,16 @@ Run directory::
 share (:mod:`gaitevo.runner.loop` holds the generation step). A new run checks
 everything it can (config, robot, reference, physics) before it creates its
 folder, and removes what it created if it fails before its first checkpoint.
+
+Several processes (``jax.distributed``, ``gaitevo run --coordinator``): every
+process runs the same loop over all the processes' devices and holds the whole
+state; process 0 alone writes the run folder (on a file system they share) and
+the others read it to resume; each returns the front from its own copy.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from pathlib import Path
@@ -71,8 +77,37 @@ def start(engine: Engine, ckpts, restore: bool, log=print):
     return 0, states, hist
 
 
+def writes() -> bool:
+    """Whether this process writes the run folder: process 0 of a ``jax.distributed``
+    run, or the only process."""
+    return jax.process_index() == 0
+
+
+def join_processes(coordinator: str | None, processes: int | None,
+                   process_id: int | None) -> None:
+    """Start ``jax.distributed`` for a run of ``processes`` processes (this one is
+    ``process_id``) that meet at ``coordinator`` (``HOST:PORT``, process 0's
+    address); nothing when none is given. On CPUs the processes exchange data
+    through gloo."""
+    given = [v is not None for v in (coordinator, processes, process_id)]
+    if not any(given):
+        return
+    if not all(given):
+        raise GaitevoError("--coordinator, --num-processes and --process-id go together")
+    host, _, port = coordinator.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise GaitevoError(f"--coordinator {coordinator!r}: expected HOST:PORT")
+    if not 1 <= processes <= 4096:
+        raise GaitevoError(f"--num-processes {processes}: must be in [1, 4096]")
+    if not 0 <= process_id < processes:
+        raise GaitevoError(f"--process-id {process_id}: must be in [0, {processes})")
+    jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    jax.distributed.initialize(coordinator_address=coordinator, num_processes=processes,
+                               process_id=process_id)
+
+
 def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start: float,
-          bar=None, log=print):
+          bar=None, log=print, writer: bool = True):
     """Advance every member from generation ``g`` to ``total``, one compiled step
     per generation and a checkpoint every ``checkpoint.every``; stop at the first
     checkpoint past ``time_limit_s``, or with ``stop_at_walker`` at the generation
@@ -107,8 +142,9 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
                 ck.save(g, s, {"generation": g, "history": h})
-                io.write_metrics(d, h)
-                io.write_front(d, s.algo, cfg.objectives)
+                if writer:
+                    io.write_metrics(d, h)
+                    io.write_front(d, s.algo, cfg.objectives)
             if walker and g < total:
                 check = hist[0][-1].get("walker_check_share")
                 log(f"gaitevo: {dirs[0]}: a walker of the whole episode at generation {g} "
@@ -144,7 +180,7 @@ def check_run_dir(run_dir: Path, resume: bool) -> None:
 
 def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
     """Everything a run checks before it touches its folder: ``(cfg, reference, engine)``."""
-    if run_dir is not None:
+    if run_dir is not None and writes():
         check_run_dir(Path(run_dir), resume)
     if resume:
         ref = load_reference(Path(run_dir) / "reference.npz")
@@ -165,30 +201,43 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
         raise ConfigError(str(e), source) if source and source not in str(e) else e from None
     total = cfg.generations if generations is None else generations
     t_start = time.perf_counter()
-    bar = io.progress_bar(total, progress)
-    created = io.Created(run_dir)
+    writer = writes()
+    if not writer:
+        log = progress = None
+    bar = io.progress_bar(total, bool(progress))
+    created = io.Created(run_dir) if writer else None
     try:
-        with RunLock(run_dir):
-            if not resume:
+        with RunLock(run_dir) if writer else contextlib.nullcontext():
+            if not resume and writer:
                 io.save_run_inputs(run_dir, cfg, ref)
-            ckpt = Checkpointer(run_dir / "checkpoints", cfg.checkpoint.max_to_keep)
+            ckpt = Checkpointer(run_dir / "checkpoints", cfg.checkpoint.max_to_keep, writer)
             try:
-                g, states, hist = start(engine, [ckpt], restore=resume, log=log)
-                created.keep()  # a checkpoint exists: the folder is a run now
+                g, states, hist = start(engine, [ckpt], restore=resume, log=log or _quiet)
+                if created:
+                    created.keep()  # a checkpoint exists: the folder is a run now
                 bar.set_initial(g)
-                io.write_metrics(run_dir, hist[0])
+                if writer:
+                    io.write_metrics(run_dir, hist[0])
                 g, states = drive(engine, [run_dir], [ckpt], states, g, hist, total, t_start,
-                                  bar, log)
-                io.write_front(run_dir, states[0].algo, cfg.objectives)
+                                  bar, log or _quiet, writer)
+                if writer:
+                    io.write_front(run_dir, states[0].algo, cfg.objectives)
             finally:
                 ckpt.close()
                 bar.close()
     except BaseException:
-        created.undo()
+        if created:
+            created.undo()
         raise
+    if not writer:  # the front process 0 writes, from this process's own copy
+        return RunResult(cfg, run_dir, *io.front_arrays(states[0].algo), hist[0], g)
     if cfg.export:
         export(run_dir, log=log)
     return RunResult.from_run(cfg, run_dir, hist[0], g)
+
+
+def _quiet(*_):
+    pass
 
 
 def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
