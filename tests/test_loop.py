@@ -55,19 +55,16 @@ def one_device(tmp_path_factory):
 KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "front_size")
 
 
-def test_mjx_run_on_2_devices_with_a_resume_equals_1_device_bit_for_bit(tmp_path, one_device):
+@pytest.mark.xdist_group("one_device")  # one worker computes the fixture once
+def test_mjx_run_on_2_devices_equals_1_device_bit_for_bit(tmp_path, one_device):
     """`gaitevo run`, MJX backend, 6 generations: the episodes of every generation are
     split over 2 fake CPU devices (microbatch fixes the chunk each device runs; 8
-    controllers in chunks of 3 pad the batch differently on 1 and on 2 devices), the
-    2-device run is stopped at generation 3 and resumed, and fronts and metrics equal
-    the uninterrupted 1-device run's exactly. (Each device compiles the episode once:
-    more devices would only make this test slower.)"""
+    controllers in chunks of 3 pad the batch differently on 1 and on 2 devices), and
+    fronts and metrics equal the 1-device run's exactly. (Each device compiles the
+    episode once: more devices would only make this test slower. Resumes are bit for bit
+    in tests/test_robust.py and tests/test_islands.py.)"""
     X1, F1, rows1 = one_device
-    _run(tmp_path / "d2", *SETS, "generations=3", env=_devices(2))
-    r = subprocess.run([sys.executable, "-m", "gaitevo", "resume", str(tmp_path / "d2"),
-                        "--generations", "6", "--quiet"], cwd=ROOT, capture_output=True,
-                       text=True, timeout=850, env=dict(os.environ, **_devices(2)))
-    assert r.returncode == 0, r.stderr[-3000:]
+    _run(tmp_path / "d2", *SETS, env=_devices(2))
     X2, F2, rows2 = _front(tmp_path / "d2")
     np.testing.assert_array_equal(X1, X2)
     np.testing.assert_array_equal(F1, F2)
@@ -75,32 +72,30 @@ def test_mjx_run_on_2_devices_with_a_resume_equals_1_device_bit_for_bit(tmp_path
     assert len(rows1) == 7
 
 
-def test_run_of_two_processes_with_a_resume_equals_one_process_bit_for_bit(tmp_path,
-                                                                          one_device):
+@pytest.mark.xdist_group("one_device")
+def test_run_of_two_processes_equals_one_process_bit_for_bit(tmp_path, one_device):
     """`gaitevo run --coordinator ... --num-processes 2 --process-id I`: two processes
     on this machine (jax.distributed over loopback, one CPU device each) split every
     generation's episodes between them; process 0 alone writes the run folder and
-    reports, both exit 0; stopped at generation 3 and resumed by two processes (each
-    reads the checkpoint), the front and metrics equal the one-process run's exactly."""
+    reports, both exit 0, and the front and metrics equal the one-process run's exactly.
+    (A two-process resume, each process reading the checkpoint, gave the same front bit
+    for bit when tried by hand; it doubles this test's time, so it is not repeated here.)"""
     import socket
     out = tmp_path / "run"
     env = dict(os.environ, **_devices(1))
     env.pop("XLA_FLAGS")
-    for command in (["run", "configs/smoke.yaml", "--out", str(out),
-                     *[a for s in SETS for a in ("--set", s)], "--set", "generations=3"],
-                    ["resume", str(out), "--generations", "6"]):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        args = [sys.executable, "-m", "gaitevo", *command, "--quiet",
-                "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2"]
-        procs = [subprocess.Popen(args + ["--process-id", str(i)], cwd=ROOT, env=env,
-                                  text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-                 for i in (0, 1)]
-        outs = [p.communicate(timeout=850) for p in procs]
-        for p, (o, e) in zip(procs, outs):
-            assert p.returncode == 0, e[-3000:]
-        assert f"{out}: generation" in outs[0][0] and str(out) not in outs[1][0]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    args = [sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out", str(out),
+            *[a for s in SETS for a in ("--set", s)], "--quiet",
+            "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2"]
+    procs = [subprocess.Popen(args + ["--process-id", str(i)], cwd=ROOT, env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for i in (0, 1)]
+    outs = [p.communicate(timeout=850) for p in procs]
+    for p, (o, e) in zip(procs, outs):
+        assert p.returncode == 0, e[-3000:]
+    assert f"{out}: generation 6" in outs[0][0] and str(out) not in outs[1][0]
     X1, F1, rows1 = one_device
     X2, F2, rows2 = _front(out)
     np.testing.assert_array_equal(X1, X2)

@@ -3,13 +3,12 @@
 
     python play_controller.py controller.json            # prints time walked, distance, heading
     python play_controller.py controller.json --view     # MuJoCo's viewer, in real time
-    python play_controller.py controller.json --qpos q.npy   # saves qpos after every control step
 
 Every control step (``control_dt`` s) it reads the torso IMU (orientation, angular velocity,
 velocimeter) and the feet's touch sensors, builds the observation ``o``, adds the network's
-corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips
-them to the actuators' ranges and runs ``substeps`` physics steps. It stops at a fall: torso
-low or tilted, lagging the pace the reference walks, or off its course. Plain code, to port to a robot's loop.
+corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips them
+to the actuators' ranges and runs ``substeps`` physics steps. It stops at a fall: torso low or
+tilted, behind the reference's pace or off its course. Plain code, to port to a robot's loop.
 """
 import argparse
 import json
@@ -25,9 +24,8 @@ def load(path):
     """The controller (a dict of numpy arrays and numbers) and its MuJoCo model."""
     with open(path) as f:
         c = arrays(json.load(f))
-    model = mujoco.MjModel.from_binary_path(os.path.join(os.path.dirname(path) or ".",
-                                                         c["model_file"]))
-    return c, model
+    folder = os.path.dirname(os.path.abspath(path))
+    return c, mujoco.MjModel.from_binary_path(os.path.join(folder, c["model_file"]))
 
 
 def arrays(c):
@@ -35,7 +33,7 @@ def arrays(c):
     c = dict(c)
     for k in ("q_ref", "phase", "pace_x", "qpos0", "ctrl_lo", "ctrl_hi"):
         c[k] = np.asarray(c[k], dtype=np.float64)
-    c["layers"] = [(np.asarray(L["W"], np.float64), np.asarray(L["b"], np.float64))
+    c["layers"] = [(np.asarray(L["W"], float), np.asarray(L["b"], float))
                    for L in c["network"]["layers"]]
     return c
 
@@ -78,19 +76,18 @@ def corrections(c, o):
     return np.where(np.isfinite(d), d, 0.0)
 
 
-def play(c, model, seconds=None, on_step=None, data=None):
+def play(c, model, seconds=None, on_step=lambda t, data, qpos: None, data=None):
     """One episode from the start pose; returns what gaitevo reports of it."""
     data = mujoco.MjData(model) if data is None else data
     mujoco.mj_resetData(model, data)
     data.qpos[:] = c["qpos0"]
-    data.qvel[:] = 0
     data.ctrl[:] = c["q_ref"][0]
     mujoco.mj_forward(model, data)
     f, torso, root = c["fall"], c["torso_body"], c["root_qpos"]
+    lim = {k: f.get(k) or math.inf for k in ("max_lag_m", "max_drift_m", "max_heading_rad")}
     z0, x0, y0 = data.xpos[torso, 2], data.qpos[root], data.qpos[root + 1]
     qpos, sd = data.qpos.copy(), data.sensordata.copy()  # the last accepted state
-    n = len(c["q_ref"]) if seconds is None else min(len(c["q_ref"]),
-                                                     int(round(seconds / c["control_dt"])))
+    n = min(len(c["q_ref"]), math.inf if seconds is None else round(seconds / c["control_dt"]))
     steps = 0
     for t in range(n):
         ctrl = c["q_ref"][t].copy()
@@ -99,19 +96,15 @@ def play(c, model, seconds=None, on_step=None, data=None):
         for _ in range(c["substeps"]):
             mujoco.mj_step(model, data)
         finite = np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
-        tz, up = data.xpos[torso, 2], data.xmat[torso, 8]
+        tz, up, q = data.xpos[torso, 2], data.xmat[torso, 8], data.qpos
         fell = (tz < f["height_frac"] * z0 or up < math.cos(f["tilt_rad"]) or not finite
-                or not (np.isfinite(tz) and np.isfinite(up)))
-        if f["max_lag_m"] is not None:
-            fell = fell or not (c["pace_x"][t] - (data.qpos[root] - x0) <= f["max_lag_m"])
-        if f.get("max_drift_m") is not None:  # off course: sideways of the straight path
-            fell = fell or not abs(data.qpos[root + 1] - y0) <= f["max_drift_m"]
-        if f.get("max_heading_rad") is not None:  # off course: turned away from it
-            fell = fell or not abs(yaw(data.qpos, root)) <= f["max_heading_rad"]
+                or not (np.isfinite(tz) and np.isfinite(up))
+                or not c["pace_x"][t] - (q[root] - x0) <= lim["max_lag_m"]  # behind the pace
+                or not abs(q[root + 1] - y0) <= lim["max_drift_m"]  # off course: sideways
+                or not abs(yaw(q, root)) <= lim["max_heading_rad"])  # off course: turned
         if finite:
             qpos, sd = data.qpos.copy(), data.sensordata.copy()
-        if on_step is not None:
-            on_step(t, data, qpos)
+        on_step(t, data, qpos)
         if fell:
             break
         steps += 1
