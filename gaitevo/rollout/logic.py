@@ -52,11 +52,6 @@ class FallConfig:
                                    "from the reference's direction (.inf: no such guard)",
                                    allow_inf=True)
 
-    @property
-    def on_course(self) -> bool:
-        """Whether the course guard (``max_drift_m``, ``max_heading_rad``) is on."""
-        return bool(np.isfinite(self.max_drift_m) or np.isfinite(self.max_heading_rad))
-
     def pace_x(self, ref_x):
         """The pace a walker must keep: ``(1 - max_lag_frac) * ref_x`` (m); it falls
         behind when it is more than ``max_lag_m`` short of it."""

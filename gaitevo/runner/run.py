@@ -202,9 +202,9 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
     total = cfg.generations if generations is None else generations
     t_start = time.perf_counter()
     writer = writes()
-    if not writer:
-        log = progress = None
-    bar = io.progress_bar(total, bool(progress))
+    if not writer:  # only process 0 reports
+        log, progress = _quiet, False
+    bar = io.progress_bar(total, progress)
     created = io.Created(run_dir) if writer else None
     try:
         with RunLock(run_dir) if writer else contextlib.nullcontext():
@@ -212,14 +212,14 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
                 io.save_run_inputs(run_dir, cfg, ref)
             ckpt = Checkpointer(run_dir / "checkpoints", cfg.checkpoint.max_to_keep, writer)
             try:
-                g, states, hist = start(engine, [ckpt], restore=resume, log=log or _quiet)
+                g, states, hist = start(engine, [ckpt], restore=resume, log=log)
                 if created:
                     created.keep()  # a checkpoint exists: the folder is a run now
                 bar.set_initial(g)
                 if writer:
                     io.write_metrics(run_dir, hist[0])
                 g, states = drive(engine, [run_dir], [ckpt], states, g, hist, total, t_start,
-                                  bar, log or _quiet, writer)
+                                  bar, log, writer)
                 if writer:
                     io.write_front(run_dir, states[0].algo, cfg.objectives)
             finally:
