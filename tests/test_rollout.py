@@ -30,9 +30,15 @@ AGREEING = PhysicsConfig(solver="cg", iterations=20, ls_iterations=10)
 FREE = EpisodeConfig(duration_s=1.2, fall=FallConfig(max_lag_m=float("inf")))
 
 
+#: The controller of the module's problem has a gait-phase rate output
+#: (``phase_rate``), so each test below holds for it on both backends; the
+#: controllers without one are in tests/test_robust.py.
+RATE = PolicyConfig(phase_rate=0.3)
+
+
 @pytest.fixture(scope="module")
 def problem(robot, ref):
-    return make_problem(robot, ref, FREE, physics=AGREEING)
+    return make_problem(robot, ref, FREE, policy=RATE, physics=AGREEING)
 
 
 def population(pb, n, sigma, seed=0):
@@ -166,3 +172,22 @@ def test_domain_randomisation_changes_physics(robot, ref):
     assert not np.array_equal(a.distance_m, c.distance_m)
 
 
+
+
+def test_phase_rate_reads_the_reference_ahead_and_counts_as_modification(problem, native_eval):
+    """A controller whose only output is a constant phase rate r = 0.15 (0.3 tanh of its
+    bias): the reference is read 1.15 steps further each step, linearly between steps;
+    its modification is |r| averaged with the six zero corrections; the walk differs
+    from the reference's own."""
+    from gaitevo.rollout.step import reference_at, tables
+    T = tables(np, problem)
+    assert T.q_ref.shape[0] == problem.ref_steps > problem.n_steps
+    q, ph = reference_at(np, T, np.array([2.25, 0.0, 1e9]))
+    np.testing.assert_allclose(q[0], 0.75 * T.q_ref[2] + 0.25 * T.q_ref[3], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(q[1], T.q_ref[0])
+    np.testing.assert_array_equal(q[2], T.q_ref[-1])  # held at the end
+    P = population(problem, 2, 0.0)
+    P[1, -1] = np.arctanh(0.5)  # the rate output's bias
+    F, d = native_eval(P, jax.random.key(0))
+    assert F[0, 1] == 0.0 and F[1, 1] == pytest.approx(0.15 / 7, abs=1e-6)
+    assert d["distance_m"][1] != d["distance_m"][0]

@@ -74,7 +74,7 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     c = write_controller(out, files, 0)
     assert sorted(p.name for p in out.iterdir()) == ["controller.json", "play_controller.py",
                                                      "robot.mjb"]
-    assert len((out / "play_controller.py").read_text().splitlines()) <= 150
+    assert len((out / "play_controller.py").read_text().splitlines()) <= 160
     on_disk = json.loads((out / "controller.json").read_text())
     assert on_disk["corrected_joints"] and len(on_disk["q_ref"]) == 1000
     assert on_disk["network"]["sizes"] == [12, 6]  # the velocity input: 9 + yaw + 2
@@ -101,11 +101,13 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     assert abs((q[-1, on_disk["root_qpos"]] - x0) - e["distance_m"]) < 1e-9
 
 
-@pytest.mark.parametrize("guard", ["fall", "course"])
+@pytest.mark.parametrize("guard", ["fall", "course", "phase_rate"])
 def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     """A controller that falls (the front's least-modified end, in a shorter
-    reference), and a walker held to a course it leaves (heading within 5 deg,
-    10 cm sideways): the player's time walked and final pose are gaitevo's."""
+    reference), a walker held to a course it leaves (heading within 5 deg,
+    10 cm sideways), and the walker given a gait-phase rate output (a seventh
+    output column, ``controller.phase_rate: 0.3``): the player's time walked and
+    every pose are gaitevo's."""
     import dataclasses
     from gaitevo.runner.build import open_run
     from gaitevo.runner.standalone import controller_dict, write_controller
@@ -119,16 +121,48 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
         fall = dataclasses.replace(e.fall, max_heading_rad=0.087, max_drift_m=0.1)
         files = dataclasses.replace(files, cfg=dataclasses.replace(
             files.cfg, episode=dataclasses.replace(e, fall=fall)))
+    if guard == "phase_rate":
+        k = int(np.argmin(files.F[:, 0]))
+        files = _with_phase_rate(files, 0.3)
+        (tmp_path / "no_rate").mkdir()
     write_controller(tmp_path, files, k)
     c, model = P.load(str(tmp_path / "controller.json"))
     rows = []
     r = P.play(c, model, on_step=lambda t, d, q: rows.append(q.copy()))
     _, res = controller_dict(files, k)
     row = res.row(0)
-    assert r["fell"] == row["fell"] and r["fell"]
+    assert r["fell"] == row["fell"] and (r["fell"] or guard == "phase_rate")
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
+    if guard == "phase_rate":  # the rate output changes the walk
+        assert c["network"]["sizes"][-1] == 7 and c["network"]["phase_rate"] == 0.3
+        assert len(c["q_ref"]) > len(c["pace_x"]) == 1000
+        write_controller(tmp_path / "no_rate", open_run(RUN), k)
+        c0, _ = P.load(str(tmp_path / "no_rate" / "controller.json"))
+        r0 = P.play(c0, model)
+        assert r0["walked_s"] != r["walked_s"] or abs(r0["distance_m"] - r["distance_m"]) > 1e-3
     if guard == "course":  # the 20 s walker left the course: turned or sideways
         assert r["walked_s"] < 19.0
         assert abs(r["heading_deg"]) > 5.0 or abs(r["lateral_m"]) > 0.1
+
+
+def _with_phase_rate(files, rate: float):
+    """``files`` with ``controller.phase_rate`` on and every solution's output layer
+    given a seventh column (the rate; fixed random weights, bias 0.1), and the
+    longer reference such a run builds."""
+    import dataclasses
+    cfg = files.cfg
+    n_in = (files.X.shape[1] - 6) // 6  # the single-layer network's inputs
+    rng = np.random.default_rng(0)
+    extra_w = 0.3 * rng.normal(size=(n_in, 1))
+    X = []
+    for x in np.asarray(files.X, np.float64):
+        W, b = x[:n_in * 6].reshape(n_in, 6), x[n_in * 6:]
+        X.append(np.concatenate([np.hstack([W, extra_w]).ravel(), b, [0.1]]))
+    from gaitevo.runner.build import load_robot_of, make_reference
+    cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,
+                                                                  phase_rate=rate))
+    ref = make_reference(cfg, load_robot_of(cfg))  # the built-in gait, 26 s for the faster gait
+    np.testing.assert_array_equal(ref.arrays.q[:1000], files.ref.arrays.q)
+    return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg, ref=ref)

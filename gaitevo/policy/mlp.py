@@ -6,7 +6,10 @@ r"""The controller: a small MLP (by default a single layer) over one flat weight
 
 ``o`` is the normalised observation (:mod:`gaitevo.policy.observation`),
 ``\delta`` the bounded corrections (radians) added to the reference targets
-of the corrected joints. The flat layout is, layer by layer, ``W`` (row-major
+of the corrected joints. With ``phase_rate`` :math:`\rho > 0` the network has
+one more output, the gait-phase rate :math:`r = \rho \tanh(\cdot)`: the
+reference advances :math:`1 + r` control steps per step (slower or faster
+steps, the classic way out of a push; :mod:`gaitevo.rollout.step`). The flat layout is, layer by layer, ``W`` (row-major
 ``[in, out]``) then ``b``. The output layer starts at zero, so the initial
 controller makes no correction and replays the reference exactly.
 
@@ -53,18 +56,27 @@ class PolicyConfig:
                           "a course)")
     velocity: bool = param(False, "", "also observe the IMU's forward and sideways velocity "
                            "(m/s, its own frame: what a push changes first)")
+    phase_rate: float = param(0.0, "1", "bound of a gait-phase rate output: the reference "
+                              "advances 1 +- this many steps a control step (0: no such "
+                              "output)")
 
     def check(self):
         require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")
         require(0 < self.max_delta_rad <= 1.5, "max_delta_rad", "must be in (0, 1.5]")
+        require(0 <= self.phase_rate <= 0.9, "phase_rate", "must be in [0, 0.9]")
         require(all(1 <= h <= 4096 for h in self.hidden), "hidden", "widths must be in [1, 4096]")
         require(len(self.hidden) <= 8, "hidden", "at most 8 hidden layers")
         require(len(self.joints) >= 1, "joints", "at least one joint")
         require(len(set(self.joints)) == len(self.joints), "joints", "a joint is listed twice")
 
 
+def n_outputs(cfg: PolicyConfig) -> int:
+    """The network's outputs: a correction per joint, and the phase rate if any."""
+    return len(cfg.joints) + int(cfg.phase_rate > 0)
+
+
 def layer_sizes(cfg: PolicyConfig, n_obs: int) -> list[int]:
-    return [n_obs, *cfg.hidden, len(cfg.joints)]
+    return [n_obs, *cfg.hidden, n_outputs(cfg)]
 
 
 def n_params(cfg: PolicyConfig, n_obs: int) -> int:
@@ -99,7 +111,8 @@ def _act(xp, name, x):
 
 
 def apply(xp, cfg: PolicyConfig, params, obs):
-    """Corrections ``float[..., n_joints]`` (radians) for ``obs[..., n_obs]``.
+    """Corrections ``float[..., n_joints]`` (radians) for ``obs[..., n_obs]``,
+    then the phase rate where ``cfg.phase_rate > 0`` (``float[..., n_outputs]``).
 
     ``params`` is ``float[n_params]`` or batched ``float[B, n_params]`` with
     ``obs[B, n_obs]``. Non-finite weights give zero correction, never NaN.
@@ -116,5 +129,7 @@ def apply(xp, cfg: PolicyConfig, params, obs):
         k += b
         z = (xp.einsum("bi,bij->bj", h, w) if batched else h @ w) + bias
         h = _act(xp, cfg.activation, z) if i < len(s) - 2 else z
-    delta = cfg.max_delta_rad * xp.tanh(h)
+    bound = cfg.max_delta_rad if cfg.phase_rate <= 0 else \
+        xp.asarray([cfg.max_delta_rad] * len(cfg.joints) + [cfg.phase_rate], h.dtype)
+    delta = bound * xp.tanh(h)
     return xp.where(xp.isfinite(delta), delta, 0.0)

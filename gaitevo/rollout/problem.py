@@ -64,6 +64,16 @@ class Problem:
         return len(self.layout.qpos_joint), self.model.nbody, self.model.nu, self.episode_s
 
     @property
+    def ref_steps(self) -> int:
+        """Reference steps an episode may read: ``n_steps``, or with a phase-rate
+        output as many as its fastest gait reaches (and the reference holds)."""
+        rate = self.policy.phase_rate
+        if rate <= 0:
+            return self.n_steps
+        return int(min(self.reference.arrays.q.shape[0],
+                       max(2, np.ceil(self.n_steps * (1 + rate)) + 2)))
+
+    @property
     def pace_x(self) -> np.ndarray:
         """``float[n_steps]``: ``(1 - max_lag_frac) * ref_x``; the lag that
         :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the

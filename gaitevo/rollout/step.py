@@ -6,7 +6,9 @@ reference at step ``t`` and the sensors of the last accepted state, and
 
 1. observes (:func:`gaitevo.policy.observe`) and adds the world's sensor noise;
 2. asks the controller for bounded corrections of the corrected joints and
-   clips the targets to the actuators' ranges;
+   clips the targets to the actuators' ranges (with a phase-rate output,
+   ``controller.phase_rate``, the reference is read at a running position
+   ``s``, linearly between its steps, and ``s`` advances ``1 + r`` steps);
 3. applies last step's targets instead where the world delays the action;
 4. pushes the torso where a push is under way;
 5. hands the targets and the push to the backend's ``physics`` (``substeps``
@@ -44,7 +46,8 @@ class Tables(NamedTuple):
     """The episode's per-step tables in the backend's namespace and precision.
 
     Attributes:
-      q_ref: ``[T, nu]`` reference targets, rad. phase: ``[T]`` gait phase.
+      q_ref: ``[R, nu]`` reference targets, rad. phase: ``[R]`` gait phase
+        (``R``: :attr:`Problem.ref_steps`).
       pace_x: ``[T]`` the pace to keep (:attr:`Problem.pace_x`), m.
       lo, hi: ``[nu]`` actuator control ranges, rad.
       q_human: ``[T, nu]`` the human's joint angles at each step's phase, rad
@@ -65,7 +68,7 @@ def tables(xp, pb: Problem, dtype=None) -> Tables:
         return xp.asarray(np.asarray(a), dtype=dtype)
     ref = pb.reference.arrays
     human = arr(pb.reference.human_at(ref.phase[: pb.n_steps])) if pb.human_targets else None
-    return Tables(arr(ref.q[: pb.n_steps]), arr(ref.phase[: pb.n_steps]), arr(pb.pace_x),
+    return Tables(arr(ref.q[: pb.ref_steps]), arr(ref.phase[: pb.ref_steps]), arr(pb.pace_x),
                   arr(pb.ctrl_lo), arr(pb.ctrl_hi), human)
 
 
@@ -93,6 +96,7 @@ class Carry(NamedTuple):
       alive: not fallen. alive_steps: steps completed standing.
       sums: the per-step statistics (:data:`gaitevo.objectives.STEP_STATS`).
       z0, x0, y0: the torso's start height and the root's start position, m.
+      s: the reference position (control steps) with a phase-rate output, else None.
     """
 
     t: Any
@@ -106,6 +110,7 @@ class Carry(NamedTuple):
     z0: Any
     x0: Any
     y0: Any
+    s: Any = None
 
 
 def _where(xp, cond, new, old):
@@ -170,7 +175,18 @@ def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=()) -> Carr
     return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata,
                  prev=xp.broadcast_to(T.q_ref[0], batch + T.q_ref.shape[1:]),
                  alive=xp.ones(batch, bool), alive_steps=xp.zeros(batch, xp.int32),
-                 sums=stats_zero(xp, batch), z0=read.torso_z, x0=x0, y0=y0)
+                 sums=stats_zero(xp, batch), z0=read.torso_z, x0=x0, y0=y0,
+                 s=xp.zeros(batch, x0.dtype) if pb.policy.phase_rate > 0 else None)
+
+
+def reference_at(xp, T: Tables, s):
+    """The reference's targets ``[..., nu]`` and gait phase ``[...]`` at running
+    position ``s`` (control steps, ``[...]``), linearly between steps (the phase
+    forward, across its wrap), held at the last step past the end."""
+    i = xp.clip(xp.floor(s).astype(xp.int32), 0, T.q_ref.shape[0] - 2)
+    f = xp.clip(s - i, 0.0, 1.0)
+    q = T.q_ref[i] * (1 - f[..., None]) + T.q_ref[i + 1] * f[..., None]
+    return q, T.phase[i] + f * ((T.phase[i + 1] - T.phase[i]) % 1.0)
 
 
 def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon,
@@ -188,15 +204,17 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     L, cfg, pcfg, t = pb.layout, pb.episode, pb.episode.perturb, c.t
     cj, qj, vj = pb.corrected, L.qpos_joint, L.qvel_joint
     active = c.alive & (t < horizon)
-    q_ref = T.q_ref[t]
+    rate = pb.policy.phase_rate > 0
+    q_ref, phase = reference_at(xp, T, c.s) if rate else (T.q_ref[t], T.phase[t])
     err = (q_ref - c.qpos[..., qj])[..., cj] if pb.policy.joint_errors else None
     sd = c.sensordata
     obs = observe(xp, sd[..., L.quat], sd[..., L.gyro], sd[..., L.touch], L.weight_n,
-                  T.phase[t], err, pb.policy.heading,
+                  phase, err, pb.policy.heading,
                   sd[..., L.vel] if pb.policy.velocity else None)
     if noise is not None:
         obs = obs + noise
-    delta = policy_apply(xp, pb.policy, params, obs)
+    out = policy_apply(xp, pb.policy, params, obs)  # corrections [, phase rate]
+    delta = out[..., :len(cj)] if rate else out
     ctrl = xp.clip(add_at(xp, xp.broadcast_to(q_ref, c.prev.shape), cj, delta), T.lo, T.hi)
     applied = xp.where(xp.asarray(dr.delay)[..., None], c.prev, ctrl) if pcfg.delay_p > 0 \
         else ctrl
@@ -208,7 +226,7 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, T.pace_x[t] - (x - c.x0),
                   y - c.y0, yaw)
     sums = stats_update(xp, c.sums, active,
-                        StepInputs(delta, q_ref, r.qpos[..., qj], r.actuator_force,
+                        StepInputs(out, q_ref, r.qpos[..., qj], r.actuator_force,
                                    r.qvel[..., vj], pb.dt,
                                    None if T.q_human is None else T.q_human[t]))
     keep = active & finite
@@ -216,7 +234,7 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),
                       qpos=_where(xp, keep, r.qpos, c.qpos),
                       sensordata=_where(xp, keep, r.sensordata, c.sensordata),
-                      prev=ctrl, alive=alive,
+                      prev=ctrl, alive=alive, s=c.s + 1 + out[..., -1] if rate else None,
                       alive_steps=c.alive_steps + (active & alive).astype(c.alive_steps.dtype),
                       sums=sums)
 

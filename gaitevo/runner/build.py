@@ -15,6 +15,7 @@ those it was evolved in.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import jax
@@ -40,8 +41,14 @@ def load_robot_of(cfg: Config):
 
 
 def make_reference(cfg: Config, robot):
-    """The run's reference: built-in, a saved ``.npz``, or built from a capture."""
+    """The run's reference: built-in, a saved ``.npz``, or built from a capture.
+    With a phase-rate output (``controller.phase_rate``) a built reference covers
+    the episode at the fastest gait, ``episode.duration_s * (1 + phase_rate)``
+    (its gait cycle looped further); a saved one holds its last pose past its end."""
     r = cfg.reference
+    need = cfg.episode.duration_s * (1 + cfg.controller.phase_rate)
+    if cfg.controller.phase_rate > 0 and r.duration_s < need:
+        r = dataclasses.replace(r, duration_s=math.ceil(need * r.control_hz + 2) / r.control_hz)
     if not r.files:
         from gaitevo.reference.normative import normative_reference
         return normative_reference(robot, r)

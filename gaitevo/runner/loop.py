@@ -222,12 +222,17 @@ class Engine:
                 else np.zeros(len(front))
             cand = front[np.lexsort((mod, dur))][:most]  # F is minimised: -duration first
             key = jax.random.fold_in(jax.random.fold_in(m.key, VALID_TAG), g)
-            E = len(cand) * worlds
+            # MJX: always `most` candidates (the last repeated), one batch shape and
+            # so one compiled program whatever the size of the front
+            n = len(cand)
+            E = (most if self.ev.backend == "mjx" else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
-            st = self.ev.episodes(jnp.repeat(jnp.asarray(X[cand]), worlds, axis=0), keys,
+            pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
+            st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
                                   jnp.full(E, pb.n_steps, jnp.int32), jnp.ones(E, jnp.float32))
-            fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
-            walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(len(cand), worlds).mean(1)
+            fell = np.asarray(st.fell)[: n * worlds]
+            alive = np.asarray(st.alive_steps)[: n * worlds]
+            walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds).mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
             shares.append(float(walked[i]))
             winners.append(X[cand[i]])

@@ -7,8 +7,9 @@
 Every control step (``control_dt`` s) it reads the torso IMU (orientation, angular velocity,
 velocimeter) and the feet's touch sensors, builds the observation ``o``, adds the network's
 corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips them
-to the actuators' ranges and runs ``substeps`` physics steps. It stops at a fall: torso low or
-tilted, behind the reference's pace or off its course. Plain code, to port to a robot's loop.
+to the actuators' ranges and runs ``substeps`` physics steps. With a phase-rate output the
+reference is read at a running step ``s`` (linearly between steps), which advances ``1 + r``.
+It stops at a fall: torso low or tilted, behind the reference's pace or off its course.
 """
 import argparse
 import json
@@ -38,13 +39,19 @@ def arrays(c):
     return c
 
 
-def observe(c, sd, qpos, t):
-    """The network's input at control step ``t`` from sensordata ``sd`` and ``qpos``."""
+def reference_at(c, s):
+    """The reference's targets and gait phase at running step ``s``, linearly between steps."""
+    i = min(max(math.floor(s), 0), len(c["q_ref"]) - 2)
+    f, ph = min(max(s - i, 0.0), 1.0), c["phase"]
+    return c["q_ref"][i] * (1 - f) + c["q_ref"][i + 1] * f, ph[i] + f * ((ph[i + 1] - ph[i]) % 1.0)
+
+
+def observe(c, sd, qpos, q_ref, phase):
+    """The network's input from sensordata ``sd``, ``qpos`` and the reference's targets, phase."""
     s, a = c["observation"], c["sensors"]
     w, x, y, z = sd[a["quat"]]
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    phase = c["phase"][t]
     parts = [np.stack([roll, pitch]) / s["roll_pitch_scale_rad"],
              sd[a["gyro"]] / s["gyro_scale_radps"], sd[a["touch"]] / s["weight_n"],
              np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)])]
@@ -54,8 +61,7 @@ def observe(c, sd, qpos, t):
     if s["velocity"]:
         parts.append(sd[a["vel"]][:2] / s["velocity_scale_mps"])
     if s["joint_errors"]:
-        err = c["q_ref"][t] - qpos[c["qpos_joint"]]
-        parts.append(err[c["corrected"]] / s["joint_error_scale_rad"])
+        parts.append((q_ref - qpos[c["qpos_joint"]])[c["corrected"]] / s["joint_error_scale_rad"])
     o = np.concatenate(parts)
     return np.clip(np.where(np.isfinite(o), o, 0.0), -10.0, 10.0)
 
@@ -66,13 +72,14 @@ ACTIVATIONS = {"tanh": np.tanh, "relu": lambda v: np.maximum(v, 0),
 
 
 def corrections(c, o):
-    """The corrections (rad) of the corrected joints: the network, then a bounded tanh."""
-    h = o
+    """The network's corrections (rad) of the corrected joints, then its phase rate if any."""
+    h, net = o, c["network"]
     for i, (W, b) in enumerate(c["layers"]):
         h = np.einsum("i,ij->j", h, W) + b  # h @ W, summed in the order gaitevo sums
         if i < len(c["layers"]) - 1:
-            h = ACTIVATIONS[c["network"]["activation"]](h)
-    d = c["network"]["max_delta_rad"] * np.tanh(h)
+            h = ACTIVATIONS[net["activation"]](h)
+    d = np.where(np.arange(len(h)) < len(c["corrected"]), net["max_delta_rad"],
+                 net.get("phase_rate", 0.0)) * np.tanh(h)
     return np.where(np.isfinite(d), d, 0.0)
 
 
@@ -80,18 +87,20 @@ def play(c, model, seconds=None, on_step=lambda t, data, qpos: None, data=None):
     """One episode from the start pose; returns what gaitevo reports of it."""
     data = mujoco.MjData(model) if data is None else data
     mujoco.mj_resetData(model, data)
-    data.qpos[:] = c["qpos0"]
-    data.ctrl[:] = c["q_ref"][0]
+    data.qpos[:], data.ctrl[:] = c["qpos0"], c["q_ref"][0]
     mujoco.mj_forward(model, data)
     f, torso, root = c["fall"], c["torso_body"], c["root_qpos"]
     lim = {k: f.get(k) or math.inf for k in ("max_lag_m", "max_drift_m", "max_heading_rad")}
     z0, x0, y0 = data.xpos[torso, 2], data.qpos[root], data.qpos[root + 1]
     qpos, sd = data.qpos.copy(), data.sensordata.copy()  # the last accepted state
-    n = min(len(c["q_ref"]), math.inf if seconds is None else round(seconds / c["control_dt"]))
-    steps = 0
+    n = min(len(c["pace_x"]), math.inf if seconds is None else round(seconds / c["control_dt"]))
+    steps, s, nj, rate = 0, 0.0, len(c["corrected"]), c["network"].get("phase_rate", 0.0) > 0
     for t in range(n):
-        ctrl = c["q_ref"][t].copy()
-        ctrl[c["corrected"]] += corrections(c, observe(c, sd, qpos, t))
+        q_ref, phase = reference_at(c, s) if rate else (c["q_ref"][t], c["phase"][t])
+        out = corrections(c, observe(c, sd, qpos, q_ref, phase))
+        ctrl = q_ref.copy()
+        ctrl[c["corrected"]] += out[:nj]
+        s = s + 1 + (out[nj] if rate else 0.0)
         data.ctrl[:] = np.clip(ctrl, c["ctrl_lo"], c["ctrl_hi"])
         for _ in range(c["substeps"]):
             mujoco.mj_step(model, data)

@@ -93,6 +93,7 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
         "network": {"sizes": layer_sizes(pb.policy, pb.n_obs),
                     "activation": pb.policy.activation,
                     "max_delta_rad": float(pb.policy.max_delta_rad),
+                    "phase_rate": float(pb.policy.phase_rate),
                     "layers": _layers(pb.policy, pb.n_obs, np.asarray(files.X[k], np.float32))},
         "fall": {"height_frac": f.height_frac, "tilt_rad": f.tilt_rad,
                  **{k: float(getattr(f, k)) if np.isfinite(getattr(f, k)) else None
@@ -100,8 +101,8 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
         "qpos0": np.asarray(pb.qpos0, float).tolist(),
         "ctrl_lo": np.asarray(pb.ctrl_lo, float).tolist(),
         "ctrl_hi": np.asarray(pb.ctrl_hi, float).tolist(),
-        "q_ref": np.asarray(pb.reference.arrays.q[:pb.n_steps], float).tolist(),
-        "phase": np.asarray(pb.reference.arrays.phase[:pb.n_steps], float).tolist(),
+        "q_ref": np.asarray(pb.reference.arrays.q[:pb.ref_steps], float).tolist(),
+        "phase": np.asarray(pb.reference.arrays.phase[:pb.ref_steps], float).tolist(),
         "pace_x": np.asarray(pb.pace_x, float).tolist(),
         "expected": {"walked_s": row["duration_s"], "distance_m": row["distance_m"],
                      "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"]},
