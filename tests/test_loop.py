@@ -56,34 +56,19 @@ KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "fron
 
 
 @pytest.mark.xdist_group("one_device")  # one worker computes the fixture once
-def test_mjx_run_on_2_devices_equals_1_device_bit_for_bit(tmp_path, one_device):
-    """`gaitevo run`, MJX backend, 6 generations: the episodes of every generation are
-    split over 2 fake CPU devices (microbatch fixes the chunk each device runs; 8
-    controllers in chunks of 3 pad the batch differently on 1 and on 2 devices), and
-    fronts and metrics equal the 1-device run's exactly. (Each device compiles the
-    episode once: more devices would only make this test slower. Resumes are bit for bit
-    in tests/test_robust.py and tests/test_islands.py.)"""
-    X1, F1, rows1 = one_device
-    _run(tmp_path / "d2", *SETS, env=_devices(2))
-    X2, F2, rows2 = _front(tmp_path / "d2")
-    np.testing.assert_array_equal(X1, X2)
-    np.testing.assert_array_equal(F1, F2)
-    assert [[r[k] for k in KEYS] for r in rows1] == [[r[k] for k in KEYS] for r in rows2]
-    assert len(rows1) == 7
-
-
-@pytest.mark.xdist_group("one_device")
-def test_run_of_two_processes_equals_one_process_bit_for_bit(tmp_path, one_device):
-    """`gaitevo run --coordinator ... --num-processes 2 --process-id I`: two processes
-    on this machine (jax.distributed over loopback, one CPU device each) split every
-    generation's episodes between them; process 0 alone writes the run folder and
-    reports, both exit 0, and the front and metrics equal the one-process run's exactly.
-    (A two-process resume, each process reading the checkpoint, gave the same front bit
-    for bit when tried by hand; it doubles this test's time, so it is not repeated here.)"""
+def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
+    """`gaitevo run --coordinator ... --num-processes 2 --process-id I`, MJX backend,
+    6 generations: two processes on this machine (jax.distributed over loopback), each
+    with 2 fake CPU devices, split every generation's episodes over the 4 devices
+    (microbatch fixes the chunk each device runs; 8 controllers in chunks of 3 pad the
+    batch differently on 1 and on 4 devices) and gather them; process 0 alone writes
+    the run folder and reports, both exit 0, and the front and metrics equal the
+    1-device run's exactly. (A two-process resume, each process reading the checkpoint,
+    gave the same front bit for bit when tried by hand; resumes are bit for bit in
+    tests/test_robust.py and tests/test_islands.py.)"""
     import socket
     out = tmp_path / "run"
-    env = dict(os.environ, **_devices(1))
-    env.pop("XLA_FLAGS")
+    env = dict(os.environ, **_devices(2))
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]

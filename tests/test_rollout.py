@@ -145,7 +145,7 @@ def test_falling_behind_the_reference_is_a_fall(robot, ref, problem, backend, mj
     out = {float("inf"): (problem, jax.tree_util.tree_map(lambda a: a[:, 0], free))}
     for lag in (0.05,):
         pb = make_problem(robot, ref, dataclasses.replace(FREE, fall=FallConfig(max_lag_m=lag)),
-                          physics=AGREEING)
+                          policy=RATE, physics=AGREEING)
         st = make_evaluator(pb, backend=backend).host_stats(P, jax.random.key(0))
         out[lag] = (pb, jax.tree_util.tree_map(lambda a: a[:, 0], st))
     pb, st = out[0.05]

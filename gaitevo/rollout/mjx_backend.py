@@ -13,7 +13,9 @@ individual has stopped, so a generation costs as many sequential steps as its
 longest walker, not the whole episode; a finished lane's carry stays as it was.
 
 :class:`MjxBackend` runs a batch: each device runs the same jitted
-single-device program on its share (padded to a multiple of the device count).
+single-device program on its share (padded to a multiple of the device count);
+with several processes (``jax.distributed``) each process runs its share on its
+own devices and every process gathers all shares.
 With ``microbatch`` set, each device runs its share in chunks of that many
 episodes, in a loop whose length XLA cannot see, so a chunk's code, and its
 floating-point results, are the same on 1 device and on 8. (An SPMD program
@@ -29,6 +31,7 @@ import copy
 import io
 
 import jax
+from jax.experimental import multihost_utils
 import jax.numpy as jnp
 import mujoco
 import numpy as np
@@ -213,8 +216,11 @@ class MjxBackend:
         if on_step is not None:
             raise ValueError("on_step (recording every control step) needs the native backend")
         devs = self.devices()
+        # Several processes (jax.distributed): each runs its share of the batch on
+        # its own devices, and every process gathers all the shares.
+        procs, me = jax.process_count(), jax.process_index()
         E, n = X.shape[0], len(devs)
-        unit = n * (self.microbatch or 1)
+        unit = procs * n * (self.microbatch or 1)
         pad = -(-E // unit) * unit - E
         X, horizon, scale = jnp.asarray(X), jnp.asarray(horizon), jnp.asarray(scale)
         if pad:
@@ -223,10 +229,10 @@ class MjxBackend:
             # Padding lanes take one step: they never hold the batch back.
             horizon = jnp.concatenate([horizon, jnp.ones(pad, horizon.dtype)])
             scale = jnp.concatenate([scale, jnp.zeros(pad, scale.dtype)])
-        per = (E + pad) // n
+        per = (E + pad) // (procs * n)
 
         def launch(i):
-            sl = slice(i * per, (i + 1) * per)
+            sl = slice((me * n + i) * per, (me * n + i + 1) * per)
             return self._local(*jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]),
                                                devs[i]))
 
@@ -240,4 +246,6 @@ class MjxBackend:
                 outs = list(pool.map(launch, range(n)))
         first = devs[0]
         out = jax.tree_util.tree_map(lambda *a: jnp.concatenate(jax.device_put(a, first)), *outs)
+        if procs > 1:  # every process's share, in process order, on this process's device
+            out = jax.device_put(multihost_utils.process_allgather(out, tiled=True), first)
         return jax.tree_util.tree_map(lambda v: v[:E], out) if pad else out

@@ -13,10 +13,12 @@ share (:mod:`gaitevo.runner.loop` holds the generation step). A new run checks
 everything it can (config, robot, reference, physics) before it creates its
 folder, and removes what it created if it fails before its first checkpoint.
 
-Several processes (``jax.distributed``, ``gaitevo run --coordinator``): every
-process runs the same loop over all the processes' devices and holds the whole
-state; process 0 alone writes the run folder (on a file system they share) and
-the others read it to resume; each returns the front from its own copy.
+Several processes (``jax.distributed``, ``gaitevo run --coordinator``, MJX
+backend): every process runs the same loop and holds the whole state; each
+generation's episodes are split over all the processes' devices and gathered
+by every process (:class:`gaitevo.rollout.mjx_backend.MjxBackend`); process 0
+alone writes the run folder (on a file system they share) and the others read
+it to resume; each returns the front from its own copy.
 """
 
 from __future__ import annotations
@@ -188,6 +190,9 @@ def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
         cfg = resolved(cfg)
         ref = make_reference(cfg, load_robot_of(cfg))
     engine = make_engine([cfg], ref)
+    if jax.process_count() > 1 and engine.ev.backend != "mjx":
+        raise ConfigError("backend: several processes (--num-processes) split the episodes "
+                          "on the mjx backend only; set backend: mjx")
     check_memory(engine)
     return cfg, ref, engine
 
