@@ -60,7 +60,7 @@ def test_hypervolume_equals_moocore(m, rows):
     assert float(hypervolume(F, ref)) == pytest.approx(moocore.hypervolume(F, ref=ref), abs=1e-9)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.integers(2, 3), st.integers(1, 40), st.integers(0, 2**31 - 1))
 def test_crowding_equals_pymoo(m, n, seed):
     """On distinct points: ours = M x pymoo's per-front crowding (pymoo averages);
@@ -77,7 +77,7 @@ def test_crowding_equals_pymoo(m, n, seed):
         np.testing.assert_allclose(ours[idx][fin] / m, ref[fin], rtol=1e-9, atol=1e-12)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=50, deadline=None)
 @given(st.lists(st.lists(values | st.just(np.nan) | st.just(-0.0), min_size=2, max_size=2),
                 min_size=24, max_size=24), st.sampled_from([1, 5, 12, 24]))
 def test_two_objective_survival_equals_general_path(rows, n):

@@ -1,6 +1,6 @@
 """The one generation loop: sharded over every device on every generation, the same
-front on 2 devices and in 2 processes as on 1, and a sweep member (noise, randomised physics) equal to its
-solo run."""
+front on 4 devices of 2 processes as on 1 device, and a sweep member (noise, randomised
+physics) equal to its solo run."""
 
 import json
 import os

@@ -73,11 +73,12 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial
     joint noise, friction, link masses and centres of mass, motor strength, action
-    latency), K = 4 worlds: MJX (float32) and MuJoCo's C (float64) see the same draws
-    and agree within the solver's tolerance (converged CG, as in test_rollout)."""
+    latency), K = 4 worlds, falls behind the reference's pace on: MJX (float32) and
+    MuJoCo's C (float64) see the same draws and agree within the solver's tolerance
+    (converged CG, as in test_rollout), falls behind the pace included."""
     ref = normative_reference(robot)
     ep = EpisodeConfig(duration_s=1.0, trials=4, perturb=ALL,
-                       fall=FallConfig(max_lag_m=float("inf")))
+                       fall=FallConfig(max_lag_m=0.03))
     phys = PhysicsConfig(solver="cg", iterations=20, ls_iterations=10)
     P = _population(make_problem(robot, ref, ep, physics=phys, backend="native"), 2, 0.02)
     out = {}
@@ -87,6 +88,10 @@ def test_mjx_and_native_implement_every_perturbation_alike(robot):
             P, jax.random.key(3))
     (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
     assert dn["fell"].sum() >= 1  # the comparison includes falls
+    t = np.rint(dn["duration_s"] / pb.dt).astype(int)  # the step each fell in
+    behind = (dn["fell"] == 1) & (pb.pace_x[np.minimum(t, pb.n_steps - 1)] - dn["distance_m"]
+                                  > 0.03)
+    assert behind.any()  # ... falls behind the pace among them
     assert np.max(np.abs(dm["duration_s"] - dn["duration_s"])) <= 3 * pb.dt + 1e-6
     both = (dn["fell"] == 0) & (dm["fell"] == 0)
     assert np.max(np.abs((dm["distance_m"] - dn["distance_m"])[both]), initial=0) < 0.02

@@ -135,11 +135,13 @@ def test_fallen_individuals_are_frozen(problem, backend, mjx_eval, native_eval):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
 
-@pytest.mark.parametrize("backend", ["native", "mjx"])
+@pytest.mark.parametrize("backend", ["native"])
 def test_falling_behind_the_reference_is_a_fall(robot, ref, problem, backend, mjx_eval,
                                                 native_eval):
     """With ``max_lag_m``, an episode ends the step the root falls that far
-    behind the reference's expected travel (a standing robot is not walking)."""
+    behind the reference's expected travel (a standing robot is not walking).
+    (MJX applies the same test, :func:`gaitevo.rollout.logic.fallen`; its falls
+    behind the pace agree with native ones in tests/test_robust.py.)"""
     P = population(problem, N, 0.02, seed=1)
     free = (mjx_eval if backend == "mjx" else native_eval).host_stats(P, jax.random.key(0))
     out = {float("inf"): (problem, jax.tree_util.tree_map(lambda a: a[:, 0], free))}

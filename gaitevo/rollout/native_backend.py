@@ -104,6 +104,7 @@ class NativeRunner:
                 noise = None if obs_noise is None else obs_noise[:, t]
                 c = S.control_step(np, pb, T, params, c, draws, horizon, noise, physics)
                 if on_step is not None:
+                    self.ref_pos = c.s  # the reference position each episode reads next
                     on_step(t, self, c.alive)
         self.last_steps = steps * pb.substeps
         return S.finish(np, pb, c)

@@ -127,17 +127,24 @@ class Recorder:
     """A native run's ``on_step`` hook keeping ``qpos`` of episodes ``ids`` after
     every control step: ``q[t, i]`` (float64, frozen once episode ``ids[i]``
     has fallen), ``alive[i]``, the steps it ended standing, and ``active[i]``,
-    the steps it was simulated (its fall step included)."""
+    the steps it was simulated (its fall step included), and with a phase-rate
+    output ``s[t, i]``, the reference position (control steps) read after step ``t``."""
 
     def __init__(self, ids, n_steps: int, nq: int):
         self.ids = np.asarray(ids)
         self.q = np.zeros((n_steps, len(self.ids), nq))
+        self.s = None
         self.alive = np.zeros(len(self.ids), int)
         self.active = np.zeros(len(self.ids), int)
         self._up = np.ones(len(self.ids), bool)
 
     def __call__(self, t, runner, alive):
         self.q[t] = runner.qpos[self.ids]
+        pos = getattr(runner, "ref_pos", None)
+        if pos is not None:
+            if self.s is None:
+                self.s = np.zeros(self.q.shape[:2])
+            self.s[t] = pos[self.ids]
         self.active += self._up
         self._up = alive[self.ids].copy()
         self.alive += self._up
@@ -146,6 +153,11 @@ class Recorder:
         """Episode ``ids[i]``: ``(qpos[T, nq]`` of the ``T`` steps it ended
         standing, ``qpos[n, nq]`` of all ``n`` steps it was simulated``)``."""
         return self.q[:self.alive[i], i], self.q[:self.active[i], i]
+
+    def ref_positions(self, i: int):
+        """Episode ``ids[i]``'s reference position at each step it ended standing
+        (a phase-rate output's running ``s``, minus the step it reads next), or None."""
+        return None if self.s is None else self.s[:self.alive[i], i] - 1.0
 
 
 @dataclasses.dataclass

@@ -92,13 +92,18 @@ def similarity(run_dir, solution: int, files=None) -> dict:
     human = human_walk([str(p) for p in resolve_files(cfg.reference.files)]
                        if cfg.reference.files else [], spec, cfg.reference)
     ref_q = np.asarray(files.ref.arrays.q[:len(standing)], float)
+    ph = np.asarray(files.ref.arrays.phase[:len(standing)])
+    pos = res.recorder.ref_positions(0)
+    if pos is not None:  # a phase-rate output: the reference where the controller read it
+        from gaitevo.rollout.step import reference_at, tables
+        ref_q, ph = reference_at(np, tables(np, pb, np.float64), pos)
+        ph = ph % 1.0
     joints = _curve_joints(spec)
     fig = {}
     # strides: the human's from its left heel strikes; the robot's and the
     # reference's by the reference's gait phase (0 at the left heel strike: the
     # clock the controller walks to; a shuffling robot foot that never leaves
     # the floor has no heel strike to count)
-    ph = np.asarray(files.ref.arrays.phase[:len(standing)])
     wraps = np.flatnonzero(np.diff(ph) < -0.5) + 1  # the phase returns to 0
     p_spans = [(int(a), int(b)) for a, b in zip(wraps[:-1], wraps[1:])]
     h_spans = GM.strides(human.contact[:, 0])
