@@ -12,7 +12,9 @@ from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout import EpisodeConfig, FallConfig, PerturbConfig, make_evaluator, make_problem
 from gaitevo.rollout.replay import replay
 
-pytestmark = pytest.mark.timeout(600)  # MJX's Newton can freeze in LAPACK on a CPU: fail, not hang
+# MJX's Newton can freeze in LAPACK on a CPU: fail, not hang; one xdist worker runs the
+# module, so its MJX program (the module's evaluator) compiles once
+pytestmark = [pytest.mark.timeout(600), pytest.mark.xdist_group("rollout")]
 
 
 @pytest.fixture(scope="module")

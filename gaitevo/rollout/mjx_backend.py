@@ -156,6 +156,7 @@ def _chunked(fn, mb: int, args):
     device runs one chunk or many, and so are its floating-point results (a loop
     of known length one is inlined, and fused differently, by XLA)."""
     n = jax.tree_util.tree_leaves(args)[0].shape[0] // mb
+    fn = jax.jit(fn)  # traced once: eval_shape's trace is the loop body's
     first = jax.tree_util.tree_leaves(args)[2]  # the horizons: any value will do
     trips = jnp.where(first[0] > -2**30, n, n + 1)  # n, but not a constant
     shaped = jax.eval_shape(fn, *jax.tree_util.tree_map(lambda v: v[:mb], args))
@@ -175,6 +176,9 @@ class MjxBackend:
     """Episodes on MJX (module docstring): device arrays in, device arrays out."""
 
     name = "mjx"
+    #: each new batch shape is a new compiled program; several processes split a batch
+    compiles_per_shape = True
+    multi_process = True
 
     def __init__(self, problem: Problem, microbatch: int | None = None,
                  n_devices: int | None = None):

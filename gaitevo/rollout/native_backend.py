@@ -130,6 +130,8 @@ class NativeBackend:
     nothing to compile. Sensor noise is drawn for every step up front."""
 
     name = "native"
+    compiles_per_shape = False
+    multi_process = False  # every process would run the whole batch
 
     def __init__(self, problem: Problem, microbatch: int | None = None,
                  n_devices: int | None = None):

@@ -225,7 +225,7 @@ class Engine:
             # MJX: always `most` candidates (the last repeated), one batch shape and
             # so one compiled program whatever the size of the front
             n = len(cand)
-            E = (most if self.ev.backend == "mjx" else n) * worlds
+            E = (most if self.ev.impl.compiles_per_shape else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
             st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,

@@ -190,7 +190,7 @@ def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
         cfg = resolved(cfg)
         ref = make_reference(cfg, load_robot_of(cfg))
     engine = make_engine([cfg], ref)
-    if jax.process_count() > 1 and engine.ev.backend != "mjx":
+    if jax.process_count() > 1 and not engine.ev.impl.multi_process:
         raise ConfigError("backend: several processes (--num-processes) split the episodes "
                           "on the mjx backend only; set backend: mjx")
     check_memory(engine)
