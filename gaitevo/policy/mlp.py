@@ -9,9 +9,10 @@ r"""The controller: a small MLP (by default a single layer) over one flat weight
 of the corrected joints. With ``phase_rate`` :math:`\rho > 0` the network has
 one more output, the gait-phase rate :math:`r = \rho \tanh(\cdot)`: the
 reference advances :math:`1 + r` control steps per step (slower or faster
-steps, the classic way out of a push; :mod:`gaitevo.rollout.step`). The flat layout is, layer by layer, ``W`` (row-major
-``[in, out]``) then ``b``. The output layer starts at zero, so the initial
-controller makes no correction and replays the reference exactly.
+steps, the classic way out of a push; :mod:`gaitevo.rollout.step`). The flat
+layout is, layer by layer, ``W`` (row-major ``[in, out]``) then ``b``. The
+output layer starts at zero, so the initial controller makes no correction
+(and keeps the reference's pace) and replays the reference exactly.
 
 ``apply`` takes an array namespace (``numpy`` or ``jax.numpy``) so the MJX
 and native backends run the very same function.
