@@ -34,6 +34,10 @@ def default_threads() -> int:
 class NativeRunner:
     """Reusable batch of ``nsim`` simulations for one :class:`Problem`."""
 
+    #: during an ``on_step`` hook: each episode's next reference position (a
+    #: phase-rate output's ``Carry.s``), else None
+    ref_pos = None
+
     def __init__(self, problem: Problem, nsim: int, nthread: int | None = None):
         self.pb = problem
         self.nsim = nsim

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
@@ -14,6 +15,15 @@ from gaitevo.robot import PhysicsConfig, RobotSpec, load_model
 from gaitevo.rollout.backends import auto_solver
 from gaitevo.rollout.layout import ModelLayout, initial_qpos
 from gaitevo.rollout.logic import EpisodeConfig
+
+
+def reference_steps(n_steps: int, phase_rate: float) -> int:
+    """Reference steps an episode of ``n_steps`` control steps reads: all of them,
+    or with a phase-rate output (bound ``phase_rate``) as many as its fastest gait
+    reaches, ``n_steps * (1 + phase_rate)``, and two more to interpolate past."""
+    if phase_rate <= 0:
+        return n_steps
+    return int(math.ceil(n_steps * (1 + phase_rate))) + 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,11 +77,8 @@ class Problem:
     def ref_steps(self) -> int:
         """Reference steps an episode may read: ``n_steps``, or with a phase-rate
         output as many as its fastest gait reaches (and the reference holds)."""
-        rate = self.policy.phase_rate
-        if rate <= 0:
-            return self.n_steps
-        return int(min(self.reference.arrays.q.shape[0],
-                       max(2, np.ceil(self.n_steps * (1 + rate)) + 2)))
+        return min(self.reference.arrays.q.shape[0],
+                   reference_steps(self.n_steps, self.policy.phase_rate))
 
     @property
     def pace_x(self) -> np.ndarray:

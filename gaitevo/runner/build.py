@@ -15,7 +15,6 @@ those it was evolved in.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 
 import jax
@@ -26,6 +25,7 @@ from gaitevo.reference import build_reference, load_reference
 from gaitevo.robot import load_robot, resolve_solver
 from gaitevo.rollout.backends import auto_solver
 from gaitevo.rollout import make_evaluator, make_problem, pick_backend
+from gaitevo.rollout.problem import reference_steps
 from gaitevo.runner.config import Config, load_run_config
 
 MIN_LEGS_PER_S = 0.5  # a walk covers at least half a leg length a second
@@ -46,9 +46,10 @@ def make_reference(cfg: Config, robot):
     the episode at the fastest gait, ``episode.duration_s * (1 + phase_rate)``
     (its gait cycle looped further); a saved one holds its last pose past its end."""
     r = cfg.reference
-    need = cfg.episode.duration_s * (1 + cfg.controller.phase_rate)
-    if cfg.controller.phase_rate > 0 and r.duration_s < need:
-        r = dataclasses.replace(r, duration_s=math.ceil(need * r.control_hz + 2) / r.control_hz)
+    need = reference_steps(round(cfg.episode.duration_s * r.control_hz),
+                           cfg.controller.phase_rate)
+    if cfg.controller.phase_rate > 0 and r.duration_s * r.control_hz < need:
+        r = dataclasses.replace(r, duration_s=need / r.control_hz)
     if not r.files:
         from gaitevo.reference.normative import normative_reference
         return normative_reference(robot, r)
@@ -140,7 +141,7 @@ class Recorder:
 
     def __call__(self, t, runner, alive):
         self.q[t] = runner.qpos[self.ids]
-        pos = getattr(runner, "ref_pos", None)
+        pos = runner.ref_pos
         if pos is not None:
             if self.s is None:
                 self.s = np.zeros(self.q.shape[:2])
