@@ -230,13 +230,14 @@ class Engine:
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
             st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
                                   jnp.full(E, pb.n_steps, jnp.int32), jnp.ones(E, jnp.float32))
-            fell = np.asarray(st.fell)[: n * worlds]
-            alive = np.asarray(st.alive_steps)[: n * worlds]
+            fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
+            # the steps the backend took, padded candidates included
+            steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
+            fell, alive = fell[: n * worlds], alive[: n * worlds]
             walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds).mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
             shares.append(float(walked[i]))
             winners.append(X[cand[i]])
-            steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
         return shares, winners, steps
 
     def abstract_states(self):
