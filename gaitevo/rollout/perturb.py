@@ -116,12 +116,14 @@ def n_pushes(cfg: PerturbConfig, episode_s: float) -> int:
 
 
 def _range(key, shape, lo_hi, scale, toward_low: bool = False):
-    """``U(lo, hi)`` shrunk by ``scale`` towards 1 (or towards ``lo``)."""
+    """``U(lo, hi)`` shrunk by ``scale`` towards 1 (or towards ``lo``); a scale above
+    1 (the curriculum's ``perturb_max``) widens it, its low end kept at ``lo / 2``
+    or above (a friction or mass scale stays positive)."""
     lo, hi = lo_hi
     u = jax.random.uniform(key, shape)
     if toward_low:
         return scale * (lo + u * (hi - lo))
-    lo_s, hi_s = 1 + scale * (lo - 1), 1 + scale * (hi - 1)
+    lo_s, hi_s = jnp.maximum(1 + scale * (lo - 1), lo / 2), 1 + scale * (hi - 1)
     return lo_s + u * (hi_s - lo_s)
 
 

@@ -45,7 +45,8 @@ class RunState(NamedTuple):
     """What a checkpoint holds of one run (a pytree)."""
 
     algo: Any  # the algorithm's state (X, F, rank, generation, ...)
-    horizon: jax.Array  # int32[]: the curriculum's episode horizon, control steps
+    horizon: jax.Array  # int32[]: the curriculum's horizon, control steps (past the
+    #                     episode's: the stages up to curriculum.perturb_max)
     best: jax.Array  # float32[4]: best walker so far: duration_s, distance_m, heading_deg,
     #                  share of its trials walked to the horizon
 
@@ -111,7 +112,8 @@ class Engine:
         sizes = [x.shape[0] for x in Xs]
         X = jnp.concatenate([jnp.repeat(x, K, axis=0) for x in Xs])
         keys = jnp.concatenate([episode_keys(k, n, K) for k, n in zip(kes, sizes)])
-        h = jnp.concatenate([jnp.full(n * K, hh, jnp.int32) for n, hh in zip(sizes, horizons)])
+        h = jnp.concatenate([jnp.full(n * K, C.episode_horizon(hh, pb.n_steps), jnp.int32)
+                             for n, hh in zip(sizes, horizons)])
         scale = jnp.concatenate([jnp.full(n * K, C.perturb_scale(self.cur, hh, pb.n_steps,
                                                                  pb.dt)) for n, hh in
                                  zip(sizes, horizons)])
@@ -133,8 +135,9 @@ class Engine:
         pb, e = self.pb, self.pb.episode
         F = objective_matrix(jnp, st, pb.context, m.cfg.objectives, e.aggregate, e.aggregate_q)
         dur = aggregate_trials(jnp, st.alive_steps, +1, e.aggregate, e.aggregate_q)
-        best = _best(prev_best, st, dur * pb.dt, horizon)
-        reached = (jnp.sum(dur >= horizon - 0.5), dur.shape[0])
+        h = C.episode_horizon(horizon, pb.n_steps)
+        best = _best(prev_best, st, dur * pb.dt, h)
+        reached = (jnp.sum(dur >= h - 0.5), dur.shape[0])
         return F, best, reached
 
     def _row(self, m: Member, s: RunState, st) -> dict:
@@ -144,7 +147,7 @@ class Engine:
                 "best_distance_m": s.best[1], "best_heading_deg": s.best[2],
                 "best_walk_share": s.best[3],
                 "front_size": jnp.sum(s.algo.rank == 0).astype(jnp.int32),
-                "horizon_s": s.horizon * pb.dt,
+                "horizon_s": C.episode_horizon(s.horizon, pb.n_steps) * pb.dt,
                 "perturb_scale": C.perturb_scale(self.cur, s.horizon, pb.n_steps, pb.dt),
                 "physics_steps": self._physics_steps(st)}
 
