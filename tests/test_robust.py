@@ -180,3 +180,32 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     assert [[x.get(k) for k in keys] for x in got] == [[x.get(k) for k in keys] for x in rows]
     with np.load(full / "front.npz") as a, np.load(part / "front.npz") as b:
         np.testing.assert_array_equal(a["X"], b["X"])
+
+
+def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():
+    """perturb_max: two growth steps past the full episode the strength is 1.5,
+    episodes stay full length, nothing grows without a walker of the horizon, and
+    a widened range keeps its low end positive; 1 (the default) stops at 1."""
+    from gaitevo.rollout import curriculum as C
+    from gaitevo.rollout import perturb as Pm
+
+    def walk(cfg, reached=(1, 128), n=12):
+        h, out = C.initial_horizon(cfg, 1000, 0.02), []
+        for _ in range(n):
+            out.append((int(C.episode_horizon(h, 1000)), float(C.perturb_scale(cfg, h, 1000,
+                                                                               0.02))))
+            h = C.next_horizon(cfg, h, reached, 1000)
+        return out
+
+    on = walk(C.CurriculumConfig(start_s=2.0, perturb_start=0.3, perturb_max=1.5))
+    assert [e for e, _ in on][6:] == [1000] * 6
+    assert [round(s, 4) for _, s in on][5:] == [0.8141, 1.0, 1.2, 1.5, 1.5, 1.5, 1.5]
+    off = walk(C.CurriculumConfig(start_s=2.0, perturb_start=0.3))
+    assert on[:7] == off[:7] and off[7:] == [(1000, 1.0)] * 5
+    assert walk(C.CurriculumConfig(start_s=2.0, perturb_max=1.5), reached=(0, 128)) == \
+        [(100, 1.0)] * 12
+    wide = PerturbConfig(friction=(0.1, 1.9), mass=(0.9, 1.1))
+    d = jax.vmap(lambda k: Pm.draw(k, wide, 3, 4, 3, 2.0, scale=2.0))(
+        jax.random.split(jax.random.key(0), 256))
+    f = np.asarray(d.friction)
+    assert f.min() >= 0.05 and f.max() > 2.5 and np.asarray(d.mass).min() >= 0.8 - 1e-6

@@ -60,6 +60,9 @@ class NSGA2Config(AlgorithmConfig):
     es_sigma: float = param(0.1, "", "the strategy's initial step size (weight units)")
     es_weights: tuple[float, ...] = param((), "", "its weights of the objectives in "
                                           "minimisation form (empty: 1, then 0.1 each)")
+    reevaluate: bool = param(False, "", "evaluate the parents again each generation, in the "
+                             "offspring's worlds, and select on those scores (randomised "
+                             "worlds: no parent keeps a lucky score; twice the episodes)")
 
     def check(self):
         super().check()
@@ -72,6 +75,7 @@ class NSGA2Config(AlgorithmConfig):
         require(finite(self.eta_c) and 0 <= self.eta_c <= 1e3, "eta_c", "must be in [0, 1000]")
         require(finite(self.eta_m) and 0 <= self.eta_m <= 1e3, "eta_m", "must be in [0, 1000]")
         require(1 <= self.islands <= 4096, "islands", "must be in [1, 4096]")
+        require(not self.reevaluate or self.islands == 1, "reevaluate", "needs islands: 1")
         require(1 <= self.migrate_every <= 10**6, "migrate_every", "must be >= 1")
         require(0 <= self.migrants <= 10**6, "migrants", "must be >= 0")
         require(self.ranking in ("xla", "pallas", "chain", "auto"), "ranking",
@@ -174,6 +178,11 @@ class NSGA2:
         else:
             kids = polynomial_mutation(km, kids, self.lo, self.hi, c.eta_m, c.p_mutation)
         return kids, state
+
+    def rescore(self, state: NSGA2State, F) -> NSGA2State:
+        """``state`` with its parents' objectives replaced by ``F`` (the parents
+        evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
+        return state._replace(F=jnp.where(jnp.isnan(F), jnp.inf, F))
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = jnp.where(jnp.isnan(F), jnp.inf, F)

@@ -79,6 +79,11 @@ def make_member(cfg, pb: Problem) -> Member:
                   hv_ref=jnp.asarray(hv_reference(cfg.objectives, pb.context)))
 
 
+def _reevaluates(m) -> bool:
+    """Whether ``m``'s generations evaluate its parents again (``algorithm.reevaluate``)."""
+    return bool(getattr(m.cfg.algorithm, "reevaluate", False))
+
+
 def _best(prev, st, dur_s, h):
     """The best walker so far: the longest aggregated walk, and of equally long
     ones the farthest (mean distance). Compared as a pair: a sum such as
@@ -121,11 +126,12 @@ class Engine:
             scale = jnp.where(jnp.arange(scale.shape[0]) % K == 0, 0.0, scale)
         return X, keys, h, scale
 
-    def _split(self, st):
-        """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]``."""
+    def _split(self, st, parents: bool = True):
+        """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]`` (``2 N_m``
+        rows with ``algorithm.reevaluate``: offspring, then parents, unless not ``parents``)."""
         K, out, at = self.pb.episode.trials, [], 0
         for m in self.members:
-            n = m.cfg.population
+            n = m.cfg.population * (2 if parents and _reevaluates(m) else 1)
             out.append(jax.tree_util.tree_map(lambda a, a0=at, n=n: a[a0:a0 + n * K].reshape(
                 n, K), st))
             at += n * K
@@ -165,7 +171,10 @@ class Engine:
         keys = [self._keys(m, g) for m in self.members]
         asked = [m.algo.ask(k[0], s.algo) for m, s, k in zip(self.members, states, keys)]
         Xs = tuple(x for x, _ in asked)
-        batch = self._batch(Xs, [k[1] for k in keys], [s.horizon for s in states])
+        # algorithm.reevaluate: the parents again, in the offspring's worlds
+        Xe = [jnp.concatenate([x, s.algo.X]) if _reevaluates(m) else x
+              for m, s, x in zip(self.members, states, Xs)]
+        batch = self._batch(Xe, [k[1] for k in keys], [s.horizon for s in states])
         return Xs, tuple(a for _, a in asked), batch
 
     def tell(self, states, Xs, asked, stats, g):
@@ -173,6 +182,8 @@ class Engine:
         new, rows = [], []
         for m, s, X, a, st in zip(self.members, states, Xs, asked, self._split(stats)):
             F, best, reached = self._score(m, st, s.horizon, s.best)
+            if _reevaluates(m):  # select on the parents' scores in this generation's worlds
+                a, F = m.algo.rescore(a, F[X.shape[0]:]), F[:X.shape[0]]
             a = m.algo.tell(a, X, F, self._keys(m, g)[2])
             h = C.next_horizon(self.cur, s.horizon, reached, self.pb.n_steps)
             new.append(RunState(a, h, best))
@@ -191,7 +202,7 @@ class Engine:
         pb = self.pb
         h0 = jnp.int32(C.initial_horizon(self.cur, pb.n_steps, pb.dt))
         new, rows = [], []
-        for m, X, st in zip(self.members, X0s, self._split(stats)):
+        for m, X, st in zip(self.members, X0s, self._split(stats, parents=False)):
             F, best, reached = self._score(m, st, h0, jnp.full(4, -1.0, jnp.float32))
             a = m.algo.init(X, F, self._keys(m, 0)[2])
             new.append(RunState(a, C.next_horizon(self.cur, h0, reached, pb.n_steps), best))
