@@ -309,3 +309,23 @@ def test_every_algorithm_same_contract(name):
         assert best < _two_sphere(X0).sum(1).min()  # the archive only improves
     else:
         assert best < D / 2 + 0.5
+
+
+def test_rescored_parents_lose_a_lucky_score():
+    """algorithm.reevaluate: ``rescore`` replaces the parents' objectives, so a
+    parent that dominated once (a lucky world) survives only on its new score;
+    it needs one population (islands: 1)."""
+    from gaitevo.schema import Invalid
+    algo = NSGA2(NSGA2Config(), pop_size=4, n_dims=2, lo=-1.0, hi=1.0)
+    X0 = jnp.asarray([[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [0.4, 0.4]])
+    state = algo.init(X0, jnp.asarray([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]))
+    kids = jnp.asarray([[-0.1, 0.0], [-0.2, 0.0], [-0.3, 0.0], [-0.4, 0.0]])
+    Fk = jnp.asarray([[0.4, 0.6], [0.6, 0.4], [0.5, 0.5], [0.45, 0.55]])
+    kept = algo.tell(state, kids, Fk)
+    assert np.any(np.all(np.asarray(kept.X) == np.asarray(X0[0]), axis=1))  # the lucky one stays
+    again = algo.rescore(state, jnp.asarray([[5.0, 5.0], [1.0, 1.0], [2.0, 2.0], [jnp.nan, 3.0]]))
+    new = algo.tell(again, kids, Fk)
+    assert sorted(map(tuple, np.asarray(new.X).tolist())) == sorted(map(tuple, kids.tolist()))
+    assert np.isinf(np.asarray(again.F)[3, 0])  # a blown-up re-score counts as the worst
+    with pytest.raises(Invalid):
+        NSGA2Config(reevaluate=True, islands=2).check()
