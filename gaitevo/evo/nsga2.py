@@ -106,6 +106,11 @@ class NSGA2State(NamedTuple):
     es: object = None  # the evolution strategy's state (algorithm.es), or None
 
 
+def _nan_worst(F):
+    """``F`` with NaN objectives (a blown-up episode) as the worst, ``+inf``."""
+    return jnp.where(jnp.isnan(F), jnp.inf, F)
+
+
 def survive(X, F, n: int, impl: str = "xla"):
     """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding),
     ties by index.
@@ -146,7 +151,7 @@ class NSGA2:
 
     def init(self, X, F, key=None) -> NSGA2State:
         """State from an evaluated first population (``key``: the strategy's, if any)."""
-        X, F = jnp.asarray(X), jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
+        X, F = jnp.asarray(X), _nan_worst(jnp.asarray(F))
         rank = non_dominated_rank(F)
         es = None
         if self.n_es:
@@ -182,10 +187,10 @@ class NSGA2:
     def rescore(self, state: NSGA2State, F) -> NSGA2State:
         """``state`` with its parents' objectives replaced by ``F`` (the parents
         evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
-        return state._replace(F=jnp.where(jnp.isnan(F), jnp.inf, F))
+        return state._replace(F=_nan_worst(F))
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
-        F = jnp.where(jnp.isnan(F), jnp.inf, F)
+        F = _nan_worst(F)
         es = state.es
         if self.n_es:
             k = jax.random.key(0) if key is None else key

@@ -92,9 +92,8 @@ def next_horizon(cfg: CurriculumConfig, horizon, reached, n_steps: int):
     if cfg.start_s is None:
         return jnp.asarray(horizon, jnp.int32)
     count, n = reached
-    top = last_horizon(cfg, n_steps)
-    grown = jnp.where(horizon < n_steps, jnp.minimum(jnp.ceil(horizon * cfg.grow), n_steps),
-                      jnp.minimum(jnp.ceil(horizon * cfg.grow), top)).astype(jnp.int32)
+    cap = jnp.where(horizon < n_steps, n_steps, last_horizon(cfg, n_steps))
+    grown = jnp.minimum(jnp.ceil(horizon * cfg.grow), cap).astype(jnp.int32)
     need = max(1, int(math.ceil(cfg.share * n)))
     return jnp.where(count >= need, grown, horizon).astype(jnp.int32)
 
