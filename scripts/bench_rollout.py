@@ -77,7 +77,7 @@ def main():
             bare = steps / (time.perf_counter() - t)
         else:
             from gaitevo.rollout.mjx_backend import bare_step_batch, qpos0_batch
-            fn = jax.jit(bare_step_batch(pb))
+            fn = jax.jit(bare_step_batch(pb, pop))
             q = jax.numpy.asarray(qpos0_batch(pb, pop))
             jax.block_until_ready(fn(q))
             t = time.perf_counter()

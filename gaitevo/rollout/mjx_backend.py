@@ -52,21 +52,25 @@ def _state(d) -> dict:
     return {k: getattr(d, k) for k in STATE_FIELDS}
 
 
-def put_model(pb: Problem, device=None):
+def put_model(pb: Problem, device=None, worlds: int = 1):
     """``(mx, d0)``: ``pb.model`` on ``device`` in ``pb.mjx_impl``, and a data
     template of its sizes (every value an episode reads is set from the reference).
     MuJoCo Warp refuses the disabled auto-reset the native backend relies on (it
     would hide a blow-up); neither MJX implementation ever resets, so its copy drops
-    the flag, and it builds its data from the host model."""
+    the flag, and it builds its data from the host model. Its contact buffer is one
+    for all the ``worlds`` a vmapped call steps at once (``naconmax``, MJX's own
+    default being one world's): sized here at MuJoCo Warp's per-world default times
+    ``worlds``, since a world past the buffer's end gets no contacts at all (its
+    robot falls through the floor)."""
     m = pb.model
-    if pb.mjx_impl == "warp":
-        m = copy.copy(m)
-        m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    mx = mjx.put_model(m, impl=pb.mjx_impl, device=device)
-    d0 = mjx.make_data(m if pb.mjx_impl == "warp" else mx, impl=pb.mjx_impl, device=device)
-    return mx, d0
-
-
+    if pb.mjx_impl != "warp":
+        mx = mjx.put_model(m, impl="jax", device=device)
+        return mx, mjx.make_data(mx, impl="jax", device=device)
+    m = copy.copy(m)
+    m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    mx = mjx.put_model(m, impl="warp", device=device)
+    per_world = mjx.make_data(m, impl="warp", device=device)._impl.naconmax
+    return mx, mjx.make_data(m, impl="warp", device=device, naconmax=per_world * worlds)
 
 
 def perturbed_model(mx, dr: P.Draw):
@@ -75,16 +79,17 @@ def perturbed_model(mx, dr: P.Draw):
     return mx.replace(**S.scaled_model_fields(jnp, fields, dr))
 
 
-def make_episode(problem: Problem):
+def make_episode(problem: Problem, worlds: int = 1):
     """``episode(params[n_params], key, horizon, scale) -> EpisodeStats`` (scalars),
     jit/vmap-able; ``horizon`` (int32) caps the control steps, ``scale`` the
-    perturbations."""
+    perturbations; ``worlds``: how many episodes one vmapped call runs (MuJoCo
+    Warp's contact buffer, :func:`put_model`; MJX-JAX ignores it)."""
     pb = problem
     pcfg = pb.episode.perturb
     L = pb.layout
     # On this process's own device: with several processes, jax.devices()[0]
     # may belong to another one, and a jitted function cannot close over it.
-    mx, d0 = put_model(pb, device=jax.local_devices()[0])
+    mx, d0 = put_model(pb, device=jax.local_devices()[0], worlds=worlds)
     T = S.tables(jnp, pb)
     qj = jnp.asarray(L.qpos_joint)
     qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
@@ -125,11 +130,11 @@ def make_episode(problem: Problem):
     return episode
 
 
-def bare_step_batch(problem: Problem):
-    """``run(qpos[B, nq]) -> qpos``: bare ``mjx.step`` over a whole episode with the
-    reference as open-loop targets and no controller, for the overhead benchmark."""
+def bare_step_batch(problem: Problem, worlds: int = 1):
+    """``run(qpos[worlds, nq]) -> qpos``: bare ``mjx.step`` over a whole episode with
+    the reference as open-loop targets and no controller, for the overhead benchmark."""
     pb = problem
-    mx, d0 = put_model(pb)
+    mx, d0 = put_model(pb, worlds=worlds)
     q_ref = pb.reference.as_jax().q[: pb.n_steps]
 
     def one(qpos):
@@ -183,8 +188,17 @@ class MjxBackend:
     def __init__(self, problem: Problem, microbatch: int | None = None,
                  n_devices: int | None = None):
         self.pb, self.microbatch, self.n_devices = problem, microbatch, n_devices
-        self._episode = jax.vmap(make_episode(problem))  # puts the model: outside any trace
+        self._episodes = {}  # worlds of one vmapped call -> episodes (MuJoCo Warp: put_model)
         self._local = jax.jit(self._local_episodes)
+        self._episodes_of(1)  # puts the model: outside any trace
+
+    def _episodes_of(self, worlds: int):
+        """The vmapped episode for calls of ``worlds`` episodes, built (and its model
+        put) on first use; one for every size on MJX-JAX."""
+        worlds = worlds if self.pb.mjx_impl == "warp" else 1
+        if worlds not in self._episodes:
+            self._episodes[worlds] = jax.vmap(make_episode(self.pb, worlds))
+        return self._episodes[worlds]
 
     @staticmethod
     def auto_solver() -> str:
@@ -212,9 +226,10 @@ class MjxBackend:
 
     def _local_episodes(self, X, keys, horizon, scale):
         """One device's share (jitted once per shape, the same code on every device)."""
+        episode = self._episodes_of(self.microbatch or X.shape[0])
         if not self.microbatch:
-            return self._episode(X, keys, horizon, scale)
-        return _chunked(self._episode, self.microbatch, (X, keys, horizon, scale))
+            return episode(X, keys, horizon, scale)
+        return _chunked(episode, self.microbatch, (X, keys, horizon, scale))
 
     def episodes(self, X, keys, horizon, scale, on_step=None):
         if on_step is not None:
@@ -234,6 +249,7 @@ class MjxBackend:
             horizon = jnp.concatenate([horizon, jnp.ones(pad, horizon.dtype)])
             scale = jnp.concatenate([scale, jnp.zeros(pad, scale.dtype)])
         per = (E + pad) // (procs * n)
+        self._episodes_of(self.microbatch or per)  # outside the trace of self._local
 
         def launch(i):
             sl = slice((me * n + i) * per, (me * n + i + 1) * per)
