@@ -19,6 +19,7 @@ import optax
 
 from gaitevo.evo.base import AlgorithmConfig, register_algorithm
 from gaitevo.evo.nsga2 import survive
+from gaitevo.evo.ranking import nan_as_worst
 from gaitevo.schema import finite, param, require
 
 
@@ -82,7 +83,7 @@ class Baseline:
             raise ValueError(f"unknown baseline {cfg.name!r}")
 
     def init(self, X, F, key=None) -> BaselineState:
-        X, F = jnp.asarray(X), jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
+        X, F = jnp.asarray(X), nan_as_worst(jnp.asarray(F))
         mean = X[jnp.argmin(F @ self.w)]
         es = mean if self.es is None else self.es.init(
             jax.random.key(0) if key is None else key, mean, self.params)
@@ -102,7 +103,7 @@ class Baseline:
 
         (CMA-ES and the ESs rank their own samples: ``X`` must be what ``ask`` gave.)
         """
-        F = jnp.where(jnp.isnan(F), jnp.inf, F)
+        F = nan_as_worst(F)
         fit = F @ self.w
         fit = jnp.where(jnp.isfinite(fit), fit, jnp.finfo(fit.dtype).max)
         if self.es is None:

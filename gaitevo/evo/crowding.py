@@ -19,11 +19,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from gaitevo.evo.ranking import nan_as_worst
+
 
 def _finite_standins(F):
     """``F`` with NaN as ``+inf`` and infinities clipped to finite stand-ins
     beyond every finite value, so that no gap is ``inf - inf``."""
-    F = jnp.where(jnp.isnan(F), jnp.inf, jnp.asarray(F))
+    F = nan_as_worst(jnp.asarray(F))
     big = jnp.where(jnp.isfinite(F), jnp.abs(F), 0).max() + 1.0
     return jnp.clip(F, -big, big)
 

@@ -17,6 +17,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from gaitevo.evo.ranking import nan_as_worst
+
 STRATEGIES = ("none", "snes", "cmaes")
 
 
@@ -36,7 +38,7 @@ class ESOffspring:
         w = self.weights or (1.0,) + (0.1,) * (M - 1)
         if len(w) != M:
             raise ValueError(f"es_weights: one per objective ({M})")
-        fit = jnp.where(jnp.isnan(F), jnp.inf, F) @ jnp.asarray(w, F.dtype)
+        fit = nan_as_worst(F) @ jnp.asarray(w, F.dtype)
         return jnp.where(jnp.isfinite(fit), fit, jnp.finfo(fit.dtype).max)
 
     def init(self, key, X, F):

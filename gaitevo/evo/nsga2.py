@@ -25,7 +25,7 @@ from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_
 from gaitevo.evo.es_offspring import STRATEGIES, ESOffspring
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
-from gaitevo.evo.ranking import _clean, non_dominated_rank, rank_2d_sorted, stable_lexsort
+from gaitevo.evo.ranking import _clean, nan_as_worst, non_dominated_rank, rank_2d_sorted, stable_lexsort
 from gaitevo.schema import finite, param, require
 
 
@@ -106,11 +106,6 @@ class NSGA2State(NamedTuple):
     es: object = None  # the evolution strategy's state (algorithm.es), or None
 
 
-def _nan_worst(F):
-    """``F`` with NaN objectives (a blown-up episode) as the worst, ``+inf``."""
-    return jnp.where(jnp.isnan(F), jnp.inf, F)
-
-
 def survive(X, F, n: int, impl: str = "xla"):
     """Elitist survival: the best ``n`` rows of ``X, F`` by (rank, -crowding),
     ties by index.
@@ -151,7 +146,7 @@ class NSGA2:
 
     def init(self, X, F, key=None) -> NSGA2State:
         """State from an evaluated first population (``key``: the strategy's, if any)."""
-        X, F = jnp.asarray(X), _nan_worst(jnp.asarray(F))
+        X, F = jnp.asarray(X), nan_as_worst(jnp.asarray(F))
         rank = non_dominated_rank(F)
         es = None
         if self.n_es:
@@ -187,10 +182,10 @@ class NSGA2:
     def rescore(self, state: NSGA2State, F) -> NSGA2State:
         """``state`` with its parents' objectives replaced by ``F`` (the parents
         evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
-        return state._replace(F=_nan_worst(F))
+        return state._replace(F=nan_as_worst(F))
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
-        F = _nan_worst(F)
+        F = nan_as_worst(F)
         es = state.es
         if self.n_es:
             k = jax.random.key(0) if key is None else key

@@ -29,9 +29,16 @@ import jax
 import jax.numpy as jnp
 
 
+def nan_as_worst(F):
+    """``F`` with NaN objectives (a blown-up episode) as the worst, ``+inf``: every
+    ranking, crowding and fitness of :mod:`gaitevo.evo` reads objectives through it."""
+    return jnp.where(jnp.isnan(F), jnp.inf, F)
+
+
 def _clean(F):
     """NaN as ``+inf``; ``-0.0`` as ``0.0`` (a radix sort would order them apart)."""
-    return jnp.where(jnp.isnan(F), jnp.inf, jnp.where(F == 0, jnp.zeros_like(F), F))
+    F = nan_as_worst(F)
+    return jnp.where(F == 0, jnp.zeros_like(F), F)
 
 
 def _sortable(x):
