@@ -40,7 +40,8 @@ class PhysicsConfig:
     timestep_s: float | None = param(None, "s", "physics step (the control period must be a "
                                      "multiple of it)")
     impl: str = param("jax", "", "MJX implementation: jax (MJX-JAX, any device) or warp "
-                      "(MJX-Warp, NVIDIA GPUs; needs the mujoco-warp package)")
+                      "(MuJoCo Warp, NVIDIA GPUs, about 2x faster a step there; needs warp-lang: "
+                      "pip install 'gaitevo[warp]')")
 
     def check(self):
         require(self.solver in SOLVERS, "solver", "auto, newton or cg")
