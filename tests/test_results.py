@@ -1,8 +1,9 @@
 """The committed CMU runs re-simulate to what their exports report (native MuJoCo, no GPU):
 ``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively),
 ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
-``results/op3_cmu35`` (the ROBOTIS OP3, default recipe) and ``results/builtin_robust``
-(the built-in gait, evolved in randomised worlds)."""
+``results/op3_cmu35`` (the ROBOTIS OP3, default recipe), and the robust walkers
+``results/builtin_robust``, ``results/default_robust`` (the built-in gait) and
+``results/bandai2_robust`` (Bandai-Namco's second walk)."""
 
 import json
 from pathlib import Path
@@ -56,11 +57,13 @@ def test_committed_op3_walker_walks_the_whole_episode():
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("name", ["builtin_robust", "default_robust"])
+@pytest.mark.parametrize("name", ["builtin_robust", "default_robust", "bandai2_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
     generation with the velocity input) and ``results/default_robust`` (the default
-    recipe: the robot's own world among the four, the walker check): each walks the
+    recipe: the robot's own world among the four, the walker check) and
+    ``results/bandai2_robust`` (the default on Bandai-Namco's second walk, a BVH of another
+    rig, with a 32-world walker check, stopped at its time limit): each walks the
     nominal 20 s, and its committed robustness table re-simulates exactly (the 10 N
     pushes, 50 worlds)."""
     from gaitevo.runner.robustness import KINDS, robustness
