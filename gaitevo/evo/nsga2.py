@@ -25,7 +25,8 @@ from gaitevo.evo.crowding import _finite_standins, crowding_2d_sorted, crowding_
 from gaitevo.evo.es_offspring import STRATEGIES, ESOffspring
 from gaitevo.evo.operators import (binary_tournament, gaussian_mutation, polynomial_mutation,
                                    sbx_crossover)
-from gaitevo.evo.ranking import _clean, nan_as_worst, non_dominated_rank, rank_2d_sorted, stable_lexsort
+from gaitevo.evo.ranking import (_clean, nan_as_worst, non_dominated_rank, rank_2d_sorted,
+                                 stable_lexsort)
 from gaitevo.schema import finite, param, require
 
 
