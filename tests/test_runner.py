@@ -64,6 +64,21 @@ def test_set_override_errors(tmp_path, capsys):
     assert "missing.yaml: file not found" in capsys.readouterr().err
 
 
+def test_warp_without_warp_lang_is_one_line(tmp_path, capsys):
+    """physics.impl: warp on a machine without warp-lang: one line naming the key and
+    what to install, exit 2, no run folder (MJX itself raises a RuntimeError)."""
+    import importlib.util
+    if importlib.util.find_spec("warp") is not None:
+        pytest.skip("warp-lang is installed here")
+    out = tmp_path / "run"
+    rc = main(["run", "smoke", "--set", "backend=mjx", "--set", "physics.impl=warp",
+               "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "physics.impl: warp needs warp-lang" in err and "Traceback" not in err
+    assert not out.exists()
+
+
 @pytest.fixture(scope="module")
 def full_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("full") / "run"

@@ -28,6 +28,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import copy
+import importlib.util
 import io
 
 import jax
@@ -39,6 +40,7 @@ import numpy as np
 with contextlib.redirect_stdout(io.StringIO()):  # it prints "Failed to import warp" without warp
     from mujoco import mjx
 
+from gaitevo.errors import ConfigError
 from gaitevo.rollout import perturb as P
 from gaitevo.rollout import step as S
 from gaitevo.rollout.problem import Problem
@@ -66,6 +68,8 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
     if pb.mjx_impl != "warp":
         mx = mjx.put_model(m, impl="jax", device=device)
         return mx, mjx.make_data(mx, impl="jax", device=device)
+    if importlib.util.find_spec("warp") is None:  # MJX would raise a RuntimeError
+        raise ConfigError("physics.impl: warp needs warp-lang (pip install 'gaitevo[warp]')")
     m = copy.copy(m)
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     mx = mjx.put_model(m, impl="warp", device=device)
