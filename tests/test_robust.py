@@ -60,7 +60,7 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
     keys = jax.random.split(jax.random.key(3), 5)
     scale = np.array([1.0, 0.5, 0.0, 1.0, 0.2], np.float32)
     assert Pt.is_neutral(pb.episode.perturb)
-    fast, sampled = ev.impl.host_draws(keys, scale), ev.impl._draws(keys, scale)
+    fast, sampled = ev.impl.host_draws(keys, scale), ev.impl.draws(keys, scale)
     for name in Pt.Draw._fields:
         if name != "k_obs":
             np.testing.assert_array_equal(getattr(fast, name), np.asarray(getattr(sampled, name)),
@@ -68,6 +68,37 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
     for field, value in (("push_n", (0.0, 1.0)), ("sensor_noise", 0.1), ("init_noise_rad", 0.01),
                          ("friction", (0.9, 1.0)), ("com_m", 0.001), ("delay_p", 0.1)):
         assert not Pt.is_neutral(PerturbConfig(**{field: value})), field
+
+
+def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
+    """Native re-simulations of equal worlds (an evaluate, then an export's
+    robustness table and its falls) share one jitted sampler, which draws exactly
+    what ``vmap(draw)`` of the config does; another config gets its own."""
+    import dataclasses
+
+    from gaitevo.rollout import perturb as Pt
+    ref = normative_reference(robot)
+
+    def backend(perturb):
+        pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.5, perturb=perturb),
+                          backend="native")
+        return make_evaluator(pb, ("duration", "modification"), backend="native").impl
+
+    keys = jax.random.split(jax.random.key(4), 6)
+    scale = np.array([1.0, 0.37, 0.0, 1.5, 0.2, 1.0], np.float32)
+    first, again = backend(ALL), backend(dataclasses.replace(ALL))
+    before = Pt._batched.cache_info()
+    a, b = first.draws(keys, scale), again.draws(keys, scale)
+    info = Pt._batched.cache_info()
+    assert info.misses - before.misses <= 1 and info.hits - before.hits >= 1
+    sizes = first.pb.draw_sizes
+    direct = jax.jit(jax.vmap(lambda k, s: Pt.draw(k, ALL, *sizes, scale=s)))(keys, scale)
+    other = backend(dataclasses.replace(ALL, friction=(0.9, 1.1))).draws(keys, scale)
+    for name in Pt.Draw._fields:
+        if name != "k_obs":
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+            np.testing.assert_array_equal(getattr(a, name), getattr(direct, name), err_msg=name)
+    assert not np.array_equal(a.friction, other.friction)
 
 
 def test_mjx_and_native_implement_every_perturbation_alike(robot):

@@ -12,6 +12,7 @@ weights) stay the robot's own.
 
 from __future__ import annotations
 
+import functools
 import os
 
 import jax
@@ -125,6 +126,14 @@ class NativeRunner:
             self.batch.step(nstep=pb.substeps)
 
 
+@functools.partial(jax.jit, static_argnums=(1, 2))
+def _step_noise(k_obs, n_steps: int, n_obs: int):
+    """``float[E, n_steps, n_obs]``: :func:`gaitevo.rollout.perturb.obs_noise` of
+    every step of ``E`` episodes (before their ``obs_scale``)."""
+    t = jnp.arange(n_steps)
+    return jax.vmap(lambda k: jax.vmap(lambda tt: P.obs_noise(k, tt, n_obs))(t))(k_obs)
+
+
 class NativeBackend:
     """Episodes on native MuJoCo: any arrays in, numpy statistics (float64) out.
 
@@ -141,7 +150,6 @@ class NativeBackend:
                  n_devices: int | None = None):
         self.pb = problem
         self._runner = None
-        self._draws = jax.jit(self.draws)
         self.last_physics_steps = 0
 
     @staticmethod
@@ -164,26 +172,25 @@ class NativeBackend:
             out += 4 * pb.n_steps * pb.n_obs
         return out
 
-    def draws(self, keys, scale):
+    def draws(self, keys, scale) -> P.Draw:
+        """:func:`gaitevo.rollout.perturb.draws` of episodes ``keys[E]``."""
         pb = self.pb
-        return jax.vmap(lambda k, s: P.draw(k, pb.episode.perturb, *pb.draw_sizes,
-                                            scale=s))(keys, scale)
+        return P.draws(keys, pb.episode.perturb, pb.draw_sizes, scale)
 
     def host_draws(self, keys, scale) -> P.Draw:
         """The draws of episodes ``keys[E]`` (class docstring)."""
         pb = self.pb
         if P.is_neutral(pb.episode.perturb):
             return P.neutral_draws(pb.episode.perturb, len(keys), *pb.draw_sizes)
-        return self._draws(keys, jnp.asarray(scale, jnp.float32))
+        return self.draws(keys, scale)
 
     def obs_noise(self, draws: P.Draw):
         """``float[E, T, n_obs]`` scaled sensor noise, or None."""
         pb = self.pb
         if pb.episode.perturb.sensor_noise <= 0:
             return None
-        t = jnp.arange(pb.n_steps)
-        one = jax.vmap(lambda k: jax.vmap(lambda tt: P.obs_noise(k, tt, pb.n_obs))(t))
-        return np.asarray(one(draws.k_obs) * draws.obs_scale[:, None, None])
+        return np.asarray(_step_noise(draws.k_obs, pb.n_steps, pb.n_obs)
+                          * draws.obs_scale[:, None, None])
 
     def runner(self, E: int) -> NativeRunner:
         if self._runner is None or self._runner.nsim < E:

@@ -28,6 +28,7 @@ their lower end for forces).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import NamedTuple
 
 import jax
@@ -146,6 +147,21 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
         push_t0=t0, push_f=jnp.stack([mag * jnp.cos(ang), mag * jnp.sin(ang)], axis=-1),
         delay=jax.random.uniform(k[8], ()) < cfg.delay_p * scale,
         k_obs=k[9], obs_scale=scale * cfg.sensor_noise)
+
+
+@functools.lru_cache(maxsize=32)
+def _batched(cfg: PerturbConfig, sizes: tuple):
+    return jax.jit(jax.vmap(lambda k, s: draw(k, cfg, *sizes, scale=s)))
+
+
+def draws(keys, cfg: PerturbConfig, sizes: tuple, scale=None) -> Draw:
+    """:func:`draw` of each of ``keys[E]`` at ``scale[E]`` (default 1); ``sizes``:
+    ``Problem.draw_sizes``. Jitted once per config and sizes for the process (a
+    robustness table draws eight kinds of world; an export and its table, or the
+    evaluations of a sweep, draw the same ones again)."""
+    scale = jnp.ones(len(keys), jnp.float32) if scale is None else \
+        jnp.asarray(scale, jnp.float32)
+    return _batched(cfg, tuple(sizes))(keys, scale)
 
 
 def is_neutral(cfg: PerturbConfig) -> bool:

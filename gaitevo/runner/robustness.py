@@ -22,12 +22,11 @@ import dataclasses
 import json
 from pathlib import Path
 
-import jax
 import numpy as np
 
 from gaitevo.rollout import PerturbConfig
 from gaitevo.rollout.engine import episode_keys
-from gaitevo.rollout.perturb import draw
+from gaitevo.rollout.perturb import draws as perturb_draws
 from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import eval_key, open_run, resimulate
 from gaitevo.runner.evaluate import check_request, parse_perturb
@@ -56,7 +55,7 @@ def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
     draws = None
     if p.pushes:
         keys = episode_keys(eval_key(cfg, seed), 1, trials)
-        draws = jax.vmap(lambda k: draw(k, p, *pb.draw_sizes))(keys)
+        draws = perturb_draws(keys, p, pb.draw_sizes)
         t0, f = np.asarray(draws.push_t0), np.asarray(draws.push_f)
     phase = pb.reference.arrays.phase
     out = []
