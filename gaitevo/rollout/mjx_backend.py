@@ -17,10 +17,11 @@ single-device program on its share (padded to a multiple of the device count);
 with several processes (``jax.distributed``) each process runs its share on its
 own devices and every process gathers all shares.
 With ``microbatch`` set, each device runs its share in chunks of that many
-episodes, in a loop whose length XLA cannot see, so a chunk's code, and its
-floating-point results, are the same on 1 device and on 8. (An SPMD program
-over several devices, ``shard_map`` or ``pmap``, is compiled differently from
-the 1-device one, and contact dynamics amplify the last-bit differences.)
+episodes, one call of one jitted program a chunk, so a chunk's code, and its
+floating-point results, are the same on 1 device and on 8, whatever the batch
+(and a new population size compiles nothing new). (An SPMD program over several
+devices, ``shard_map`` or ``pmap``, is compiled differently from the 1-device
+one, and contact dynamics amplify the last-bit differences.)
 """
 
 from __future__ import annotations
@@ -159,28 +160,6 @@ def qpos0_batch(problem: Problem, n: int):
     return np.broadcast_to(problem.qpos0.astype(np.float32), (n, problem.model.nq)).copy()
 
 
-def _chunked(fn, mb: int, args):
-    """``fn`` over ``args`` (leading axis ``n * mb``) in chunks of ``mb``, in a loop
-    whose trip count XLA cannot see: the chunk's code is then the same whether a
-    device runs one chunk or many, and so are its floating-point results (a loop
-    of known length one is inlined, and fused differently, by XLA)."""
-    n = jax.tree_util.tree_leaves(args)[0].shape[0] // mb
-    fn = jax.jit(fn)  # traced once: eval_shape's trace is the loop body's
-    first = jax.tree_util.tree_leaves(args)[2]  # the horizons: any value will do
-    trips = jnp.where(first[0] > -2**30, n, n + 1)  # n, but not a constant
-    shaped = jax.eval_shape(fn, *jax.tree_util.tree_map(lambda v: v[:mb], args))
-    out = jax.tree_util.tree_map(lambda a: jnp.zeros((n * mb,) + a.shape[1:], a.dtype), shaped)
-
-    def body(i, out):
-        part = jax.tree_util.tree_map(lambda v: jax.lax.dynamic_slice_in_dim(v, i * mb, mb),
-                                      args)
-        res = fn(*part)
-        return jax.tree_util.tree_map(
-            lambda o, r: jax.lax.dynamic_update_slice_in_dim(o, r, i * mb, 0), out, res)
-
-    return jax.lax.fori_loop(0, trips, body, out)
-
-
 class MjxBackend:
     """Episodes on MJX (module docstring): device arrays in, device arrays out."""
 
@@ -229,11 +208,9 @@ class MjxBackend:
         return devs[: self.n_devices] if self.n_devices else devs
 
     def _local_episodes(self, X, keys, horizon, scale):
-        """One device's share (jitted once per shape, the same code on every device)."""
-        episode = self._episodes_of(self.microbatch or X.shape[0])
-        if not self.microbatch:
-            return episode(X, keys, horizon, scale)
-        return _chunked(episode, self.microbatch, (X, keys, horizon, scale))
+        """One chunk, or without ``microbatch`` one device's share (jitted once per
+        shape, the same code on every device)."""
+        return self._episodes_of(X.shape[0])(X, keys, horizon, scale)
 
     def episodes(self, X, keys, horizon, scale, on_step=None):
         if on_step is not None:
@@ -257,8 +234,11 @@ class MjxBackend:
 
         def launch(i):
             sl = slice((me * n + i) * per, (me * n + i + 1) * per)
-            return self._local(*jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]),
-                                               devs[i]))
+            share = jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]), devs[i])
+            mb = self.microbatch or per
+            parts = [self._local(*(a[j:j + mb] for a in share)) for j in range(0, per, mb)]
+            return parts[0] if len(parts) == 1 else \
+                jax.tree_util.tree_map(lambda *p: jnp.concatenate(p), *parts)
 
         # Each device compiles the same program for itself on its first call: in
         # threads, those compiles run side by side; after that, a call only
