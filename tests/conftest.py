@@ -22,10 +22,20 @@ READS_SHARED = ("ASF", "AMC", "BVH", "CMU", "SHARED", "cmu:", "data:", "ref35", 
                 "robotis_op3", "results/", "MORE")
 
 
+#: The longest tests (1-5 minutes each on 2 cores), started first: with ``-n 2`` the
+#: suite then ends when the short ones run out, not on one of these started last.
+LONGEST = ("test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit",
+           "test_readme_api_example_runs", "test_default_run_starts_its_curriculum_and_exports",
+           "test_a_copied_run_folder_gives_the_same_numbers",
+           "test_the_walker_check_is_deterministic_and_resumes_bit_for_bit",
+           "test_mjx_and_native_implement_every_perturbation_alike")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Without ../shared, the tests that read real captures or the OP3 skip, each
-    saying in one line what it needs and where; the rest (the built-in gait and
-    robot, the search, the configs) run."""
+    """The longest tests first (:data:`LONGEST`). Without ../shared, the tests that
+    read real captures or the OP3 skip, each saying in one line what it needs and
+    where; the rest (the built-in gait and robot, the search, the configs) run."""
+    items.sort(key=lambda item: item.originalname not in LONGEST)  # stable: the rest in order
     missing = [p for p in NEEDED if not p.is_file()]
     if not missing:
         return

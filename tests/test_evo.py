@@ -61,7 +61,8 @@ def test_hypervolume_equals_moocore(m, rows):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(2, 3), st.integers(1, 40), st.integers(0, 2**31 - 1))
+# A few sizes (each is a program to compile), many point sets of each.
+@given(st.integers(2, 3), st.sampled_from([1, 2, 3, 8, 40]), st.integers(0, 2**31 - 1))
 def test_crowding_equals_pymoo(m, n, seed):
     """On distinct points: ours = M x pymoo's per-front crowding (pymoo averages);
     pymoo gives a one-point front 0 where Deb's rule (ours) gives inf."""

@@ -1,6 +1,7 @@
 """A newcomer's first hour: data by name, the package outside the repository, exports
 that play right, the Python API of the README."""
 
+import functools
 import os
 import re
 import subprocess
@@ -116,7 +117,7 @@ def test_export_plays_at_real_time_and_bvh_reads_back_in_bvhio(tmp_path):
     from gaitevo.robot import load_model, load_robot
     out = tmp_path / "run"
     assert main(["run", "smoke", "--out", str(out), "--quiet"]) == 0
-    assert main(["export", str(out)]) == 0
+    assert main(["export", str(out), "--robustness-trials", "2"]) == 0  # 50: test_default_run
     ex = out / "export"
     import json
     rows = json.loads((ex / "front.json").read_text())
@@ -156,5 +157,10 @@ def test_readme_api_example_runs(tmp_path, monkeypatch):
     assert len(code.strip().splitlines()) <= 10
     monkeypatch.chdir(ROOT)
     code = code.replace('"walker.mp4"', repr(str(tmp_path / "walker.mp4")))
+    # Its robustness table on 10 worlds a kind, not 50 (test_results re-simulates
+    # the committed 50-world tables).
+    from gaitevo.runner.result import RunResult
+    monkeypatch.setattr(RunResult, "robustness",
+                        functools.partialmethod(RunResult.robustness, trials=10))
     exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "walker.mp4").stat().st_size > 10_000
