@@ -13,6 +13,10 @@ card, and a JSON file::
     python scripts/bench_robust.py --config qrio_robust --captures builtin cmu:35_01 \\
         --seeds 0 1 2 --budget 1200 --json bench_robust.json
 
+``--runs DIR ...`` measures finished runs instead (made elsewhere: a GPU sitting's
+``scripts/gpu_session.sh run``), their robustness re-simulated here; ``--machine``
+names what ran them.
+
 A walker counts as robust when it walks the whole episode in at least 90 % of the
 worlds of every single kind and 80 % of "all at once" (``--need``, ``--need-all``).
 """
@@ -46,14 +50,19 @@ def machine() -> str:
 
 def one(config, capture, seed, budget_s, sets, trials, root: Path, need, need_all) -> dict:
     import gaitevo
-    from gaitevo.runner.robustness import robustness
     out = root / f"{capture.replace(':', '_').replace('/', '_')}_s{seed}"
     over = [f"seed={seed}", f"time_limit_s={budget_s}", "generations=100000", "export=false",
             f"reference.files={json.dumps(files_of(capture))}", *sets]
     t = time.perf_counter()
     res = gaitevo.run(config, out=out, overrides=over, progress=False)
-    wall = time.perf_counter() - t
-    k = res.best
+    return measured(res, capture, seed, trials, need, need_all, time.perf_counter() - t)
+
+
+def measured(res, capture, seed, trials, need, need_all, wall=None) -> dict:
+    """The row of a finished run (``gaitevo.run``'s or ``gaitevo.load_run``'s result):
+    its reported walker's robustness in ``trials`` native worlds of each kind."""
+    from gaitevo.runner.robustness import robustness
+    out, k = res.run_dir, res.best
     rob = robustness(out, k, trials)
     shares = {n: r["walk_share"] for n, r in rob["kinds"].items()}
     single = [v for n, v in shares.items() if n not in ("all at once", "push 20 N")]
@@ -79,19 +88,36 @@ def main():
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--out", default="runs/bench_robust")
     ap.add_argument("--json", default="bench_robust.json")
+    ap.add_argument("--runs", nargs="+", metavar="RUN_DIR",
+                    help="measure these finished runs instead (runs made elsewhere, e.g. "
+                         "by scripts/gpu_session.sh; robustness re-simulated here, natively)")
+    ap.add_argument("--machine", help="what ran --runs (default: this machine)")
     a = ap.parse_args()
-    rows, where = [], machine()
-    for capture in a.captures:
-        for seed in a.seeds:
-            r = one(a.config, capture, seed, a.budget, a.set, a.trials, Path(a.out), a.need,
-                    a.need_all)
-            rows.append(r)
-            kinds = " ".join(f"{100 * v:.0f}" for v in r["shares"].values())
-            print(f"{capture:28s} seed {seed}: generation {r['generation']:4d} "
-                  f"{r['run_wall_s']:7.0f} s  walked {r['walked_s']:.2f} s  robust "
-                  f"{'yes' if r['robust'] else 'no '}  shares % [{kinds}]", flush=True)
+    rows, where = [], a.machine or machine()
+
+    def runs():
+        if not a.runs:
+            for capture in a.captures:
+                for seed in a.seeds:
+                    yield capture, seed, one(a.config, capture, seed, a.budget, a.set,
+                                             a.trials, Path(a.out), a.need, a.need_all)
+            return
+        import gaitevo
+        for d in a.runs:
+            res = gaitevo.load_run(d)
+            capture = ",".join(map(str, res.config.reference.files)) or "builtin"
+            yield capture, res.config.seed, measured(res, capture, res.config.seed, a.trials,
+                                                     a.need, a.need_all)
+
+    for capture, seed, r in runs():
+        rows.append(r)
+        kinds = " ".join(f"{100 * v:.0f}" for v in r["shares"].values())
+        print(f"{capture:28s} seed {seed}: generation {r['generation']:4d} "
+              f"{r['run_wall_s']:7.0f} s  walked {r['walked_s']:.2f} s  robust "
+              f"{'yes' if r['robust'] else 'no '}  shares % [{kinds}]", flush=True)
     print(f"machine: {where}; kinds: {', '.join(rows[0]['shares']) if rows else '-'}")
-    Path(a.json).write_text(json.dumps({"machine": where, "config": a.config, "sets": a.set,
+    Path(a.json).write_text(json.dumps({"machine": where, "config": None if a.runs else a.config,
+                                        "runs": a.runs, "sets": a.set,
                                         "budget_s": a.budget, "trials": a.trials,
                                         "rows": rows}, indent=1))
 
