@@ -57,13 +57,16 @@ def test_committed_op3_walker_walks_the_whole_episode():
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("name", ["builtin_robust", "default_robust", "bandai2_robust"])
+@pytest.mark.parametrize("name", ["builtin_robust", "default_robust", "bandai2_robust",
+                                  "gpu_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
     generation with the velocity input) and ``results/default_robust`` (the default
     recipe: the robot's own world among the four, the walker check) and
     ``results/bandai2_robust`` (the default on Bandai-Namco's second walk, a BVH of another
-    rig, with a 32-world walker check, stopped at its time limit): each walks the
+    rig, with a 32-world walker check, stopped at its time limit) and
+    ``results/gpu_robust`` (the default at population 512 on MuJoCo Warp, an H200,
+    287 s): each walks the
     nominal 20 s, and its committed robustness table re-simulates exactly (the 10 N
     pushes, 50 worlds)."""
     from gaitevo.runner.robustness import KINDS, robustness
