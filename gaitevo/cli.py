@@ -238,6 +238,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
     try:
+        from gaitevo.runner import xla_cache
+        xla_cache.enable()  # compiled programs kept on disk for the next command
         return int(args.func(args) or 0)
     except GaitevoError as e:
         if os.environ.get("GAITEVO_DEBUG"):

@@ -44,6 +44,7 @@ from gaitevo.runner.config import (Config, config_from_dict, load_config, load_r
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
 from gaitevo.runner.memory import check_memory, estimate_bytes
 from gaitevo.runner.result import RunResult
+from gaitevo.runner import xla_cache
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
@@ -247,7 +248,10 @@ def _quiet(*_):
 
 def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
     """Run an experiment: ``config`` is a YAML path, a config name (``default``),
-    a dict or a :class:`Config`; ``overrides`` are ``key=value`` strings."""
+    a dict or a :class:`Config`; ``overrides`` are ``key=value`` strings. JAX's
+    persistent compilation cache is on (:mod:`gaitevo.runner.xla_cache`) unless
+    this process compiled something before."""
+    xla_cache.enable()
     if isinstance(config, Config):
         cfg = config_from_dict(_plain(config), overrides=overrides) if overrides else config
     elif isinstance(config, dict):
@@ -265,6 +269,7 @@ def _plain(cfg: Config) -> dict:
 
 
 def resume(run_dir, generations: int | None = None, progress: bool = True) -> RunResult:
+    xla_cache.enable()
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").exists():
         raise GaitevoError("not a gaitevo run directory (no config.yaml)", run_dir)
