@@ -2,8 +2,9 @@
 ``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively),
 ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
 ``results/op3_cmu35`` (the ROBOTIS OP3, default recipe), and the robust walkers
-``results/builtin_robust``, ``results/default_robust`` (the built-in gait) and
-``results/bandai2_robust`` (Bandai-Namco's second walk)."""
+``results/builtin_robust``, ``results/default_robust`` (the built-in gait),
+``results/bandai2_robust`` (Bandai-Namco's second walk) and ``results/gpu_robust`` (the
+built-in gait, found on MuJoCo Warp on a GPU)."""
 
 import json
 from pathlib import Path

@@ -325,18 +325,15 @@ def test_headless_gl_backend_only_if_its_library_loads(monkeypatch):
 
 
 def test_compiled_programs_are_kept_for_the_next_command(tmp_path):
-    """Without JAX's own cache setting, ``gaitevo run`` keeps its compiled programs in
+    """Without JAX's own cache setting (here set empty), ``gaitevo run`` keeps its compiled programs in
     ``$XDG_CACHE_HOME/gaitevo/xla``; the next run loads them (JAX logs the hits) and
     ends on the same front bit for bit; ``GAITEVO_XLA_CACHE=0`` keeps none."""
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
-    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    env = {"JAX_COMPILATION_CACHE_DIR": "", "XDG_CACHE_HOME": str(tmp_path / "cache")}
 
     def run(name, extra=None):
-        r = subprocess.run([sys.executable, "-m", "gaitevo", "run", "smoke", "--out",
-                            str(tmp_path / name), "--quiet",
-                            "--set", "episode.perturb.sensor_noise=0.05"],
-                           env=dict(env, **(extra or {})), cwd=ROOT, capture_output=True,
-                           text=True, timeout=300)
+        r = cli("run", "smoke", "--out", str(tmp_path / name), "--quiet",
+                "--set", "episode.perturb.sensor_noise=0.05", env=dict(env, **(extra or {})),
+                timeout=300)
         assert r.returncode == 0, r.stderr[-2000:]
         return r.stderr
 
