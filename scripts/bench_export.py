@@ -5,6 +5,8 @@ export of a run folder. Prints a table, writes JSON.
     python scripts/bench_export.py runs/default --json bench_export.json
 
 The run folder must be finished (``gaitevo run`` done); its ``export/`` is rewritten.
+Like ``gaitevo export`` it uses the compilation cache (:mod:`gaitevo.runner.xla_cache`):
+run it twice to see a cold and a warm export (the JSON names the cache's folder).
 """
 
 import argparse
@@ -19,6 +21,7 @@ import mujoco
 from gaitevo.runner.build import open_run, resimulate
 from gaitevo.runner.export import export
 from gaitevo.runner.motion_export import bvh_rotations
+from gaitevo.runner import xla_cache
 from gaitevo.viz.video import renderer
 
 
@@ -47,6 +50,7 @@ def main():
     ap.add_argument("--frames", type=int, default=40, help="frames timed per setting")
     ap.add_argument("--json", default="bench_export.json")
     a = ap.parse_args()
+    cache = xla_cache.enable()  # as the command line does, before anything compiles
     warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
     files = open_run(a.run)
     res = resimulate(files.cfg, files.ref, files.X[:1], "native", record=True)
@@ -70,7 +74,7 @@ def main():
     print(f"{'frame 480x360, gaitevo renderer':34s} {rows['frame_ms_gaitevo']:8.1f} ms")
     print(f"{'BVH rotations, ' + str(len(traj)) + ' frames':34s} {rows['bvh_rotations_s']:8.2f} s")
     print(f"{'whole export':34s} {rows['export_s']:8.1f} s")
-    rows.update({"machine": platform.node(), "run": str(a.run)})
+    rows.update({"machine": platform.node(), "run": str(a.run), "xla_cache": cache})
     with open(a.json, "w") as f:
         json.dump(rows, f, indent=1)
 
