@@ -9,15 +9,15 @@
 #     through GAITEVO_DATA; never committed.
 #   .wp1 .wp2: warp-lang 1.20.1 (a 150 MB wheel): .wp1 holds warp_rest.tar.xz (the
 #     package without bin/, examples/, tests/; warp-clang.so is its CPU compiler, not
-#     needed on a GPU) and so.00, .wp2 so.01: bin/warp.so xz-compressed (78 MB) in two
-#     pieces (split -b 39050000).
+#     needed on a GPU) and so.00, .wp2 so.01: bin/warp.so xz-compressed (78-81 MB) in
+#     pieces of split -b 39050000 -d -a 2 (a third, so.02, travels in .whl).
 # Usage there: bash scripts/gpu_session.sh [stash|latency|warp|run|agree ...]; results in $OUT.
 #   stash:   copy whatever of .wp1 .wp2 .whl came with this call to /tmp/carry.
 #   latency: ms per batched physics step, MJX-JAX, at LAT_POPS (default 2,048 and 32,768).
 #   warp:    the same rows with MuJoCo Warp (physics.impl=warp), on the same card.
 #   run:     RUN_CONFIG (default: default) on the GPU for each seed in SEEDS, each run
 #            its own process and time limit (RUN_LIMIT_S), RUN_SET extra overrides; the
-#            run folders (no checkpoints) are tarred into $OUT.
+#            run folders (no checkpoints) are tarred into $OUT, one as each run ends.
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
 #   ab:      CPU work beside the GPU's: for each arm "name=key=value;key=value" in AB_ARMS
 #            (space-separated), scripts/bench_walkers.py --config AB_CONFIG (default
@@ -30,6 +30,13 @@ ls /tmp/carry
 if [[ ! -d /tmp/site/mujoco ]] && ls /tmp/carry/*.whl >/dev/null 2>&1; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
     --target /tmp/site /tmp/carry/*.whl || exit 1
+fi
+# warp-lang, once all its pieces have come (a truncated stream does not decode: wait)
+if [[ ! -f /tmp/site/warp/bin/warp.so && -f /tmp/carry/warp_rest.tar.xz ]] && ls /tmp/carry/so.* >/dev/null 2>&1; then
+  mkdir -p /tmp/site/warp/bin && tar xJf /tmp/carry/warp_rest.tar.xz -C /tmp/site &&
+    { cat /tmp/carry/so.* | xz -d -T0 > /tmp/site/warp/bin/warp.so.part 2>/dev/null &&
+      mv /tmp/site/warp/bin/warp.so.part /tmp/site/warp/bin/warp.so ||
+      { rm -f /tmp/site/warp/bin/warp.so.part; echo "warp-lang: not all pieces yet"; }; }
 fi
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 GAITEVO_DATA=$PWD/.gpu_data
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
@@ -60,10 +67,7 @@ if [[ $what == latency ]]; then
   b --pops ${LAT_POPS:-2048 32768} --json "$OUT/lat_jax.json"
 fi
 if [[ $what == warp ]]; then
-  if [[ ! -f /tmp/site/warp/bin/warp.so ]]; then
-    mkdir -p /tmp/site/warp/bin && tar xJf /tmp/carry/warp_rest.tar.xz -C /tmp/site &&
-      cat /tmp/carry/so.00 /tmp/carry/so.01 | xz -d -T0 > /tmp/site/warp/bin/warp.so || exit 1
-  fi
+  [[ -f /tmp/site/warp/bin/warp.so ]] || { echo "warp-lang: its pieces did not all come"; exit 1; }
   w() { timeout 300 taskset -c 0-1 python3 scripts/bench_rollout.py --backend mjx --impl warp --seconds 1 \
         --no-bare "$@" 2>&1 | grep -v -e "^Module" -e "iterations limit" -e "print warning" \
         | tee -a "$OUT/latency.log"; }
@@ -79,9 +83,10 @@ if [[ $what == run ]]; then
       --set time_limit_s=${RUN_LIMIT_S:-150} "${sets[@]}" 2>&1 | grep -v warp | tail -3 \
       | tee -a "$OUT/run.log"
     echo "seed $seed process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s" | tee -a "$OUT/run.log"
+    # each run folder into $OUT as it ends: a call cut short keeps the runs before
+    tar czf "$OUT/${RUN_NAME:-gpu}_s${seed}.tgz" -C /tmp/runs --exclude checkpoints \
+      --exclude 'checkpoints.*' "${RUN_NAME:-gpu}_s$seed" || true
   done
-  tar czf "$OUT/${RUN_NAME:-gpu}_runs.tgz" -C /tmp/runs --exclude checkpoints \
-    --exclude 'checkpoints.*' . || true
 fi
 if [[ $what == agree ]]; then
   timeout "${AGREE_LIMIT_S:-200}" python3 scripts/check_agreement.py "${AGREE_RUN}" \
