@@ -240,3 +240,30 @@ def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():
         jax.random.split(jax.random.key(0), 256))
     f = np.asarray(d.friction)
     assert f.min() >= 0.05 and f.max() > 2.5 and np.asarray(d.mass).min() >= 0.8 - 1e-6
+
+
+def test_generation_0_padded_to_the_generations_batch_is_the_same(monkeypatch):
+    """With ``algorithm.reevaluate`` a generation's batch is twice generation 0's; on
+    a GPU generation 0 is padded to it (lanes of one step) so that one compiled
+    program runs both: its scores, front and metrics are those of the unpadded one."""
+    from gaitevo.rollout.native_backend import NativeBackend
+    from gaitevo.runner.config import load_config
+    from gaitevo.runner.loop import initial_population
+    from gaitevo.runner.run import prepare
+    from gaitevo.runner.shipped import config_path
+    over = [x for x in CHECKED if x != "--set"] + ["algorithm.reevaluate=true"]
+    cfg, _, engine = prepare(load_config(config_path("default"), over), None)
+    X0 = [initial_population(cfg, engine.pb)]
+    sizes, real = [], NativeBackend.episodes
+
+    def spy(self, X, *a, **k):
+        sizes.append(X.shape[0])
+        return real(self, X, *a, **k)
+    monkeypatch.setattr(NativeBackend, "episodes", spy)
+    plain = engine.run_initial(X0)
+    monkeypatch.setattr(NativeBackend, "wide_batches_are_cheap", True, raising=False)
+    padded = engine.run_initial(X0)
+    assert sizes == [8 * cfg.episode.trials, 2 * 8 * cfg.episode.trials]
+    for a, b in zip(jax.tree_util.tree_leaves(plain), jax.tree_util.tree_leaves(padded)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert len(np.unique(np.asarray(plain[0][0].algo.F)[:, 0])) > 1  # real, varied scores

@@ -3,9 +3,10 @@
 A backend is a class ``(problem, microbatch, n_devices)`` with
 ``episodes(X, keys, horizon, scale, on_step=None)``, ``physics_steps(xp,
 steps_run, substeps)``, ``episode_bytes()``, ``auto_solver()`` (what
-``physics.solver: auto`` means there) and two flags: ``compiles_per_shape``
-(a new batch shape costs a compile, so callers keep shapes fixed) and
-``multi_process`` (it splits a batch over ``jax.distributed`` processes);
+``physics.solver: auto`` means there) and flags: ``compiles_per_shape``
+(a new batch shape costs a compile, so callers keep shapes fixed),
+``multi_process`` (it splits a batch over ``jax.distributed`` processes) and,
+optionally, ``wide_batches_are_cheap`` (a smaller batch is padded to a compiled size);
 :func:`register_backend` adds one, and
 ``backend: NAME`` then selects it in any config.
 """

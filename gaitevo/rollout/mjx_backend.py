@@ -183,6 +183,13 @@ class MjxBackend:
             self._episodes[worlds] = jax.vmap(make_episode(self.pb, worlds))
         return self._episodes[worlds]
 
+    @property
+    def wide_batches_are_cheap(self) -> bool:
+        """Whether a batch of thousands of episodes steps in about the time of a
+        smaller one (a GPU: latency-bound below thousands), so a smaller batch is
+        better padded to a size already compiled than compiled for its own."""
+        return any(d.platform == "gpu" for d in self.devices())
+
     @staticmethod
     def auto_solver() -> str:
         """Newton on a GPU; CG on a CPU, where MJX's Newton can freeze in LAPACK."""

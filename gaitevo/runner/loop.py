@@ -108,6 +108,9 @@ class Engine:
         self._tell = jax.jit(self.tell)
         self._init = jax.jit(self.init)
         self._inputs0 = jax.jit(self.inputs0)
+        # episodes of one generation's batch (offspring, and parents with reevaluate)
+        self._gen_E = self.pb.episode.trials * sum(
+            m.cfg.population * (2 if _reevaluates(m) else 1) for m in members)
 
     # --------------------------------------------------------------- pieces
     def _batch(self, Xs, kes, horizons):
@@ -217,7 +220,13 @@ class Engine:
 
     def run_initial(self, X0s):
         X0s = tuple(jnp.asarray(x) for x in X0s)
-        return self._init(X0s, self.ev.episodes(*self._inputs0(X0s)))
+        batch = self._inputs0(X0s)
+        if getattr(self.ev.impl, "wide_batches_are_cheap", False):
+            # with reevaluate a generation's batch is twice generation 0's: on a GPU,
+            # generation 0 padded to it (lanes of one step, left out of every score
+            # and count) runs the generations' program instead of compiling its own
+            batch = pad_batch(batch, self._gen_E)
+        return self._init(X0s, self.ev.episodes(*batch))
 
     def validate(self, states, g: int, worlds: int, most: int = 4) -> tuple[list, list, float]:
         """The walker check: up to ``most`` of each member's first-front
@@ -265,6 +274,19 @@ class Engine:
                                     jnp.zeros(4, jnp.float32)))
             return tuple(out)
         return jax.eval_shape(make)
+
+
+def pad_batch(batch, E: int):
+    """An episode batch ``(X, keys, horizon, scale)`` of at most ``E`` episodes
+    padded to ``E`` with copies of its first that run one control step unperturbed."""
+    X, keys, h, scale = batch
+    more = E - X.shape[0]
+    if more <= 0:
+        return batch
+    return (jnp.concatenate([X, jnp.repeat(X[:1], more, axis=0)]),
+            jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
+            jnp.concatenate([h, jnp.ones(more, h.dtype)]),
+            jnp.concatenate([scale, jnp.zeros(more, scale.dtype)]))
 
 
 def rows_to_host(rows, generations, wall_s) -> list[dict]:
