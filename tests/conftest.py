@@ -56,6 +56,16 @@ def _raw():
     return ReferenceOptions(symmetric=False, amplitude="1")
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# What the tests compile runs for seconds, not hours: XLA's CPU backend without
+# LLVM's costly passes compiles MJX's programs in about two thirds of the time
+# (the same HLO; tests/test_results.py re-simulates the committed runs under it
+# to their committed numbers). Set before JAX loads; the CLI processes the tests
+# start inherit it. Then most programs compile in under the 1 s below which JAX's
+# persistent cache keeps nothing: it keeps all of them here (suite: 604 -> 440 s).
+FAST_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE}".strip()
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 # Many tests (and the CLI processes they start) compile the same MJX programs:
 # one persistent XLA cache for the session, removed at exit. Set before JAX loads.
 if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
