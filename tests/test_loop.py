@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import FAST_COMPILE, ROOT
+from conftest import ROOT
 
 pytestmark = pytest.mark.timeout(900)
 
@@ -34,7 +34,8 @@ SETS = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3"
 
 
 def _devices(n):
-    return {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n} {FAST_COMPILE}",
+    flags = os.environ.get("XLA_FLAGS", "")  # conftest's (FAST_COMPILE) kept
+    return {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n} {flags}".strip(),
             "JAX_PLATFORMS": "cpu"}
 
 
