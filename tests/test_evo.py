@@ -330,3 +330,11 @@ def test_rescored_parents_lose_a_lucky_score():
     assert np.isinf(np.asarray(again.F)[3, 0])  # a blown-up re-score counts as the worst
     with pytest.raises(Invalid):
         NSGA2Config(reevaluate=True, islands=2).check()
+    # reevaluate_top: only the best parents (the state's first rows) are scored again
+    assert algo.reevaluated() == 0
+    top = NSGA2(NSGA2Config(reevaluate=True, reevaluate_top=1), 4, 2, -1.0, 1.0)
+    assert top.reevaluated() == 1 and NSGA2(NSGA2Config(reevaluate=True), 4, 2, -1.0,
+                                            1.0).reevaluated() == 4
+    one = top.rescore(state, jnp.asarray([[5.0, 5.0]]))
+    np.testing.assert_array_equal(np.asarray(one.F), [[5, 5], [1, 1], [2, 2], [3, 3]])
+    assert not np.any(np.all(np.asarray(top.tell(one, kids, Fk).X) == np.asarray(X0[0]), axis=1))

@@ -64,6 +64,9 @@ class NSGA2Config(AlgorithmConfig):
     reevaluate: bool = param(False, "", "evaluate the parents again each generation, in the "
                              "offspring's worlds, and select on those scores (randomised "
                              "worlds: no parent keeps a lucky score; twice the episodes)")
+    reevaluate_top: int = param(0, "", "with reevaluate: only this many parents, the best by "
+                                "rank and crowding (the first front's most spread first); 0: "
+                                "every parent")
 
     def check(self):
         super().check()
@@ -77,6 +80,7 @@ class NSGA2Config(AlgorithmConfig):
         require(finite(self.eta_m) and 0 <= self.eta_m <= 1e3, "eta_m", "must be in [0, 1000]")
         require(1 <= self.islands <= 4096, "islands", "must be in [1, 4096]")
         require(not self.reevaluate or self.islands == 1, "reevaluate", "needs islands: 1")
+        require(0 <= self.reevaluate_top <= 10**6, "reevaluate_top", "must be >= 0")
         require(1 <= self.migrate_every <= 10**6, "migrate_every", "must be >= 1")
         require(0 <= self.migrants <= 10**6, "migrants", "must be >= 0")
         require(self.ranking in ("xla", "pallas", "chain", "auto"), "ranking",
@@ -180,10 +184,19 @@ class NSGA2:
             kids = polynomial_mutation(km, kids, self.lo, self.hi, c.eta_m, c.p_mutation)
         return kids, state
 
+    def reevaluated(self) -> int:
+        """How many parents each generation evaluates again (``algorithm.reevaluate``,
+        ``reevaluate_top``): the first rows of the state, which :func:`survive`
+        orders by rank and crowding."""
+        if not self.cfg.reevaluate:
+            return 0
+        top = self.cfg.reevaluate_top
+        return self.pop_size if top == 0 else min(top, self.pop_size)
+
     def rescore(self, state: NSGA2State, F) -> NSGA2State:
-        """``state`` with its parents' objectives replaced by ``F`` (the parents
-        evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
-        return state._replace(F=nan_as_worst(F))
+        """``state`` with its first ``len(F)`` parents' objectives replaced by ``F``
+        (evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
+        return state._replace(F=state.F.at[: F.shape[0]].set(nan_as_worst(F)))
 
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = nan_as_worst(F)

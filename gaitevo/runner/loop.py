@@ -79,9 +79,11 @@ def make_member(cfg, pb: Problem) -> Member:
                   hv_ref=jnp.asarray(hv_reference(cfg.objectives, pb.context)))
 
 
-def _reevaluates(m) -> bool:
-    """Whether ``m``'s generations evaluate its parents again (``algorithm.reevaluate``)."""
-    return bool(getattr(m.cfg.algorithm, "reevaluate", False))
+def _reevaluates(m) -> int:
+    """How many of ``m``'s parents its generations evaluate again
+    (``algorithm.reevaluate``; 0: none)."""
+    f = getattr(m.algo, "reevaluated", None)
+    return f() if f is not None else 0
 
 
 def _best(prev, st, dur_s, h):
@@ -110,7 +112,7 @@ class Engine:
         self._inputs0 = jax.jit(self.inputs0)
         # episodes of one generation's batch (offspring, and parents with reevaluate)
         self._gen_E = self.pb.episode.trials * sum(
-            m.cfg.population * (2 if _reevaluates(m) else 1) for m in members)
+            m.cfg.population + _reevaluates(m) for m in members)
 
     # --------------------------------------------------------------- pieces
     def _batch(self, Xs, kes, horizons):
@@ -130,11 +132,12 @@ class Engine:
         return X, keys, h, scale
 
     def _split(self, st, parents: bool = True):
-        """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]`` (``2 N_m``
-        rows with ``algorithm.reevaluate``: offspring, then parents, unless not ``parents``)."""
+        """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]``
+        (``N_m + R_m`` rows with ``algorithm.reevaluate``: offspring, then the ``R_m``
+        parents evaluated again, unless not ``parents``)."""
         K, out, at = self.pb.episode.trials, [], 0
         for m in self.members:
-            n = m.cfg.population * (2 if parents and _reevaluates(m) else 1)
+            n = m.cfg.population + (_reevaluates(m) if parents else 0)
             out.append(jax.tree_util.tree_map(lambda a, a0=at, n=n: a[a0:a0 + n * K].reshape(
                 n, K), st))
             at += n * K
@@ -175,7 +178,7 @@ class Engine:
         asked = [m.algo.ask(k[0], s.algo) for m, s, k in zip(self.members, states, keys)]
         Xs = tuple(x for x, _ in asked)
         # algorithm.reevaluate: the parents again, in the offspring's worlds
-        Xe = [jnp.concatenate([x, s.algo.X]) if _reevaluates(m) else x
+        Xe = [jnp.concatenate([x, s.algo.X[:_reevaluates(m)]]) if _reevaluates(m) else x
               for m, s, x in zip(self.members, states, Xs)]
         batch = self._batch(Xe, [k[1] for k in keys], [s.horizon for s in states])
         return Xs, tuple(a for _, a in asked), batch
