@@ -225,9 +225,10 @@ class Engine:
         X0s = tuple(jnp.asarray(x) for x in X0s)
         batch = self._inputs0(X0s)
         if getattr(self.ev.impl, "wide_batches_are_cheap", False):
-            # with reevaluate a generation's batch is twice generation 0's: on a GPU,
-            # generation 0 padded to it (lanes of one step, left out of every score
-            # and count) runs the generations' program instead of compiling its own
+            # with reevaluate a generation's batch is larger than generation 0's (the
+            # parents scored again): on a GPU, generation 0 padded to it (lanes of one
+            # step, left out of every score and count) runs the generations' program
+            # instead of compiling its own
             batch = pad_batch(batch, self._gen_E)
         return self._init(X0s, self.ev.episodes(*batch))
 
