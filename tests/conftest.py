@@ -58,7 +58,7 @@ def _raw():
 os.environ.setdefault("MUJOCO_GL", "egl")
 # What the tests compile runs for seconds, not hours: XLA's CPU backend without
 # LLVM's costly passes compiles MJX's programs in about two thirds of the time
-# (the same HLO; tests/test_results.py re-simulates the committed runs under it
+# (tests/test_results.py re-simulates the committed runs under it
 # to their committed numbers). Set before JAX loads; the CLI processes the tests
 # start inherit it. Then most programs compile in under the 1 s below which JAX's
 # persistent cache keeps nothing: it keeps all of them here (suite: 604 -> 440 s).
