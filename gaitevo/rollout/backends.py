@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 
 import jax
+import jax.numpy as jnp
 
 #: Backend name -> ``"module:Class"`` (imported when first used: MJX is heavy).
 BACKENDS = {"mjx": "gaitevo.rollout.mjx_backend:MjxBackend",
@@ -48,3 +49,16 @@ def backend_class(name: str):
 def auto_solver(name: str | None) -> str | None:
     """What ``physics.solver: auto`` means on backend ``name`` (None: not known)."""
     return None if name is None else backend_class(name).auto_solver()
+
+
+def pad_batch(X, keys, horizon, scale, E: int):
+    """An episode batch of at most ``E`` episodes padded to ``E``: zero weights in
+    the first key's world, a horizon of one control step (a padding lane never
+    holds the batch back) and no perturbation. Callers drop the padding's stats."""
+    more = E - X.shape[0]
+    if more <= 0:
+        return X, keys, horizon, scale
+    return (jnp.concatenate([X, jnp.zeros((more, X.shape[1]), X.dtype)]),
+            jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
+            jnp.concatenate([horizon, jnp.ones(more, horizon.dtype)]),
+            jnp.concatenate([scale, jnp.zeros(more, scale.dtype)]))

@@ -42,6 +42,7 @@ with contextlib.redirect_stdout(io.StringIO()):  # it prints "Failed to import w
     from mujoco import mjx
 
 from gaitevo.errors import ConfigError
+from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout import perturb as P
 from gaitevo.rollout import step as S
 from gaitevo.rollout.problem import Problem
@@ -230,12 +231,7 @@ class MjxBackend:
         unit = procs * n * (self.microbatch or 1)
         pad = -(-E // unit) * unit - E
         X, horizon, scale = jnp.asarray(X), jnp.asarray(horizon), jnp.asarray(scale)
-        if pad:
-            X = jnp.concatenate([X, jnp.zeros((pad, X.shape[1]), X.dtype)])
-            keys = jnp.concatenate([keys, jnp.repeat(keys[:1], pad, axis=0)])
-            # Padding lanes take one step: they never hold the batch back.
-            horizon = jnp.concatenate([horizon, jnp.ones(pad, horizon.dtype)])
-            scale = jnp.concatenate([scale, jnp.zeros(pad, scale.dtype)])
+        X, keys, horizon, scale = pad_batch(X, keys, horizon, scale, E + pad)
         per = (E + pad) // (procs * n)
         self._episodes_of(self.microbatch or per)  # outside the trace of self._local
 

@@ -34,6 +34,7 @@ from gaitevo.evo import hypervolume, make_algorithm
 from gaitevo.objectives import aggregate_trials, hv_reference, objective_matrix
 from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
+from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout.engine import Evaluator, episode_keys
 from gaitevo.rollout.problem import Problem
 
@@ -229,7 +230,7 @@ class Engine:
             # parents scored again): on a GPU, generation 0 padded to it (lanes of one
             # step, left out of every score and count) runs the generations' program
             # instead of compiling its own
-            batch = pad_batch(batch, self._gen_E)
+            batch = pad_batch(*batch, self._gen_E)
         return self._init(X0s, self.ev.episodes(*batch))
 
     def validate(self, states, g: int, worlds: int, most: int = 4) -> tuple[list, list, float]:
@@ -278,19 +279,6 @@ class Engine:
                                     jnp.zeros(4, jnp.float32)))
             return tuple(out)
         return jax.eval_shape(make)
-
-
-def pad_batch(batch, E: int):
-    """An episode batch ``(X, keys, horizon, scale)`` of at most ``E`` episodes
-    padded to ``E`` with copies of its first that run one control step unperturbed."""
-    X, keys, h, scale = batch
-    more = E - X.shape[0]
-    if more <= 0:
-        return batch
-    return (jnp.concatenate([X, jnp.repeat(X[:1], more, axis=0)]),
-            jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
-            jnp.concatenate([h, jnp.ones(more, h.dtype)]),
-            jnp.concatenate([scale, jnp.zeros(more, scale.dtype)]))
 
 
 def rows_to_host(rows, generations, wall_s) -> list[dict]:
