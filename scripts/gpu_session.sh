@@ -19,6 +19,10 @@
 #            its own process and time limit (RUN_LIMIT_S), RUN_SET extra overrides; the
 #            run folders (no checkpoints) are tarred into $OUT, one as each run ends.
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
+#   cpu:     CPU runs beside the GPU's that outlive the call (setsid) while the machine
+#            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
+#            native `gaitevo run CPU_CONFIG` (default: default) on one core of 2-15;
+#            "cpuget" (a later call) tars them, checkpoints included, into $OUT/cpu.tgz.
 #   ab:      CPU work beside the GPU's: for each arm "name=key=value;key=value" in AB_ARMS
 #            (space-separated), scripts/bench_walkers.py --config AB_CONFIG (default
 #            nominal) on AB_CAPTURES, native, one core a run on cores 2-15 (JAX on the CPU),
@@ -44,6 +48,25 @@ OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$OUT/card.txt"
 for what in "${@:-latency}"; do
 [[ $what == stash ]] && continue
+if [[ $what == cpu ]]; then
+  # one core each from CPU_FIRST_CORE (2: cores 0-1 are the GPU run's), each in its own
+  # process session so that it outlives this call (the header says what CPU_RUNS holds)
+  rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data .gpu_data /tmp/cpurepo/
+  i=0
+  for e in ${CPU_RUNS:-}; do
+    IFS="|" read -r name seed kvs <<< "$e"; sets=()
+    IFS=';' read -ra kv <<< "$kvs"; for x in "${kv[@]}"; do [[ -n $x ]] && sets+=(--set "$x"); done
+    (cd /tmp/cpurepo && JAX_PLATFORMS=cpu PYTHONPATH=/tmp/site:/tmp/cpurepo GAITEVO_DATA=/tmp/cpurepo/.gpu_data \
+      setsid taskset -c $(( ${CPU_FIRST_CORE:-2} + i )) timeout ${CPU_LIMIT_S:-1500} python3 -m gaitevo run ${CPU_CONFIG:-default} \
+      --out /tmp/cpu/$name --quiet --set seed=$seed --set backend=native --set export=false \
+      --set checkpoint.every=2 "${sets[@]}" > /tmp/cpu/$name.log 2>&1 < /dev/null &)
+    i=$(( i + 1 ))
+  done
+  sleep 5; ls /tmp/cpu; continue
+fi
+if [[ $what == cpuget ]]; then
+  tail -n 2 /tmp/cpu/*.log | tee "$OUT/cpu_tail.txt"; tar czf "$OUT/cpu.tgz" -C /tmp cpu; continue
+fi
 if [[ $what == ab ]]; then
   arms=(${AB_ARMS:-base=}); n=${#arms[@]}; cores=14; per=$(( cores / n )); mkdir -p /tmp/ab
   for i in "${!arms[@]}"; do

@@ -33,9 +33,10 @@ FREE = EpisodeConfig(duration_s=1.2, fall=FallConfig(max_lag_m=float("inf")))
 
 
 #: The controller of the module's problem has a gait-phase rate output
-#: (``phase_rate``), so each test below holds for it on both backends; the
-#: controllers without one are in tests/test_robust.py.
-RATE = PolicyConfig(phase_rate=0.3)
+#: (``phase_rate``) and the phase-gated velocity inputs (``phase_velocity``), so
+#: each test below holds for them on both backends; the controllers without
+#: them are in tests/test_robust.py.
+RATE = PolicyConfig(phase_rate=0.3, velocity=True, phase_velocity=True)
 
 
 @pytest.fixture(scope="module")

@@ -101,7 +101,7 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     assert abs((q[-1, on_disk["root_qpos"]] - x0) - e["distance_m"]) < 1e-9
 
 
-@pytest.mark.parametrize("guard", ["fall", "course", "phase_rate"])
+@pytest.mark.parametrize("guard", ["fall", "course", "phase_rate", "phase_velocity"])
 def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     """A controller that falls (the front's least-modified end, in a shorter
     reference), a walker held to a course it leaves (heading within 5 deg,
@@ -125,13 +125,16 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
         k = int(np.argmin(files.F[:, 0]))
         files = _with_phase_rate(files, 0.3)
         (tmp_path / "no_rate").mkdir()
+    if guard == "phase_velocity":
+        k = int(np.argmin(files.F[:, 0]))
+        files = _with_phase_velocity(files)
     write_controller(tmp_path, files, k)
     c, model = P.load(str(tmp_path / "controller.json"))
     rows = []
     r = P.play(c, model, on_step=lambda t, d, q: rows.append(q.copy()))
     _, res = controller_dict(files, k)
     row = res.row(0)
-    assert r["fell"] == row["fell"] and (r["fell"] or guard == "phase_rate")
+    assert r["fell"] == row["fell"] and (r["fell"] or guard.startswith("phase"))
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
@@ -142,9 +145,29 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
         c0, _ = P.load(str(tmp_path / "no_rate" / "controller.json"))
         r0 = P.play(c0, model)
         assert r0["walked_s"] != r["walked_s"] or abs(r0["distance_m"] - r["distance_m"]) > 1e-3
+    if guard == "phase_velocity":  # four more inputs, and they change the walk
+        assert c["network"]["sizes"][0] == 16 and c["observation"]["phase_velocity"]
+        (tmp_path / "plain").mkdir()
+        write_controller(tmp_path / "plain", open_run(RUN), k)
+        r0 = P.play(*P.load(str(tmp_path / "plain" / "controller.json")))
+        assert r0["walked_s"] != r["walked_s"] or abs(r0["distance_m"] - r["distance_m"]) > 1e-3
     if guard == "course":  # the 20 s walker left the course: turned or sideways
         assert r["walked_s"] < 19.0
         assert abs(r["heading_deg"]) > 5.0 or abs(r["lateral_m"]) > 0.1
+
+
+def _with_phase_velocity(files):
+    """``files`` with ``controller.phase_velocity`` on and every solution's input
+    layer given four more rows (the phase-gated velocities; fixed random weights)."""
+    import dataclasses
+    n_in = (files.X.shape[1] - 6) // 6
+    extra = 0.3 * np.random.default_rng(1).normal(size=(4, 6))
+    X = [np.concatenate([np.vstack([x[:n_in * 6].reshape(n_in, 6), extra]).ravel(),
+                         x[n_in * 6:]]) for x in np.asarray(files.X, np.float64)]
+    cfg = files.cfg
+    cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,
+                                                                  phase_velocity=True))
+    return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg)
 
 
 def _with_phase_rate(files, rate: float):

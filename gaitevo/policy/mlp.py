@@ -57,6 +57,9 @@ class PolicyConfig:
                           "a course)")
     velocity: bool = param(False, "", "also observe the IMU's forward and sideways velocity "
                            "(m/s, its own frame: what a push changes first)")
+    phase_velocity: bool = param(False, "", "also observe that velocity times the sine and "
+                                 "cosine of the gait phase (a gain on it that depends on "
+                                 "which leg swings; needs velocity)")
     phase_rate: float = param(0.0, "1", "bound of a gait-phase rate output: the reference "
                               "advances 1 +- this many steps a control step (0: no such "
                               "output)")
@@ -64,6 +67,8 @@ class PolicyConfig:
     def check(self):
         require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")
         require(0 < self.max_delta_rad <= 1.5, "max_delta_rad", "must be in (0, 1.5]")
+        require(self.velocity or not self.phase_velocity, "phase_velocity",
+                "needs velocity: true")
         require(0 <= self.phase_rate <= 0.9, "phase_rate", "must be in [0, 0.9]")
         require(all(1 <= h <= 4096 for h in self.hidden), "hidden", "widths must be in [1, 4096]")
         require(len(self.hidden) <= 8, "hidden", "at most 8 hidden layers")

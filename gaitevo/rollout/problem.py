@@ -113,7 +113,8 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
         raise ConfigError(f"episode.duration_s: {episode.duration_s:g} s is outside the "
                           f"reference's {reference.n_steps * dt:g} s")
     corrected = spec.joint_index(policy.joints)
-    k = n_obs(len(corrected), policy.joint_errors, policy.heading, policy.velocity)
+    k = n_obs(len(corrected), policy.joint_errors, policy.heading, policy.velocity,
+              policy.phase_velocity)
     ctx = EpisodeContext(n_steps=n_steps, dt_s=dt,
                          reference_distance_m=reference.distance_m(n_steps),
                          max_delta_rad=policy.max_delta_rad)

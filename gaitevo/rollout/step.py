@@ -210,7 +210,7 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     sd = c.sensordata
     obs = observe(xp, sd[..., L.quat], sd[..., L.gyro], sd[..., L.touch], L.weight_n,
                   phase, err, pb.policy.heading,
-                  sd[..., L.vel] if pb.policy.velocity else None)
+                  sd[..., L.vel] if pb.policy.velocity else None, pb.policy.phase_velocity)
     if noise is not None:
         obs = obs + noise
     out = policy_apply(xp, pb.policy, params, obs)  # corrections [, phase rate]

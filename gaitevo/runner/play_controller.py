@@ -52,14 +52,17 @@ def observe(c, sd, qpos, q_ref, phase):
     w, x, y, z = sd[a["quat"]]
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    sc = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)])
     parts = [np.stack([roll, pitch]) / s["roll_pitch_scale_rad"],
-             sd[a["gyro"]] / s["gyro_scale_radps"], sd[a["touch"]] / s["weight_n"],
-             np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)])]
+             sd[a["gyro"]] / s["gyro_scale_radps"], sd[a["touch"]] / s["weight_n"], sc]
     if s["heading"]:
         parts.append(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))[None]
                      / s["heading_scale_rad"])
     if s["velocity"]:
-        parts.append(sd[a["vel"]][:2] / s["velocity_scale_mps"])
+        v = sd[a["vel"]][:2] / s["velocity_scale_mps"]
+        parts.append(v)
+        if s.get("phase_velocity"):  # v_x sin, v_x cos, v_y sin, v_y cos of the phase
+            parts.append(np.outer(v, sc).ravel())
     if s["joint_errors"]:
         parts.append((q_ref - qpos[c["qpos_joint"]])[c["corrected"]] / s["joint_error_scale_rad"])
     o = np.concatenate(parts)

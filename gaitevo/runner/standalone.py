@@ -85,11 +85,13 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
                         "heading": bool(pb.policy.heading),
                         "heading_scale_rad": O.HEADING_SCALE_RAD,
                         "velocity": bool(pb.policy.velocity),
+                        "phase_velocity": bool(pb.policy.phase_velocity),
                         "velocity_scale_mps": O.VELOCITY_SCALE_MPS,
                         "joint_errors": bool(pb.policy.joint_errors),
                         "joint_error_scale_rad": O.JOINT_ERROR_SCALE_RAD, "n_obs": int(pb.n_obs),
                         "order": "roll, pitch, gyro xyz, touch L R, sin/cos 2 pi phase, "
-                                 "[yaw], [v_x v_y], [joint errors]; clipped to +-10"},
+                                 "[yaw], [v_x v_y], [v_x sin, v_x cos, v_y sin, v_y cos "
+                                 "of the phase], [joint errors]; clipped to +-10"},
         "network": {"sizes": layer_sizes(pb.policy, pb.n_obs),
                     "activation": pb.policy.activation,
                     "max_delta_rad": float(pb.policy.max_delta_rad),
