@@ -68,8 +68,8 @@ def test_committed_robust_walker_takes_its_pushes(name):
     rig, with a 32-world walker check, stopped at its time limit) and
     ``results/gpu_robust`` (the default at population 512 on MuJoCo Warp, an H200,
     287 s): each walks the
-    nominal 20 s, and its committed robustness table re-simulates exactly (the 10 N
-    pushes, 50 worlds)."""
+    nominal 20 s, and its committed robustness table re-simulates (the 10 N pushes, 50
+    worlds): the same worlds walked and the same falls (``_close``)."""
     from gaitevo.runner.robustness import KINDS, robustness
     run = RESULTS / name
     table = json.loads((run / "robustness.json").read_text())
@@ -78,5 +78,25 @@ def test_committed_robust_walker_takes_its_pushes(name):
     assert res["distance_m"] >= 0.7 * res["reference_distance_m"]
     push = robustness(run, table["solution"], table["trials"],
                       kinds={"push 10 N": KINDS["push 10 N"]})["kinds"]["push 10 N"]
-    assert push == table["kinds"]["push 10 N"]
+    assert _close(push, table["kinds"]["push 10 N"])
     assert push["walk_share"] >= 0.8
+
+
+def _close(a, b, key: str = "") -> bool:
+    """``a`` equals ``b`` in every key, list length, string and integer, and to within
+    ``TOL`` in every float (the worlds' means of distance and heading, the falls' times
+    and push directions: a processor without AVX-512 computes the pushes' float32 draws
+    in other last bits, and a walk of 20 s carries them on)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(
+            _close(a[k], b[k], k) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(
+            _close(x, y, key) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        return abs(a - b) <= TOL.get(key, 1e-3)
+    return a == b
+
+
+#: Float tolerances by key (default 1e-3: seconds, metres, shares).
+TOL = {"heading_deg": 1.0, "push_deg": 0.01}

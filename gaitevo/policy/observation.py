@@ -10,7 +10,8 @@ course), with ``velocity`` the IMU's forward and sideways velocity in its own
 frame (m/s: what a push changes first), with ``phase_velocity`` that velocity times
 the sine and cosine of the gait phase (a linear controller's first-order Fourier
 expansion of a phase-dependent velocity gain: which leg swings decides which hip
-places the next step) and with ``joint_errors`` the corrected joints' tracking errors. Non-finite readings become 0.
+places the next step) and with ``joint_errors`` the corrected joints' tracking
+errors. Non-finite readings become 0.
 """
 
 from __future__ import annotations

@@ -59,10 +59,8 @@ def observe(c, sd, qpos, q_ref, phase):
         parts.append(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))[None]
                      / s["heading_scale_rad"])
     if s["velocity"]:
-        v = sd[a["vel"]][:2] / s["velocity_scale_mps"]
-        parts.append(v)
-        if s.get("phase_velocity"):  # v_x sin, v_x cos, v_y sin, v_y cos of the phase
-            parts.append(np.outer(v, sc).ravel())
+        v = sd[a["vel"]][:2] / s["velocity_scale_mps"]  # then, with phase_velocity, v x sin, cos
+        parts += [v, np.outer(v, sc).ravel()] if s.get("phase_velocity") else [v]
     if s["joint_errors"]:
         parts.append((q_ref - qpos[c["qpos_joint"]])[c["corrected"]] / s["joint_error_scale_rad"])
     o = np.concatenate(parts)
