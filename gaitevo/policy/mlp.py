@@ -43,8 +43,10 @@ class PolicyConfig:
     The default is a single-layer network, :math:`\\delta = \\Delta_{\\max}
     \\tanh(W o + b)`: 10 inputs (with the heading) to 6 corrections, 66 weights.
     Few weights keep the search space small; the heading input lets a walker
-    hold its course. Hidden layers (``hidden: [16]``) are there for
-    controllers that need more (docs/RESULTS.md compares them).
+    hold its course. A run's config (``controller``) adds the IMU's velocity: 12
+    inputs, 78 weights (``phase_velocity``: 16 and 102). Hidden layers
+    (``hidden: [16]``) are there for controllers that need more (docs/RESULTS.md
+    compares them).
     """
 
     hidden: tuple[int, ...] = param((), "", "hidden layer widths ([] for a single-layer "
