@@ -46,6 +46,9 @@ export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 GAITEVO_DATA=$PWD/.gpu_data
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$OUT/card.txt"
+# "key=value;key=value" -> sets=(--set key=value --set key=value)
+sets_of() { local kvs kv; sets=(); IFS=';' read -ra kvs <<< "$1"
+  for kv in "${kvs[@]}"; do [[ -n $kv ]] && sets+=(--set "$kv"); done; }
 for what in "${@:-latency}"; do
 [[ $what == stash ]] && continue
 if [[ $what == cpu ]]; then
@@ -54,8 +57,7 @@ if [[ $what == cpu ]]; then
   rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data .gpu_data /tmp/cpurepo/
   i=0
   for e in ${CPU_RUNS:-}; do
-    IFS="|" read -r name seed kvs <<< "$e"; sets=()
-    IFS=';' read -ra kv <<< "$kvs"; for x in "${kv[@]}"; do [[ -n $x ]] && sets+=(--set "$x"); done
+    IFS="|" read -r name seed kvs <<< "$e"; sets_of "$kvs"
     (cd /tmp/cpurepo && JAX_PLATFORMS=cpu PYTHONPATH=/tmp/site:/tmp/cpurepo GAITEVO_DATA=/tmp/cpurepo/.gpu_data \
       setsid taskset -c $(( ${CPU_FIRST_CORE:-2} + i )) timeout ${CPU_LIMIT_S:-1500} python3 -m gaitevo run ${CPU_CONFIG:-default} \
       --out /tmp/cpu/$name --quiet --set seed=$seed --set backend=native --set export=false \
@@ -70,8 +72,7 @@ fi
 if [[ $what == ab ]]; then
   arms=(${AB_ARMS:-base=}); n=${#arms[@]}; cores=14; per=$(( cores / n )); mkdir -p /tmp/ab
   for i in "${!arms[@]}"; do
-    name=${arms[$i]%%=*}; sets=(); IFS=';' read -ra kvs <<< "${arms[$i]#*=}"
-    for kv in "${kvs[@]}"; do [[ -n $kv ]] && sets+=(--set "$kv"); done
+    name=${arms[$i]%%=*}; sets_of "${arms[$i]#*=}"
     lo=$(( 2 + i * per )); hi=$(( lo + per - 1 ))
     JAX_PLATFORMS=cpu taskset -c $lo-$hi timeout ${AB_LIMIT_S:-560} python3 \
       scripts/bench_walkers.py --config ${AB_CONFIG:-nominal} --backend native \
