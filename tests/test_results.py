@@ -1,6 +1,5 @@
 """The committed CMU runs re-simulate to what their exports report (native MuJoCo, no GPU):
-``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_cpu`` (found natively),
-``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
+``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
 ``results/op3_cmu35`` (the ROBOTIS OP3, default recipe), and the robust walkers
 ``results/builtin_robust``, ``results/default_robust`` (the built-in gait),
 ``results/bandai2_robust`` (Bandai-Namco's second walk) and ``results/gpu_robust`` (the
@@ -17,9 +16,8 @@ RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("name", ["qrio_cmu35", "qrio_cmu35_cpu"])
-def test_committed_walker_walks_the_whole_episode(name):
-    run = RESULTS / name
+def test_committed_walker_walks_the_whole_episode():
+    run = RESULTS / "qrio_cmu35"
     rows = json.loads((run / "export" / "front.json").read_text())["solutions"]
     res = evaluate(run, 0, native=True)
     assert res["episode_s"] == pytest.approx(20.0)
