@@ -56,10 +56,23 @@ def test_bad_config_one_line(tmp_path, capsys, text, needle):
 
 def test_set_override_errors(tmp_path, capsys):
     cfg = ROOT / "configs" / "smoke.yaml"
+    # A bad value given by --set is reported against that flag, not the config file.
     assert main(["run", str(cfg), "--set", "episode.duration_s=abc", "--out", str(tmp_path)]) == 2
-    assert "episode.duration_s: expected a number, got 'abc'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert ("error: --set episode.duration_s=abc: episode.duration_s: expected a number, got 'abc'"
+            in err) and "smoke.yaml" not in err
     assert main(["run", str(cfg), "--set", "episod.duration_s=1", "--out", str(tmp_path)]) == 2
-    assert "did you mean 'episode'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--set episod.duration_s=1: unknown key" in err and "did you mean 'episode'" in err
+    # A check across keys names the --set of the key it is about.
+    assert main(["run", str(cfg), "--set", "controller.phase_velocity=true",
+                 "--set", "controller.velocity=false", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--set controller.phase_velocity=true: controller.phase_velocity: needs velocity" in err
+    # A bad value in the file itself still names the file.
+    bad = write_cfg(tmp_path, "population: abc\n")
+    assert main(["run", str(bad), "--set", "seed=1", "--out", str(tmp_path / "r")]) == 2
+    assert f"{bad}: population: expected an integer" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.yaml")]) == 2
     assert "missing.yaml: file not found" in capsys.readouterr().err
 

@@ -279,9 +279,25 @@ def config_from_dict(raw: dict, where: str | None = None, overrides=(),
         raw = _merge(raw, over)
         return validate(_build(Config, raw))
     except ConfigError as e:
+        where = _culprit(str(e), overrides) or where
         if where:
             raise ConfigError(str(e), where) from None
         raise
+
+
+def _culprit(message: str, overrides) -> str | None:
+    """The ``--set key=value`` that a validation message is about, if one is: the
+    message's key (``"population: ..."``, ``"unknown key 'a.b'"``) equals an
+    override's key or one holds the other (``--set controller={...}``)."""
+    if message.startswith("unknown key "):
+        key = message[len("unknown key "):].split("'")[1] if "'" in message else ""
+    else:
+        key = message.split(":", 1)[0]
+    for item in overrides or ():
+        k = item.split("=", 1)[0].strip()
+        if key and (key == k or key.startswith(k + ".") or k.startswith(key + ".")):
+            return f"--set {item}"
+    return None
 
 
 def _merge(a: dict, b: dict) -> dict:
