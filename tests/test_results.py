@@ -2,8 +2,9 @@
 ``results/qrio_cmu35`` (found by MJX on a GPU), ``results/qrio_cmu35_noise`` (evolved under sensor and initial-joint noise),
 ``results/op3_cmu35`` (the ROBOTIS OP3, default recipe), and the robust walkers
 ``results/builtin_robust``, ``results/default_robust`` (the built-in gait),
-``results/bandai2_robust`` (Bandai-Namco's second walk) and ``results/gpu_robust`` (the
-built-in gait, found on MuJoCo Warp on a GPU)."""
+``results/bandai2_robust`` (Bandai-Namco's second walk), ``results/gpu_robust`` (the
+built-in gait, found on MuJoCo Warp on a GPU), ``results/ankle_robust`` and
+``results/ankle_rt_robust`` (the default since 2026-12-21: the ankles' roll corrected too)."""
 
 import json
 from pathlib import Path
@@ -57,7 +58,7 @@ def test_committed_op3_walker_walks_the_whole_episode():
 
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", ["builtin_robust", "default_robust", "bandai2_robust",
-                                  "gpu_robust"])
+                                  "gpu_robust", "ankle_robust", "ankle_rt_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
     generation with the velocity input) and ``results/default_robust`` (the default
@@ -65,7 +66,9 @@ def test_committed_robust_walker_takes_its_pushes(name):
     ``results/bandai2_robust`` (the default on Bandai-Namco's second walk, a BVH of another
     rig, with a 32-world walker check, stopped at its time limit) and
     ``results/gpu_robust`` (the default at population 512 on MuJoCo Warp, an H200,
-    287 s): each walks the
+    287 s) and ``results/ankle_robust`` (the default with the ankles' roll corrected as
+    well, seed 0, 673 s on one core) and ``results/ankle_rt_robust`` (the same with the
+    front scored again each generation, seed 1): each walks the
     nominal 20 s, and its committed robustness table re-simulates (the 10 N pushes, 50
     worlds): the same worlds walked and the same falls (``_close``)."""
     from gaitevo.runner.robustness import KINDS, robustness

@@ -194,7 +194,8 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     checked = [x for x in rows if "walker_check_share" in x]
     assert checked, "no generation had a walker to check"
     assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.75
-    assert len(checked) > 2  # walkers that failed the check did not stop it
+    # a walker that failed the check did not stop the run
+    assert len(checked) >= 2 and checked[0]["walker_check_share"] < 0.75
     assert rows[-1] is checked[-1] or rows[-1] == checked[-1]
     assert gaitevo.load_run(full).best == checked[-1]["walker_check_solution"]
     # the same run stopped two generations short of its walker, then resumed

@@ -6,11 +6,12 @@
 # the QRIO-sized robot; the robust search: each controller walks four worlds a
 # generation, the robot's own and three randomised ones (pushes, sensor noise,
 # start pose, friction, masses, centres of mass, motor strength), scored by the
-# lower quartile of the four, observing the IMU's velocity; NSGA-II with half
+# lower quartile of the four, observing the IMU's velocity and correcting the
+# hips in roll and pitch and the ankles in pitch and roll; NSGA-II with half
 # of each generation's candidates from SNES on the walking time; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
 # stops at a controller that walks all four worlds at full strength and 75 % of
-# 16 fresh ones (docs/RESULTS.md: about 15 minutes on one CPU core), or after
+# 16 fresh ones (docs/RESULTS.md: 11-21 minutes on one CPU core), or after
 # 1200 s, and exports the front, a report, a video, the standalone controller,
 # and its robustness and similarity. `gaitevo run nominal` is the one-world search.
 name: default

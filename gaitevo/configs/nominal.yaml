@@ -8,6 +8,9 @@
 name: nominal
 controller:
   velocity: false
+  # hips in roll and pitch, ankles in pitch (the default adds the ankles' roll,
+  # which slowed this one-world search: generations 55 and 82 against 41 and 48)
+  joints: [l_hip_roll, l_hip_pitch, l_ankle_pitch, r_hip_roll, r_hip_pitch, r_ankle_pitch]
 episode:
   trials: 1
   aggregate: mean

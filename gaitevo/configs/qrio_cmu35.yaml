@@ -22,6 +22,8 @@ reference:
 controller:
   hidden: [16]
   velocity: false
+  # the thesis's six: hips in roll and pitch, ankles in pitch
+  joints: [l_hip_roll, l_hip_pitch, l_ankle_pitch, r_hip_roll, r_hip_pitch, r_ankle_pitch]
   max_delta_rad: 0.5
 episode:
   duration_s: 20.0

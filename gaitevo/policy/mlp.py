@@ -33,6 +33,14 @@ from gaitevo.schema import param, require
 DEFAULT_JOINTS = ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch",
                   "r_hip_roll", "r_hip_pitch", "r_ankle_pitch")
 
+#: The robust search's joints (a run's default, ``gaitevo run default``): the
+#: ankles in roll as well, which set the swing foot's roll for its landing and
+#: move the centre of pressure across the sole. With them the default's walkers
+#: took sideways pushes better and came sooner (docs/RESULTS.md, 2026-12-21);
+#: the one-world search (``nominal``) keeps the six, where they only slowed it.
+BALANCE_JOINTS = ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch", "l_ankle_roll",
+                  "r_hip_roll", "r_hip_pitch", "r_ankle_pitch", "r_ankle_roll")
+
 ACTIVATIONS = ("tanh", "relu", "elu", "sigmoid")
 
 
@@ -43,8 +51,10 @@ class PolicyConfig:
     The default is a single-layer network, :math:`\\delta = \\Delta_{\\max}
     \\tanh(W o + b)`: 10 inputs (with the heading) to 6 corrections, 66 weights.
     Few weights keep the search space small; the heading input lets a walker
-    hold its course. A run's config (``controller``) adds the IMU's velocity: 12
-    inputs, 78 weights (``phase_velocity``: 16 and 102). Hidden layers
+    hold its course. A run's config (``controller``) adds the IMU's velocity and
+    corrects the ankles' roll as well (:data:`BALANCE_JOINTS`): 12 inputs to 8
+    corrections, 104 weights (``phase_velocity``: 16 inputs, 136 weights; the
+    ``nominal`` config: 10 inputs to 6, 66). Hidden layers
     (``hidden: [16]``) are there for controllers that need more (docs/RESULTS.md
     compares them).
     """

@@ -33,7 +33,7 @@ import yaml
 from gaitevo.errors import ConfigError
 from gaitevo.evo import ALGORITHMS, AlgorithmConfig, NSGA2Config, config_class
 from gaitevo.objectives import REGISTRY as OBJECTIVES
-from gaitevo.policy.mlp import PolicyConfig
+from gaitevo.policy.mlp import BALANCE_JOINTS, PolicyConfig
 from gaitevo.reference.options import ReferenceOptions
 from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout.curriculum import CurriculumConfig
@@ -63,7 +63,7 @@ class Config:
     name: str = param("default", "", "run name (the run folder under output_dir)")
     robot: str = param("qrio", "", "built-in robot, robot YAML, MJCF path or menagerie:NAME")
     reference: ReferenceOptions = ReferenceOptions()
-    controller: PolicyConfig = PolicyConfig(velocity=True)
+    controller: PolicyConfig = PolicyConfig(velocity=True, joints=BALANCE_JOINTS)
     # each controller walks 4 worlds a generation (the same 4 for all): the robot's
     # own and 3 randomised ones; its walking time is the lower quartile of the 4
     episode: EpisodeConfig = EpisodeConfig(perturb=ROBUST_WORLDS, trials=4,
