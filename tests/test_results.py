@@ -58,7 +58,8 @@ def test_committed_op3_walker_walks_the_whole_episode():
 
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", ["builtin_robust", "default_robust", "bandai2_robust",
-                                  "gpu_robust", "ankle_robust", "ankle_rt_robust"])
+                                  "gpu_robust", "ankle_robust", "ankle_rt_robust",
+                                  "cmu35_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
     generation with the velocity input) and ``results/default_robust`` (the default
@@ -68,7 +69,8 @@ def test_committed_robust_walker_takes_its_pushes(name):
     ``results/gpu_robust`` (the default at population 512 on MuJoCo Warp, an H200,
     287 s) and ``results/ankle_robust`` (the default with the ankles' roll corrected as
     well, seed 0, 673 s on one core) and ``results/ankle_rt_robust`` (the same with the
-    front scored again each generation, seed 1): each walks the
+    front scored again each generation, seed 1) and ``results/cmu35_robust`` (the
+    default on CMU 35_01, seed 0, 945 s): each walks the
     nominal 20 s, and its committed robustness table re-simulates (the 10 N pushes, 50
     worlds): the same worlds walked and the same falls (``_close``)."""
     from gaitevo.runner.robustness import KINDS, robustness
