@@ -4,7 +4,8 @@
 ``results/builtin_robust``, ``results/default_robust`` (the built-in gait),
 ``results/bandai2_robust`` (Bandai-Namco's second walk), ``results/gpu_robust`` (the
 built-in gait, found on MuJoCo Warp on a GPU), ``results/ankle_robust`` and
-``results/ankle_rt_robust`` (the default since 2026-12-21: the ankles' roll corrected too)."""
+``results/ankle_rt_robust`` (the built-in gait) and ``results/cmu35_robust`` (CMU 35_01), the
+default since 2026-12-21: the ankles' roll corrected too."""
 
 import json
 from pathlib import Path
