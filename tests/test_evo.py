@@ -338,3 +338,29 @@ def test_rescored_parents_lose_a_lucky_score():
     one = top.rescore(state, jnp.asarray([[5.0, 5.0]]))
     np.testing.assert_array_equal(np.asarray(one.F), [[5, 5], [1, 1], [2, 2], [3, 3]])
     assert not np.any(np.all(np.asarray(top.tell(one, kids, Fk).X) == np.asarray(X0[0]), axis=1))
+
+
+def test_rows_rescored_by_the_walker_check_leave_the_front():
+    """``walker_rescore``: ``rescore_rows`` gives the named parents their scores in
+    the check's worlds and ranks the population again, as survival would: a
+    controller on the first front by a lucky score is dominated once its new
+    score is in, and a blown-up score counts as the worst."""
+    algo = NSGA2(NSGA2Config(), pop_size=4, n_dims=2, lo=-1.0, hi=1.0)
+    X0 = jnp.asarray([[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [0.4, 0.4]])
+    F0 = jnp.asarray([[-20.0, 0.3], [-20.0, 0.2], [-15.0, 0.1], [-12.0, 0.4]])
+    state = algo.init(X0, F0)
+    front = np.asarray(state.X)[np.asarray(state.rank) == 0]
+    assert sorted(front.tolist()) == [X0[1].tolist(), X0[2].tolist()]  # [-20, .2], [-15, .1]
+    lucky = int(np.flatnonzero(np.all(np.asarray(state.X) == np.asarray(X0[1]), axis=1))[0])
+    blown = int(np.flatnonzero(np.all(np.asarray(state.X) == np.asarray(X0[2]), axis=1))[0])
+    new = algo.rescore_rows(state, np.asarray([lucky, blown]),
+                            jnp.asarray([[-13.0, 0.3], [jnp.nan, 0.1]]))
+    X, F, rank = np.asarray(new.X), np.asarray(new.F), np.asarray(new.rank)
+    Xs, Fs, r, _ = survive(new.X, new.F, 4)  # already in survival's order
+    np.testing.assert_array_equal(X, np.asarray(Xs))
+    np.testing.assert_array_equal(rank, np.asarray(r))
+    row = {tuple(x): (tuple(f), k) for x, f, k in zip(X.tolist(), F.tolist(), rank.tolist())}
+    assert row[tuple(X0[1].tolist())][0] == pytest.approx((-13.0, 0.3)) and row[
+        tuple(X0[1].tolist())][1] > 0
+    assert np.isinf(row[tuple(X0[2].tolist())][0][0])
+    assert row[tuple(X0[0].tolist())][1] == 0  # the untouched walker now leads

@@ -11,7 +11,8 @@
 # of each generation's candidates from SNES on the walking time; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
 # stops at a controller that walks all four worlds at full strength and 75 % of
-# 16 fresh ones (docs/RESULTS.md: 11-21 minutes on one CPU core), or after
-# 1200 s, and exports the front, a report, a video, the standalone controller,
+# 16 fresh ones, and a failed check's candidates keep the scores of those worlds
+# (docs/RESULTS.md: robust walkers in 13-14 minutes of one CPU core for three
+# seeds of four), or after 1200 s, and exports the front, a report, a video, the standalone controller,
 # and its robustness and similarity. `gaitevo run nominal` is the one-world search.
 name: default

@@ -198,6 +198,14 @@ class NSGA2:
         (evaluated again, ``algorithm.reevaluate``); ``tell`` then selects on them."""
         return state._replace(F=state.F.at[: F.shape[0]].set(nan_as_worst(F)))
 
+    def rescore_rows(self, state: NSGA2State, rows, F) -> NSGA2State:
+        """``state`` with the objectives of parents ``rows`` replaced by ``F`` (scored
+        again elsewhere: the walker check's worlds), ranked and ordered again as
+        :func:`survive` orders a population."""
+        Fn = state.F.at[jnp.asarray(rows)].set(nan_as_worst(jnp.asarray(F, state.F.dtype)))
+        Xs, Fs, r, cd = survive(state.X, Fn, self.pop_size, self.impl)
+        return state._replace(X=Xs, F=Fs, rank=r, crowd=cd)
+
     def tell(self, state: NSGA2State, X, F, key=None) -> NSGA2State:
         F = nan_as_worst(F)
         es = state.es

@@ -93,6 +93,10 @@ class Config:
                                "no such check)", max_value=4096)
     walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds, at full "
                                 "perturbation strength, that a walker must walk")
+    walker_rescore: bool = param(True, "", "after a failed walker check, its candidates are "
+                                 "scored by the check's worlds (every objective, aggregated "
+                                 "as in evolution) in place of their generation's: a lucky "
+                                 "score does not stay on the front")
     export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 

@@ -233,14 +233,19 @@ class Engine:
             batch = pad_batch(*batch, self._gen_E)
         return self._init(X0s, self.ev.episodes(*batch))
 
-    def validate(self, states, g: int, worlds: int, most: int = 4) -> tuple[list, list, float]:
+    def validate(self, states, g: int, worlds: int, most: int = 4,
+                 rescore_below: float | None = None) -> tuple[list, list, float, tuple]:
         """The walker check: up to ``most`` of each member's first-front
         controllers, longest walk first (then least modification), each in
         ``worlds`` fresh worlds (full length and perturbation strength, drawn
         from ``fold_in(key, VALID_TAG)`` and ``g``). Returns each member's best
-        share of worlds walked, that controller's weights, and the physics steps
-        the check took (host)."""
-        pb, shares, winners, steps = self.pb, [], [], 0.0
+        share of worlds walked, that controller's weights, the physics steps
+        the check took (host), and the states: with ``rescore_below`` (the
+        ``walker_rescore`` option), a member whose best share is below it has its
+        candidates' objectives replaced by their values over the check's worlds
+        (aggregated as evolution aggregates its trials), so a controller that was
+        lucky in its generation's few worlds leaves the first front."""
+        pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
             front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
@@ -266,7 +271,15 @@ class Engine:
             i = int(np.argmax(walked))  # the first of the best, in the order above
             shares.append(float(walked[i]))
             winners.append(X[cand[i]])
-        return shares, winners, steps
+            rescore = getattr(m.algo, "rescore_rows", None)
+            if rescore_below is not None and walked[i] < rescore_below and rescore is not None:
+                e = pb.episode
+                per = jax.tree_util.tree_map(
+                    lambda a: jnp.asarray(a)[: n * worlds].reshape((n, worlds) + a.shape[1:]), st)
+                Fc = objective_matrix(jnp, per, pb.context, names, e.aggregate, e.aggregate_q)
+                s = s._replace(algo=rescore(s.algo, cand, Fc))
+            out.append(s)
+        return shares, winners, steps, tuple(out)
 
     def abstract_states(self):
         """States of the right shapes and types, for orbax's restore (no simulation)."""

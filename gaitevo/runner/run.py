@@ -135,13 +135,19 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
         if walker and cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb):
             # in randomised worlds a walker of K worlds must also walk fresh ones
-            shares, winners, steps = engine.validate(states, g, cfg.walker_worlds)
+            shares, winners, steps, checked = engine.validate(
+                states, g, cfg.walker_worlds,
+                rescore_below=cfg.walker_share if cfg.walker_rescore else None)
+            walker = all(v >= cfg.walker_share for v in shares)
+            if not walker:  # walker_rescore: the failed members' candidates scored again
+                states = checked
             for h, v, w, s in zip(hist, shares, winners, states):
                 Xf, _ = io.front_arrays(s.algo)
                 h[-1]["walker_check_share"] = v
-                h[-1]["walker_check_solution"] = int(np.flatnonzero(np.all(Xf == w, axis=1))[0])
                 h[-1]["physics_steps"] += steps / len(hist)
-            walker = all(v >= cfg.walker_share for v in shares)
+                at = np.flatnonzero(np.all(Xf == w, axis=1))
+                if at.size:  # a rescored candidate may have left the front
+                    h[-1]["walker_check_solution"] = int(at[0])
         if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
                 ck.save(g, s, {"generation": g, "history": h})
