@@ -96,7 +96,8 @@ class Config:
     walker_rescore: bool = param(True, "", "after a failed walker check, its candidates are "
                                  "scored by the check's worlds (every objective, aggregated "
                                  "as in evolution) in place of their generation's: a lucky "
-                                 "score does not stay on the front")
+                                 "score does not stay on the front (NSGA-II with one "
+                                 "population; islands and other algorithms keep theirs)")
     export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 
