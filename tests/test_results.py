@@ -8,7 +8,8 @@ built-in gait, found on MuJoCo Warp on a GPU), ``results/ankle_robust`` and
 ``results/cmu0201_robust``, ``results/cmu1615_robust`` and ``results/bandai1_robust`` (three
 other walks), ``results/gpu_ankle_robust`` (the built-in gait on MuJoCo Warp, an H100) and
 ``results/rescore_robust`` (the built-in gait, a failed walker check's candidates scored by its
-worlds) and ``results/sfu_robust`` (SFU 0007, the same): the default since 2026-12-21, the ankles' roll corrected too."""
+worlds) and ``results/sfu_robust`` (SFU 0007, the same): the default since 2026-12-21, the
+ankles' roll corrected too."""
 
 import json
 from pathlib import Path
@@ -67,24 +68,10 @@ def test_committed_op3_walker_walks_the_whole_episode():
                                   "bandai1_robust", "gpu_ankle_robust", "rescore_robust",
                                   "sfu_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
-    """``results/builtin_robust`` (the built-in gait evolved in four randomised worlds a
-    generation with the velocity input) and ``results/default_robust`` (the default
-    recipe: the robot's own world among the four, the walker check) and
-    ``results/bandai2_robust`` (the default on Bandai-Namco's second walk, a BVH of another
-    rig, with a 32-world walker check, stopped at its time limit) and
-    ``results/gpu_robust`` (the default at population 512 on MuJoCo Warp, an H200,
-    287 s) and ``results/ankle_robust`` (the default with the ankles' roll corrected as
-    well, seed 0, 673 s on one core) and ``results/ankle_rt_robust`` (the same with the
-    front scored again each generation, seed 1) and ``results/cmu35_robust`` (the
-    default on CMU 35_01, seed 0, 945 s) and ``results/cmu0201_robust``,
-    ``cmu1615_robust``, ``bandai1_robust`` (the default on CMU 02_01, CMU 16_15 and
-    Bandai-Namco's first walk, seed 0, one core of a GPU host each) and
-    ``results/gpu_ankle_robust`` (the default at population 512 on MuJoCo Warp, an H100,
-    seed 0, 242 s) and ``results/rescore_robust`` (``walker_rescore``, the default since
-    2026-12-21: seed 2, 827 s on one core) and ``results/sfu_robust`` (the same default on
-    SFU's walk that circles the room, seed 0, 733 s): each walks the
-    nominal 20 s, and its committed robustness table re-simulates (the 10 N pushes, 50
-    worlds): the same worlds walked and the same falls (``_close``)."""
+    """Each committed robust walker (the module docstring says what each is;
+    docs/RESULTS.md, "Committed runs", how it was found) walks the nominal 20 s, and its
+    committed robustness table re-simulates (the 10 N pushes, 50 worlds): the same
+    worlds walked and the same falls (``_close``)."""
     from gaitevo.runner.robustness import KINDS, robustness
     run = RESULTS / name
     table = json.loads((run / "robustness.json").read_text())

@@ -13,6 +13,6 @@
 # stops at a controller that walks all four worlds at full strength and 75 % of
 # 16 fresh ones, and a failed check's candidates keep the scores of those worlds
 # (docs/RESULTS.md: robust walkers in 13-17 minutes of one CPU core for five
-# seeds of six), or after 1200 s, and exports the front, a report, a video, the standalone controller,
-# and its robustness and similarity. `gaitevo run nominal` is the one-world search.
+# seeds of six), or after 1200 s, and exports the front, a report, a video, the
+# standalone controller, and its robustness and similarity. `gaitevo run nominal` is the one-world search.
 name: default

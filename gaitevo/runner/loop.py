@@ -274,8 +274,9 @@ class Engine:
             rescore = getattr(m.algo, "rescore_rows", None)
             if rescore_below is not None and walked[i] < rescore_below and rescore is not None:
                 e = pb.episode
+                # the candidates' episode stats [n, worlds], as _split shapes a generation's
                 per = jax.tree_util.tree_map(
-                    lambda a: jnp.asarray(a)[: n * worlds].reshape((n, worlds) + a.shape[1:]), st)
+                    lambda a: jnp.asarray(a)[: n * worlds].reshape(n, worlds), st)
                 Fc = objective_matrix(jnp, per, pb.context, names, e.aggregate, e.aggregate_q)
                 s = s._replace(algo=rescore(s.algo, cand, Fc))
             out.append(s)
