@@ -6,7 +6,8 @@
 #     trimesh, glfw, PyOpenGL, websockets (pip download for cp312 manylinux;
 #     .git/info/exclude ignores it).
 #   .gpu_data: what the runs name as data:... (cmu/, more/, robots/ of ../shared), found
-#     through GAITEVO_DATA; never committed.
+#     through GAITEVO_DATA; never committed. Carry it with every call whose runs name
+#     data:... (a later call without it found none there).
 #   .wp1 .wp2: warp-lang 1.20.1 (a 150 MB wheel): .wp1 holds warp_rest.tar.xz (the
 #     package without bin/, examples/, tests/; warp-clang.so is its CPU compiler, not
 #     needed on a GPU) and so.00, .wp2 so.01: bin/warp.so xz-compressed (78-81 MB) in
@@ -21,7 +22,8 @@
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
 #   cpu:     CPU runs beside the GPU's that outlive the call (setsid) while the machine
 #            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
-#            native `gaitevo run CPU_CONFIG` (default: default) on one core of 2-15;
+#            native `gaitevo run CPU_CONFIG` (default: default) on CPU_CORES_EACH (default 1)
+#            cores of 2-15 (2: the native backend's threads, one a core);
 #            "cpuget" (a later call) tars them, checkpoints included, into $OUT/cpu.tgz.
 #   ab:      CPU work beside the GPU's: for each arm "name=key=value;key=value" in AB_ARMS
 #            (space-separated), scripts/bench_walkers.py --config AB_CONFIG (default
@@ -52,16 +54,20 @@ sets_of() { local kvs kv; sets=(); IFS=';' read -ra kvs <<< "$1"
 for what in "${@:-latency}"; do
 [[ $what == stash ]] && continue
 if [[ $what == cpu ]]; then
-  # one core each from CPU_FIRST_CORE (2: cores 0-1 are the GPU run's), each in its own
-  # process session so that it outlives this call (the header says what CPU_RUNS holds)
-  rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data .gpu_data /tmp/cpurepo/
-  i=0
+  # CPU_CORES_EACH cores each from CPU_FIRST_CORE (2: cores 0-1 are the GPU run's), each
+  # in its own process session so that it outlives this call (the header says what
+  # CPU_RUNS holds); nothing of theirs holds this call's output open (a pipe after
+  # "cpu" once waited out the call's limit)
+  rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data /tmp/cpurepo/
+  [[ -d .gpu_data ]] && cp -r .gpu_data /tmp/cpurepo/
+  each=${CPU_CORES_EACH:-1} first=${CPU_FIRST_CORE:-2} i=0
   for e in ${CPU_RUNS:-}; do
     IFS="|" read -r name seed kvs <<< "$e"; sets_of "$kvs"
     (cd /tmp/cpurepo && JAX_PLATFORMS=cpu PYTHONPATH=/tmp/site:/tmp/cpurepo GAITEVO_DATA=/tmp/cpurepo/.gpu_data \
-      setsid taskset -c $(( ${CPU_FIRST_CORE:-2} + i )) timeout ${CPU_LIMIT_S:-1500} python3 -m gaitevo run ${CPU_CONFIG:-default} \
+      setsid taskset -c $(( first + i * each ))-$(( first + (i + 1) * each - 1 )) \
+      timeout ${CPU_LIMIT_S:-1500} python3 -m gaitevo run ${CPU_CONFIG:-default} \
       --out /tmp/cpu/$name --quiet --set seed=$seed --set backend=native --set export=false \
-      --set checkpoint.every=2 "${sets[@]}" > /tmp/cpu/$name.log 2>&1 < /dev/null &)
+      --set checkpoint.every=2 "${sets[@]}" > /tmp/cpu/$name.log 2>&1 < /dev/null &) > /dev/null 2>&1
     i=$(( i + 1 ))
   done
   sleep 5; ls /tmp/cpu; continue

@@ -22,7 +22,13 @@ arrays, the MJX backend samples them inside its jitted episode):
 
 A curriculum scales all of them by ``scale`` in ``[0, 1]``: magnitudes and
 standard deviations times ``scale``, ranges shrunk towards 1 (or towards
-their lower end for forces).
+their lower end for forces). With ``each_p < 1`` each of the seven kinds
+(pushes, sensor noise, start pose, friction, masses with their centres of
+mass, motor strength, latency) is present in a world with probability
+``each_p``, drawn apart from ``fold_in(key, MIX_TAG)``: its scale is
+:math:`s\,b_k`, :math:`b_k \sim \mathrm{Bernoulli}(p)`, so evolution also sees worlds
+with some perturbations and not others (a walker of noisy worlds only may
+rely on the noise: docs/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -52,6 +58,9 @@ class PerturbConfig:
     com_m: float = param(0.0, "m", "std of each link's centre-of-mass offset")
     motor_strength: tuple[float, float] = param((1.0, 1.0), "", "range of each motor's kp scale")
     delay_p: float = param(0.0, "", "probability of one control step of action latency")
+    each_p: float = param(1.0, "", "probability that each kind of perturbation (pushes, noise, "
+                          "start pose, friction, masses, motors, latency) is present in a "
+                          "world, drawn apart (1: all of them in every world)")
 
     def check(self):
         lo, hi = self.push_n
@@ -68,6 +77,7 @@ class PerturbConfig:
                 "must be in [0, 1]")
         require(finite(self.com_m) and 0 <= self.com_m <= 0.1, "com_m", "must be in [0, 0.1]")
         require(finite(self.delay_p) and 0 <= self.delay_p <= 1, "delay_p", "must be in [0, 1]")
+        require(finite(self.each_p) and 0 < self.each_p <= 1, "each_p", "must be in (0, 1]")
         for name in ("friction", "mass", "motor_strength"):
             lo, hi = getattr(self, name)
             require(finite(lo, hi) and 0 < lo <= hi <= 10, name, "must be 0 < lo <= hi <= 10")
@@ -128,25 +138,36 @@ def _range(key, shape, lo_hi, scale, toward_low: bool = False):
     return lo_s + u * (hi_s - lo_s)
 
 
+#: ``fold_in`` tag of the key that says which kinds a world has (``each_p < 1``)
+MIX_TAG = 0x6D6978
+
+#: the kinds ``each_p`` draws apart, in the order of their Bernoulli draws
+MIX_KINDS = ("push", "noise", "init", "friction", "mass", "motor", "delay")
+
+
 def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episode_s: float,
          scale=1.0) -> Draw:
     """The perturbations of one episode from its ``key`` (jit- and vmap-able)."""
     k = jax.random.split(key, 10)
     P = n_pushes(cfg, episode_s)
     scale = jnp.asarray(scale, jnp.float32)
+    s = dict.fromkeys(MIX_KINDS, scale)
+    if cfg.each_p < 1:  # 1: no draw at all, the worlds of before bit for bit
+        on = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS),)) < cfg.each_p
+        s = {name: scale * on[i] for i, name in enumerate(MIX_KINDS)}
     slot = jnp.arange(1, P + 1, dtype=jnp.float32) * cfg.push_every_s
     t0 = slot + cfg.push_jitter_s * jax.random.uniform(k[0], (P,))
-    mag = _range(k[1], (P,), cfg.push_n, scale, toward_low=True)
+    mag = _range(k[1], (P,), cfg.push_n, s["push"], toward_low=True)
     ang = jax.random.uniform(k[2], (P,), maxval=2 * jnp.pi)
     return Draw(
-        init_dq=scale * cfg.init_noise_rad * jax.random.normal(k[3], (n_joints,)),
-        friction=_range(k[4], (), cfg.friction, scale),
-        mass=_range(k[5], (n_body,), cfg.mass, scale),
-        com=scale * cfg.com_m * jax.random.normal(k[6], (n_body, 3)),
-        kp=_range(k[7], (n_act,), cfg.motor_strength, scale),
+        init_dq=s["init"] * cfg.init_noise_rad * jax.random.normal(k[3], (n_joints,)),
+        friction=_range(k[4], (), cfg.friction, s["friction"]),
+        mass=_range(k[5], (n_body,), cfg.mass, s["mass"]),
+        com=s["mass"] * cfg.com_m * jax.random.normal(k[6], (n_body, 3)),
+        kp=_range(k[7], (n_act,), cfg.motor_strength, s["motor"]),
         push_t0=t0, push_f=jnp.stack([mag * jnp.cos(ang), mag * jnp.sin(ang)], axis=-1),
-        delay=jax.random.uniform(k[8], ()) < cfg.delay_p * scale,
-        k_obs=k[9], obs_scale=scale * cfg.sensor_noise)
+        delay=jax.random.uniform(k[8], ()) < cfg.delay_p * s["delay"],
+        k_obs=k[9], obs_scale=s["noise"] * cfg.sensor_noise)
 
 
 @functools.lru_cache(maxsize=32)
