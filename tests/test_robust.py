@@ -101,42 +101,47 @@ def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
     assert not np.array_equal(a.friction, other.friction)
 
 
-def test_each_p_draws_each_kind_apart():
-    """each_p = 0.5: each of the seven kinds is on in about half of the worlds,
-    independently of the others; where on it is exactly the all-on world's (same
-    key), where off the robot's own (the neutral draw); each_p = 1 draws no mask."""
+def test_apart_share_draws_each_kind_apart():
+    """apart_share = 0.5: half of the worlds have all seven kinds, the other half
+    each kind with probability 1/2, independently of the others; where on it is
+    exactly the all-on world's (same key), where off the robot's own (the
+    neutral draw); apart_share = 0 draws no mask."""
     import dataclasses
 
     from gaitevo.rollout import perturb as Pt
-    keys = jax.random.split(jax.random.key(5), 4096)
-    sizes, scale = (8, 12, 20, 6.0), np.full(4096, 0.8, np.float32)
+    n = 4096
+    keys = jax.random.split(jax.random.key(5), n)
+    sizes, scale = (8, 12, 20, 6.0), np.full(n, 0.8, np.float32)
     on_all = Pt.draws(keys, ALL, sizes, scale)
-    mixed = Pt.draws(keys, dataclasses.replace(ALL, each_p=0.5), sizes, scale)
-    neutral = Pt.neutral_draws(ALL, 4096, *sizes[:3], sizes[3])
+    mixed = Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.5), sizes, scale)
+    neutral = Pt.neutral_draws(ALL, n, *sizes[:3], sizes[3])
     fields = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
               "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"],
               "delay": ["delay"]}
-    on = {}
+    on, drawn = {}, np.ones(n, bool)
     for kind, names in fields.items():
-        got = [np.asarray(getattr(mixed, n)).reshape(4096, -1) for n in names]
-        full = [np.asarray(getattr(on_all, n)).reshape(4096, -1) for n in names]
-        off = [np.broadcast_to(np.asarray(getattr(neutral, n)).reshape(4096, -1), g.shape)
-               for n, g in zip(names, got)]
+        got = [np.asarray(getattr(mixed, f)).reshape(n, -1) for f in names]
+        full = [np.asarray(getattr(on_all, f)).reshape(n, -1) for f in names]
+        off = [np.broadcast_to(np.asarray(getattr(neutral, f)).reshape(n, -1), g.shape)
+               for f, g in zip(names, got)]
         is_on = np.all([np.all(g == f, axis=1) for g, f in zip(got, full)], axis=0)
         is_off = np.all([np.all(g == o, axis=1) for g, o in zip(got, off)], axis=0)
         differs = np.any([np.any(f != o, axis=1) for f, o in zip(full, off)], axis=0)
         assert np.all(is_on | is_off), kind  # every world: the kind's full draw or none
-        on[kind] = is_on & differs
-        share = on[kind].sum() / differs.sum()
-        assert 0.45 < share < 0.55, (kind, share)
-    both = (on["push"] & on["noise"]).sum() / (on["push"].sum())
-    assert 0.4 < both < 0.6  # drawn apart: noise as often with pushes as without
+        on[kind] = is_on
+        drawn &= differs
+        share = (is_on & differs).sum() / differs.sum()
+        assert 0.7 < share < 0.8, (kind, share)  # 1/2 + 1/2 * 1/2
+    every = np.all([on[k] for k in fields], axis=0)[drawn].mean()
+    assert 0.47 < every < 0.55, every  # all seven: 1/2 + 1/2 * 2**-7
+    both = (on["push"] & on["noise"])[drawn].mean()
+    assert 0.59 < both < 0.66, both  # apart: 1/2 + 1/2 * 1/4
     np.testing.assert_array_equal(np.asarray(mixed.push_t0), np.asarray(on_all.push_t0))
-    again = Pt.draws(keys, dataclasses.replace(ALL, each_p=1.0), sizes, scale)
-    for n in Pt.Draw._fields:
-        if n != "k_obs":
-            np.testing.assert_array_equal(np.asarray(getattr(again, n)),
-                                          np.asarray(getattr(on_all, n)), err_msg=n)
+    again = Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.0), sizes, scale)
+    for f in Pt.Draw._fields:
+        if f != "k_obs":
+            np.testing.assert_array_equal(np.asarray(getattr(again, f)),
+                                          np.asarray(getattr(on_all, f)), err_msg=f)
 
 
 def test_mjx_and_native_implement_every_perturbation_alike(robot):

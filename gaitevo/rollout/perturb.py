@@ -22,12 +22,13 @@ arrays, the MJX backend samples them inside its jitted episode):
 
 A curriculum scales all of them by ``scale`` in ``[0, 1]``: magnitudes and
 standard deviations times ``scale``, ranges shrunk towards 1 (or towards
-their lower end for forces). With ``each_p < 1`` each of the seven kinds
-(pushes, sensor noise, start pose, friction, masses with their centres of
-mass, motor strength, latency) is present in a world with probability
-``each_p``, drawn apart from ``fold_in(key, MIX_TAG)``: its scale is
-:math:`s\,b_k`, :math:`b_k \sim \mathrm{Bernoulli}(p)`, so evolution also sees worlds
-with some perturbations and not others (a walker of noisy worlds only may
+their lower end for forces). With ``apart_share > 0`` that share of the
+worlds (a Bernoulli draw from ``fold_in(key, MIX_TAG)``) has each of the
+seven kinds (pushes, sensor noise, start pose, friction, masses with their
+centres of mass, motor strength, latency) present apart, with probability
+1/2: its scale is :math:`s\,b_k`, :math:`b_k \sim \mathrm{Bernoulli}(1/2)`; the
+other worlds have all of them. Evolution then also sees worlds with some
+perturbations and not others (a walker of worlds that are all noisy may
 rely on the noise: docs/RESULTS.md).
 """
 
@@ -58,9 +59,9 @@ class PerturbConfig:
     com_m: float = param(0.0, "m", "std of each link's centre-of-mass offset")
     motor_strength: tuple[float, float] = param((1.0, 1.0), "", "range of each motor's kp scale")
     delay_p: float = param(0.0, "", "probability of one control step of action latency")
-    each_p: float = param(1.0, "", "probability that each kind of perturbation (pushes, noise, "
-                          "start pose, friction, masses, motors, latency) is present in a "
-                          "world, drawn apart (1: all of them in every world)")
+    apart_share: float = param(0.0, "", "share of the worlds in which each kind of perturbation "
+                               "(pushes, noise, start pose, friction, masses, motors, latency) "
+                               "is present apart, with probability 1/2 (the others: all of them)")
 
     def check(self):
         lo, hi = self.push_n
@@ -77,7 +78,8 @@ class PerturbConfig:
                 "must be in [0, 1]")
         require(finite(self.com_m) and 0 <= self.com_m <= 0.1, "com_m", "must be in [0, 0.1]")
         require(finite(self.delay_p) and 0 <= self.delay_p <= 1, "delay_p", "must be in [0, 1]")
-        require(finite(self.each_p) and 0 < self.each_p <= 1, "each_p", "must be in (0, 1]")
+        require(finite(self.apart_share) and 0 <= self.apart_share <= 1, "apart_share",
+                "must be in [0, 1]")
         for name in ("friction", "mass", "motor_strength"):
             lo, hi = getattr(self, name)
             require(finite(lo, hi) and 0 < lo <= hi <= 10, name, "must be 0 < lo <= hi <= 10")
@@ -138,10 +140,10 @@ def _range(key, shape, lo_hi, scale, toward_low: bool = False):
     return lo_s + u * (hi_s - lo_s)
 
 
-#: ``fold_in`` tag of the key that says which kinds a world has (``each_p < 1``)
+#: ``fold_in`` tag of the key that says which kinds a world has (``apart_share > 0``)
 MIX_TAG = 0x6D6978
 
-#: the kinds ``each_p`` draws apart, in the order of their Bernoulli draws
+#: the kinds ``apart_share`` draws apart, in the order of their Bernoulli draws
 MIX_KINDS = ("push", "noise", "init", "friction", "mass", "motor", "delay")
 
 
@@ -152,8 +154,9 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
     P = n_pushes(cfg, episode_s)
     scale = jnp.asarray(scale, jnp.float32)
     s = dict.fromkeys(MIX_KINDS, scale)
-    if cfg.each_p < 1:  # 1: no draw at all, the worlds of before bit for bit
-        on = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS),)) < cfg.each_p
+    if cfg.apart_share > 0:  # 0: no draw at all, the worlds of before bit for bit
+        u = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS) + 1,))
+        on = (u[1:] < 0.5) | (u[0] >= cfg.apart_share)
         s = {name: scale * on[i] for i, name in enumerate(MIX_KINDS)}
     slot = jnp.arange(1, P + 1, dtype=jnp.float32) * cfg.push_every_s
     t0 = slot + cfg.push_jitter_s * jax.random.uniform(k[0], (P,))
