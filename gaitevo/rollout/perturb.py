@@ -11,6 +11,8 @@ arrays, the MJX backend samples them inside its jitted episode):
   :math:`U(F_{lo}, F_{hi})` in a direction :math:`U(0, 2\pi)`, on the torso.
 * sensor noise: :math:`o_t \leftarrow o_t + \sigma_o\,\epsilon_t` on the
   normalised observation, :math:`\epsilon_t = N(0, I)` from ``fold_in(k_obs, t)``.
+  With ``noise_drawn`` each world's :math:`\sigma_o` is :math:`U(0, \sigma)` (from
+  ``fold_in(key, NOISE_TAG)``), so that some worlds are all but noise-free.
 * initial joint noise: :math:`q_0 \leftarrow q_0 + \sigma_q\,N(0, I)` (rad).
 * friction: every geom's sliding friction times one :math:`U(lo, hi)`.
 * link masses: body ``b``'s mass and inertia times :math:`U(lo, hi)`, drawn
@@ -59,6 +61,8 @@ class PerturbConfig:
     com_m: float = param(0.0, "m", "std of each link's centre-of-mass offset")
     motor_strength: tuple[float, float] = param((1.0, 1.0), "", "range of each motor's kp scale")
     delay_p: float = param(0.0, "", "probability of one control step of action latency")
+    noise_drawn: bool = param(False, "", "each world's sensor noise std drawn from U(0, "
+                              "sensor_noise) (false: sensor_noise in every noisy world)")
     apart_share: float = param(0.0, "", "share of the worlds in which each kind of perturbation "
                                "(pushes, noise, start pose, friction, masses, motors, latency) "
                                "is present apart, with probability 1/2 (the others: all of them)")
@@ -143,6 +147,9 @@ def _range(key, shape, lo_hi, scale, toward_low: bool = False):
 #: ``fold_in`` tag of the key that says which kinds a world has (``apart_share > 0``)
 MIX_TAG = 0x6D6978
 
+#: ``fold_in`` tag of the key of a world's noise strength (``noise_drawn``)
+NOISE_TAG = 0x6E6F69
+
 #: the kinds ``apart_share`` draws apart, in the order of their Bernoulli draws
 MIX_KINDS = ("push", "noise", "init", "friction", "mass", "motor", "delay")
 
@@ -170,7 +177,8 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
         kp=_range(k[7], (n_act,), cfg.motor_strength, s["motor"]),
         push_t0=t0, push_f=jnp.stack([mag * jnp.cos(ang), mag * jnp.sin(ang)], axis=-1),
         delay=jax.random.uniform(k[8], ()) < cfg.delay_p * s["delay"],
-        k_obs=k[9], obs_scale=s["noise"] * cfg.sensor_noise)
+        k_obs=k[9], obs_scale=s["noise"] * cfg.sensor_noise * (
+            jax.random.uniform(jax.random.fold_in(key, NOISE_TAG)) if cfg.noise_drawn else 1.0))
 
 
 @functools.lru_cache(maxsize=32)
