@@ -144,6 +144,25 @@ def test_apart_share_draws_each_kind_apart():
                                           np.asarray(getattr(on_all, f)), err_msg=f)
 
 
+def test_noise_drawn_draws_each_worlds_noise_strength():
+    """noise_drawn: each world's noise std is U(0, sensor_noise) at its scale,
+    every other draw the same as without it."""
+    import dataclasses
+
+    from gaitevo.rollout import perturb as Pt
+    keys = jax.random.split(jax.random.key(6), 2048)
+    sizes, scale = (8, 12, 20, 6.0), np.full(2048, 0.5, np.float32)
+    fixed = Pt.draws(keys, ALL, sizes, scale)
+    drawn = Pt.draws(keys, dataclasses.replace(ALL, noise_drawn=True), sizes, scale)
+    s = np.asarray(drawn.obs_scale) / (0.5 * ALL.sensor_noise)
+    assert np.all((s >= 0) & (s < 1)) and 0.45 < s.mean() < 0.55 and (s < 0.1).mean() > 0.07
+    np.testing.assert_allclose(np.asarray(fixed.obs_scale), 0.5 * ALL.sensor_noise)
+    for f in Pt.Draw._fields:
+        if f not in ("k_obs", "obs_scale"):
+            np.testing.assert_array_equal(np.asarray(getattr(drawn, f)),
+                                          np.asarray(getattr(fixed, f)), err_msg=f)
+
+
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial
     joint noise, friction, link masses and centres of mass, motor strength, action
