@@ -25,6 +25,15 @@ ALL = PerturbConfig(push_n=(20.0, 40.0), push_s=0.1, push_every_s=0.4, push_jitt
                     com_m=0.005, motor_strength=(0.8, 1.2), delay_p=0.5)
 
 
+def _same_draws(a, b, but=("k_obs",)):
+    """Every field of two :class:`Draw` batches equal, bit for bit, but those named."""
+    from gaitevo.rollout.perturb import Draw
+    for name in Draw._fields:
+        if name not in but:
+            np.testing.assert_array_equal(np.asarray(getattr(a, name)),
+                                          np.asarray(getattr(b, name)), err_msg=name)
+
+
 def _population(pb, n, sigma, seed=0):
     rng = np.random.default_rng(seed)
     base = init_params(pb.policy, pb.n_obs, rng)
@@ -60,11 +69,7 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
     keys = jax.random.split(jax.random.key(3), 5)
     scale = np.array([1.0, 0.5, 0.0, 1.0, 0.2], np.float32)
     assert Pt.is_neutral(pb.episode.perturb)
-    fast, sampled = ev.impl.host_draws(keys, scale), ev.impl.draws(keys, scale)
-    for name in Pt.Draw._fields:
-        if name != "k_obs":
-            np.testing.assert_array_equal(getattr(fast, name), np.asarray(getattr(sampled, name)),
-                                          err_msg=name)
+    _same_draws(ev.impl.host_draws(keys, scale), ev.impl.draws(keys, scale))
     for field, value in (("push_n", (0.0, 1.0)), ("sensor_noise", 0.1), ("init_noise_rad", 0.01),
                          ("friction", (0.9, 1.0)), ("com_m", 0.001), ("delay_p", 0.1)):
         assert not Pt.is_neutral(PerturbConfig(**{field: value})), field
@@ -94,10 +99,8 @@ def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
     sizes = first.pb.draw_sizes
     direct = jax.jit(jax.vmap(lambda k, s: Pt.draw(k, ALL, *sizes, scale=s)))(keys, scale)
     other = backend(dataclasses.replace(ALL, friction=(0.9, 1.1))).draws(keys, scale)
-    for name in Pt.Draw._fields:
-        if name != "k_obs":
-            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-            np.testing.assert_array_equal(getattr(a, name), getattr(direct, name), err_msg=name)
+    _same_draws(a, b)
+    _same_draws(a, direct)
     assert not np.array_equal(a.friction, other.friction)
 
 
@@ -137,11 +140,7 @@ def test_apart_share_draws_each_kind_apart():
     both = (on["push"] & on["noise"])[drawn].mean()
     assert 0.59 < both < 0.66, both  # apart: 1/2 + 1/2 * 1/4
     np.testing.assert_array_equal(np.asarray(mixed.push_t0), np.asarray(on_all.push_t0))
-    again = Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.0), sizes, scale)
-    for f in Pt.Draw._fields:
-        if f != "k_obs":
-            np.testing.assert_array_equal(np.asarray(getattr(again, f)),
-                                          np.asarray(getattr(on_all, f)), err_msg=f)
+    _same_draws(Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.0), sizes, scale), on_all)
 
 
 def test_noise_drawn_draws_each_worlds_noise_strength():
@@ -157,10 +156,7 @@ def test_noise_drawn_draws_each_worlds_noise_strength():
     s = np.asarray(drawn.obs_scale) / (0.5 * ALL.sensor_noise)
     assert np.all((s >= 0) & (s < 1)) and 0.45 < s.mean() < 0.55 and (s < 0.1).mean() > 0.07
     np.testing.assert_allclose(np.asarray(fixed.obs_scale), 0.5 * ALL.sensor_noise)
-    for f in Pt.Draw._fields:
-        if f not in ("k_obs", "obs_scale"):
-            np.testing.assert_array_equal(np.asarray(getattr(drawn, f)),
-                                          np.asarray(getattr(fixed, f)), err_msg=f)
+    _same_draws(drawn, fixed, but=("k_obs", "obs_scale"))
 
 
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
