@@ -159,12 +159,51 @@ def test_noise_drawn_draws_each_worlds_noise_strength():
     _same_draws(drawn, fixed, but=("k_obs", "obs_scale"))
 
 
+def test_apart_scales_draw_the_tables_worlds():
+    """Per-kind scales (the walker check's ``walker_apart`` worlds): a world of one
+    kind has that kind's full draw (the same key's) and the robot's own for the
+    others; a row of ones is the scalar scale's world bit for bit; the kinds
+    take turns, one world in n + 1 with all of them."""
+    import dataclasses
+
+    from gaitevo.rollout import perturb as Pt
+    n, sizes = 64, (8, 12, 20, 6.0)
+    keys = jax.random.split(jax.random.key(7), n)
+    cfg = dataclasses.replace(ALL, delay_p=0.0)  # six kinds: no latency
+    assert Pt.present_kinds(cfg) == ("push", "noise", "init", "friction", "mass", "motor")
+    rows = Pt.apart_scales(cfg, n)
+    assert rows.shape == (n, 7) and np.all(rows[:, Pt.MIX_KINDS.index("delay")] == 0)
+    assert rows[6].sum() == 6 and np.all(rows[[0, 7]] == rows[0]) and rows[3].sum() == 1
+    full = Pt.draws(keys, cfg, sizes)
+    apart = Pt.draws(keys, cfg, sizes, rows)
+    neutral = Pt.neutral_draws(cfg, n, *sizes[:3], sizes[3])
+    fields = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
+              "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"]}
+    for w in range(n):
+        turn = w % 7
+        for i, (kind, names) in enumerate(fields.items()):
+            want = full if turn in (i, 6) else neutral
+            for f in names:
+                np.testing.assert_array_equal(np.asarray(getattr(apart, f))[w],
+                                              np.asarray(getattr(want, f))[w], err_msg=kind)
+    ones = Pt.draws(keys, cfg, sizes, np.ones((n, 7), np.float32))
+    _same_draws(ones, full)
+    # at half strength per kind, as the scalar 0.5 in the all-kinds worlds
+    half = Pt.draws(keys, cfg, sizes, 0.5 * rows)
+    every = np.flatnonzero(np.arange(n) % 7 == 6)
+    scalar = Pt.draws(keys[every], cfg, sizes, np.full(len(every), 0.5, np.float32))
+    _same_draws(jax.tree_util.tree_map(lambda a: np.asarray(a)[every], half._replace(
+        k_obs=None)), scalar._replace(k_obs=None))
+
+
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial
     joint noise, friction, link masses and centres of mass, motor strength, action
-    latency), K = 4 worlds, falls behind the reference's pace on: MJX (float32) and
+    latency), K = 4 worlds (two of them with one kind alone, as the walker check's
+    ``walker_apart`` worlds), falls behind the reference's pace on: MJX (float32) and
     MuJoCo's C (float64) see the same draws and agree within the solver's tolerance
     (converged CG, as in test_rollout), falls behind the pace included."""
+    from gaitevo.rollout.perturb import apart_scales
     ref = normative_reference(robot)
     ep = EpisodeConfig(duration_s=1.0, trials=4, perturb=ALL,
                        fall=FallConfig(max_lag_m=0.03))
@@ -174,7 +213,7 @@ def test_mjx_and_native_implement_every_perturbation_alike(robot):
     for backend in ("native", "mjx"):
         pb = make_problem(robot, ref, ep, physics=phys, backend=backend)
         out[backend] = make_evaluator(pb, ("duration", "modification"), backend)(
-            P, jax.random.key(3))
+            P, jax.random.key(3), scale=apart_scales(ALL, 8)[[7, 7, 0, 4]])  # all, push, mass
     (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
     assert dn["fell"].sum() >= 1  # the comparison includes falls
     t = np.rint(dn["duration_s"] / pb.dt).astype(int)  # the step each fell in
@@ -286,6 +325,16 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         "walker_check_solution"] != other[first].get("walker_check_solution")
     assert [x["hypervolume"] for x in other[first + 1:]] != [
         x["hypervolume"] for x in rows[first + 1:]]
+    # walker_apart: the same search up to the first check, whose worlds (one kind
+    # of perturbation alone, or all) give another share
+    apart = tmp_path / "apart"
+    r = _cli("run", "default", "--out", str(apart), "--quiet", *CHECKED,
+             "--set", "walker_apart=true")
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = [json.loads(x) for x in (apart / "metrics.jsonl").read_text().splitlines()]
+    assert [[x.get(k) for k in same[:2]] for x in got[:first + 1]] == [
+        [x.get(k) for k in same[:2]] for x in rows[:first + 1]]
+    assert got[first]["walker_check_share"] != rows[first]["walker_check_share"]
 
 
 def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():

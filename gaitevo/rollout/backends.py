@@ -61,4 +61,4 @@ def pad_batch(X, keys, horizon, scale, E: int):
     return (jnp.concatenate([X, jnp.zeros((more, X.shape[1]), X.dtype)]),
             jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
             jnp.concatenate([horizon, jnp.ones(more, horizon.dtype)]),
-            jnp.concatenate([scale, jnp.zeros(more, scale.dtype)]))
+            jnp.concatenate([scale, jnp.zeros((more,) + scale.shape[1:], scale.dtype)]))

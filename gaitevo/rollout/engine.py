@@ -88,7 +88,8 @@ class Evaluator:
 
     def episodes(self, X, keys, horizon, scale, on_step=None) -> EpisodeStats:
         """Stats ``[E]`` of episodes ``X[E, P]`` in worlds ``keys[E]``, each at most
-        ``horizon[E]`` control steps, perturbations times ``scale[E]``: device
+        ``horizon[E]`` control steps, perturbations times ``scale[E]`` (or per kind,
+        ``scale[E, 7]``, :func:`gaitevo.rollout.perturb.draw`): device
         arrays (mjx) or numpy (native). ``on_step(t, runner, alive)``: a native
         backend's per-step hook (recording, rendering)."""
         t0 = time.perf_counter()
@@ -97,11 +98,12 @@ class Evaluator:
         return st
 
     def evaluate(self, X, key, horizon=None, scale=1.0) -> EpisodeStats:
-        """Stats ``[N, K]`` of controllers ``X[N, P]``, K trials each."""
+        """Stats ``[N, K]`` of controllers ``X[N, P]``, K trials each; ``scale``:
+        every world's, or each trial's per kind (``[K, 7]``, :func:`trial_scales`)."""
         N, K = X.shape[0], self.trials
         keys = episode_keys(key, N, K)
         h = jnp.full(N * K, self.problem.n_steps if horizon is None else horizon, jnp.int32)
-        s = jnp.full(N * K, scale, jnp.float32)
+        s = jnp.asarray(trial_scales(scale, N, K))
         st = self.episodes(jnp.repeat(jnp.asarray(X), K, axis=0), keys, h, s)
         return jax.tree_util.tree_map(lambda a: a.reshape(N, K), st)
 
@@ -128,7 +130,7 @@ class Evaluator:
         N, K = X.shape[0], self.trials
         keys = episode_keys(key, N, K) if keys is None else keys
         h = np.full(N * K, self.problem.n_steps if horizon is None else horizon, np.int32)
-        s = np.full(N * K, scale, np.float32)
+        s = trial_scales(scale, N, K)
         Xe = np.repeat(np.asarray(X, np.float32), K, axis=0)
         st = self.episodes(Xe, keys, h, s, on_step=on_step)
         st = jax.tree_util.tree_map(lambda a: np.asarray(a).reshape(N, K), st)
@@ -138,6 +140,18 @@ class Evaluator:
     @property
     def steps_per_s(self) -> float:
         return self.last_physics_steps / max(self.last_wall_s, 1e-9)
+
+
+def trial_scales(scale, N: int, K: int) -> np.ndarray:
+    """The perturbation scales of ``N`` controllers' ``K`` trials each (controller
+    major): ``float[N * K]`` of one ``scale``, or ``float[N * K, 7]`` of per-kind
+    scales ``scale[K, 7]`` (trial k's at row k, :func:`gaitevo.rollout.perturb.draw`)."""
+    s = np.asarray(scale, np.float32)
+    if s.ndim == 0:
+        return np.full(N * K, s, np.float32)
+    if s.ndim != 2 or s.shape[0] != K:
+        raise ValueError(f"per-kind scales must be [trials={K}, kinds], not {s.shape}")
+    return np.tile(s, (N, 1))
 
 
 def make_evaluator(problem: Problem, objectives=("duration", "modification"),

@@ -32,6 +32,11 @@ centres of mass, motor strength, latency) present apart, with probability
 other worlds have all of them. Evolution then also sees worlds with some
 perturbations and not others (a walker of worlds that are all noisy may
 rely on the noise: docs/RESULTS.md).
+
+``scale`` may also be a vector of one scale per kind, in the order of
+:data:`MIX_KINDS`: :func:`apart_scales` makes the walker check's worlds with it,
+each with one kind of perturbation alone (and one in ``n + 1`` with all
+``n`` kinds the config has), as the robustness table's worlds are.
 """
 
 from __future__ import annotations
@@ -160,11 +165,12 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
     k = jax.random.split(key, 10)
     P = n_pushes(cfg, episode_s)
     scale = jnp.asarray(scale, jnp.float32)
-    s = dict.fromkeys(MIX_KINDS, scale)
+    s = {name: scale[..., i] for i, name in enumerate(MIX_KINDS)} if scale.ndim else \
+        dict.fromkeys(MIX_KINDS, scale)
     if cfg.apart_share > 0:  # 0: no draw at all, the worlds of before bit for bit
         u = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS) + 1,))
         on = (u[1:] < 0.5) | (u[0] >= cfg.apart_share)
-        s = {name: scale * on[i] for i, name in enumerate(MIX_KINDS)}
+        s = {name: s[name] * on[i] for i, name in enumerate(MIX_KINDS)}
     slot = jnp.arange(1, P + 1, dtype=jnp.float32) * cfg.push_every_s
     t0 = slot + cfg.push_jitter_s * jax.random.uniform(k[0], (P,))
     mag = _range(k[1], (P,), cfg.push_n, s["push"], toward_low=True)
@@ -181,13 +187,39 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
             jax.random.uniform(jax.random.fold_in(key, NOISE_TAG)) if cfg.noise_drawn else 1.0))
 
 
+def present_kinds(cfg: PerturbConfig) -> tuple[str, ...]:
+    """The kinds of :data:`MIX_KINDS` that ``cfg`` perturbs at all."""
+    has = {"push": cfg.pushes, "noise": cfg.sensor_noise > 0, "init": cfg.init_noise_rad > 0,
+           "friction": cfg.friction != (1.0, 1.0),
+           "mass": cfg.mass != (1.0, 1.0) or cfg.com_m > 0,
+           "motor": cfg.motor_strength != (1.0, 1.0), "delay": cfg.delay_p > 0}
+    return tuple(k for k in MIX_KINDS if has[k])
+
+
+def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
+    """``float[worlds, len(MIX_KINDS)]``: per-kind scales of ``worlds`` worlds in
+    which the ``n`` kinds ``cfg`` has (:func:`present_kinds`) take turns, one
+    alone at ``scale`` in world ``w`` for ``w mod (n + 1) < n``, all of them
+    at once in the others: the robustness table's worlds, at ``cfg``'s
+    strengths (numpy; :func:`draw` takes a row as its ``scale``)."""
+    import numpy as np
+    kinds = present_kinds(cfg)
+    out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
+    for w in range(worlds):
+        turn = w % (len(kinds) + 1)
+        on = kinds if turn == len(kinds) else kinds[turn:turn + 1]
+        out[w, [MIX_KINDS.index(k) for k in on]] = scale
+    return out
+
+
 @functools.lru_cache(maxsize=32)
 def _batched(cfg: PerturbConfig, sizes: tuple):
     return jax.jit(jax.vmap(lambda k, s: draw(k, cfg, *sizes, scale=s)))
 
 
 def draws(keys, cfg: PerturbConfig, sizes: tuple, scale=None) -> Draw:
-    """:func:`draw` of each of ``keys[E]`` at ``scale[E]`` (default 1); ``sizes``:
+    """:func:`draw` of each of ``keys[E]`` at ``scale[E]`` (or per kind,
+    ``scale[E, len(MIX_KINDS)]``; default 1); ``sizes``:
     ``Problem.draw_sizes``. Jitted once per config and sizes for the process (a
     robustness table draws eight kinds of world; an export and its table, or the
     evaluations of a sweep, draw the same ones again)."""

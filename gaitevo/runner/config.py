@@ -93,6 +93,11 @@ class Config:
                                "no such check)", max_value=4096)
     walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds, at full "
                                 "perturbation strength, that a walker must walk")
+    walker_apart: bool = param(False, "", "each of the walker check's worlds has one kind of "
+                               "perturbation alone at full strength (pushes, sensor noise, "
+                               "start pose, ...), one in (kinds + 1) all of them, as the "
+                               "robustness table's (false: all of them in every world, as "
+                               "evolution's)")
     walker_rescore: bool = param(True, "", "after a failed walker check, its candidates are "
                                  "scored by the check's worlds (every objective, aggregated "
                                  "as in evolution) in place of their generation's: a lucky "

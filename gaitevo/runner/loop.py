@@ -36,6 +36,7 @@ from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
 from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout.engine import Evaluator, episode_keys
+from gaitevo.rollout.perturb import apart_scales
 from gaitevo.rollout.problem import Problem
 
 
@@ -234,7 +235,8 @@ class Engine:
         return self._init(X0s, self.ev.episodes(*batch))
 
     def validate(self, states, g: int, worlds: int, most: int = 4,
-                 rescore_below: float | None = None) -> tuple[list, list, float, tuple]:
+                 rescore_below: float | None = None,
+                 apart: bool = False) -> tuple[list, list, float, tuple]:
         """The walker check: up to ``most`` of each member's first-front
         controllers, longest walk first (then least modification), each in
         ``worlds`` fresh worlds (full length and perturbation strength, drawn
@@ -244,7 +246,10 @@ class Engine:
         ``walker_rescore`` option), a member whose best share is below it has its
         candidates' objectives replaced by their values over the check's worlds
         (aggregated as evolution aggregates its trials), so a controller that was
-        lucky in its generation's few worlds leaves the first front."""
+        lucky in its generation's few worlds leaves the first front. With
+        ``apart`` (the ``walker_apart`` option) each world has one kind of
+        perturbation alone, or all of them (:func:`~gaitevo.rollout.perturb.apart_scales`):
+        a walker that leans on one kind (sensor noise) fails the worlds without it."""
         pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
@@ -261,8 +266,10 @@ class Engine:
             E = (most if self.ev.impl.compiles_per_shape else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
+            scale = jnp.asarray(apart_scales(pb.episode.perturb, worlds)[np.arange(E) % worlds]
+                                ) if apart else jnp.ones(E, jnp.float32)
             st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
-                                  jnp.full(E, pb.n_steps, jnp.int32), jnp.ones(E, jnp.float32))
+                                  jnp.full(E, pb.n_steps, jnp.int32), scale)
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
             # the steps the backend took, padded candidates included
             steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))

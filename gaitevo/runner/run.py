@@ -137,7 +137,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             # in randomised worlds a walker of K worlds must also walk fresh ones
             shares, winners, steps, checked = engine.validate(
                 states, g, cfg.walker_worlds,
-                rescore_below=cfg.walker_share if cfg.walker_rescore else None)
+                rescore_below=cfg.walker_share if cfg.walker_rescore else None,
+                apart=cfg.walker_apart)
             walker = all(v >= cfg.walker_share for v in shares)
             if not walker:  # walker_rescore: the failed members' candidates scored again
                 states = checked
