@@ -24,7 +24,9 @@
 #            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
 #            native `gaitevo run CPU_CONFIG` (default: default) on CPU_CORES_EACH (default 1)
 #            cores of 2-15 (2: the native backend's threads, one a core);
-#            "cpuget" (a later call) tars them, checkpoints included, into $OUT/cpu.tgz.
+#            "cpuget" (a later call) tars them, checkpoints included, into $OUT/cpu.tgz;
+#            with CPU_ROBUST=1 each run's walker is then re-simulated on its cores
+#            (scripts/bench_robust.py, 50 native worlds a kind) into NAME.rob.json.
 #   ab:      CPU work beside the GPU's: for each arm "name=key=value;key=value" in AB_ARMS
 #            (space-separated), scripts/bench_walkers.py --config AB_CONFIG (default
 #            nominal) on AB_CAPTURES, native, one core a run on cores 2-15 (JAX on the CPU),
@@ -58,16 +60,22 @@ if [[ $what == cpu ]]; then
   # in its own process session so that it outlives this call (the header says what
   # CPU_RUNS holds); nothing of theirs holds this call's output open (a pipe after
   # "cpu" once waited out the call's limit)
-  rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data /tmp/cpurepo/
+  rm -rf /tmp/cpurepo && mkdir -p /tmp/cpurepo /tmp/cpu && cp -r gaitevo configs mocap_data scripts /tmp/cpurepo/
   [[ -d .gpu_data ]] && cp -r .gpu_data /tmp/cpurepo/
   each=${CPU_CORES_EACH:-1} first=${CPU_FIRST_CORE:-2} i=0
   for e in ${CPU_RUNS:-}; do
     IFS="|" read -r name seed kvs <<< "$e"; sets_of "$kvs"
-    (cd /tmp/cpurepo && JAX_PLATFORMS=cpu PYTHONPATH=/tmp/site:/tmp/cpurepo GAITEVO_DATA=/tmp/cpurepo/.gpu_data \
-      setsid taskset -c $(( first + i * each ))-$(( first + (i + 1) * each - 1 )) \
-      timeout ${CPU_LIMIT_S:-1500} python3 -m gaitevo run ${CPU_CONFIG:-default} \
-      --out /tmp/cpu/$name --quiet --set seed=$seed --set backend=native --set export=false \
-      --set checkpoint.every=2 "${sets[@]}" > /tmp/cpu/$name.log 2>&1 < /dev/null &) > /dev/null 2>&1
+    cores=$(( first + i * each ))-$(( first + (i + 1) * each - 1 ))
+    (cd /tmp/cpurepo && export JAX_PLATFORMS=cpu PYTHONPATH=/tmp/site:/tmp/cpurepo \
+      GAITEVO_DATA=/tmp/cpurepo/.gpu_data && setsid bash -c '
+      taskset -c "$0" timeout "$1" python3 -m gaitevo run "$2" --out "/tmp/cpu/$3" --quiet \
+        --set seed="$4" --set backend=native --set export=false --set checkpoint.every=2 "${@:6}"
+      # CPU_ROBUST=1: the run'"'"'s walker re-simulated on the same cores, 50 worlds a kind
+      [[ $5 == 1 ]] && taskset -c "$0" python3 scripts/bench_robust.py --runs "/tmp/cpu/$3" \
+        --machine "$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2), ${CPU_CORES_EACH:-1} cores" \
+        --json "/tmp/cpu/$3.rob.json" --out /tmp/cpu/rob_$3' "$cores" "${CPU_LIMIT_S:-1500}" \
+      "${CPU_CONFIG:-default}" "$name" "$seed" "${CPU_ROBUST:-0}" "${sets[@]}" \
+      > /tmp/cpu/$name.log 2>&1 < /dev/null &) > /dev/null 2>&1
     i=$(( i + 1 ))
   done
   sleep 5; ls /tmp/cpu; continue
