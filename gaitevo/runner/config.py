@@ -93,6 +93,9 @@ class Config:
                                "no such check)", max_value=4096)
     walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds, at full "
                                 "perturbation strength, that a walker must walk")
+    walker_candidates: int = param(4, "", "first-front controllers the walker check "
+                                   "tries (longest walk, then least modification, first); "
+                                   "the best share of them counts", max_value=64)
     walker_apart: bool = param(False, "", "each of the walker check's worlds has one kind of "
                                "perturbation alone at full strength (pushes, sensor noise, "
                                "start pose, ...), one in (kinds + 1) all of them, as the "
@@ -120,6 +123,7 @@ class Config:
         require(self.microbatch is None or 1 <= self.microbatch <= 2**24, "microbatch",
                 "must be >= 1 (or null)")
         require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
+        require(1 <= self.walker_candidates <= 64, "walker_candidates", "must be in [1, 64]")
         require(finite(self.walker_share) and 0 < self.walker_share <= 1, "walker_share",
                 "must be in (0, 1]")
         require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")

@@ -136,7 +136,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         if walker and cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb):
             # in randomised worlds a walker of K worlds must also walk fresh ones
             shares, winners, steps, checked = engine.validate(
-                states, g, cfg.walker_worlds,
+                states, g, cfg.walker_worlds, most=cfg.walker_candidates,
                 rescore_below=cfg.walker_share if cfg.walker_rescore else None,
                 apart=cfg.walker_apart)
             walker = all(v >= cfg.walker_share for v in shares)
