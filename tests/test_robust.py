@@ -162,8 +162,8 @@ def test_noise_drawn_draws_each_worlds_noise_strength():
 def test_apart_scales_draw_the_tables_worlds():
     """Per-kind scales (the walker check's ``walker_apart`` worlds): a world of one
     kind has that kind's full draw (the same key's) and the robot's own for the
-    others; a row of ones is the scalar scale's world bit for bit; the kinds
-    take turns, one world in n + 1 with all of them."""
+    others; a world of all of them, and a row of ones, is the scalar scale's
+    world bit for bit; even worlds have all kinds, odd ones one kind in turn."""
     import dataclasses
 
     from gaitevo.rollout import perturb as Pt
@@ -173,26 +173,25 @@ def test_apart_scales_draw_the_tables_worlds():
     assert Pt.present_kinds(cfg) == ("push", "noise", "init", "friction", "mass", "motor")
     rows = Pt.apart_scales(cfg, n)
     assert rows.shape == (n, 7) and np.all(rows[:, Pt.MIX_KINDS.index("delay")] == 0)
-    assert rows[6].sum() == 6 and np.all(rows[[0, 7]] == rows[0]) and rows[3].sum() == 1
+    assert np.all(rows[0::2].sum(1) == 6) and np.all(rows[1::2].sum(1) == 1)
+    assert np.all(rows[1::2].sum(0)[:6] >= 5)  # each kind alone in 5 or 6 of 32 worlds
     full = Pt.draws(keys, cfg, sizes)
     apart = Pt.draws(keys, cfg, sizes, rows)
     neutral = Pt.neutral_draws(cfg, n, *sizes[:3], sizes[3])
     fields = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
               "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"]}
     for w in range(n):
-        turn = w % 7
         for i, (kind, names) in enumerate(fields.items()):
-            want = full if turn in (i, 6) else neutral
+            want = full if w % 2 == 0 or (w // 2) % 6 == i else neutral
             for f in names:
                 np.testing.assert_array_equal(np.asarray(getattr(apart, f))[w],
                                               np.asarray(getattr(want, f))[w], err_msg=kind)
     ones = Pt.draws(keys, cfg, sizes, np.ones((n, 7), np.float32))
     _same_draws(ones, full)
-    # at half strength per kind, as the scalar 0.5 in the all-kinds worlds
+    # per kind at half strength: the scalar 0.5's worlds where all are on
     half = Pt.draws(keys, cfg, sizes, 0.5 * rows)
-    every = np.flatnonzero(np.arange(n) % 7 == 6)
-    scalar = Pt.draws(keys[every], cfg, sizes, np.full(len(every), 0.5, np.float32))
-    _same_draws(jax.tree_util.tree_map(lambda a: np.asarray(a)[every], half._replace(
+    scalar = Pt.draws(keys[0::2], cfg, sizes, np.full(n // 2, 0.5, np.float32))
+    _same_draws(jax.tree_util.tree_map(lambda a: np.asarray(a)[0::2], half._replace(
         k_obs=None)), scalar._replace(k_obs=None))
 
 
@@ -213,7 +212,7 @@ def test_mjx_and_native_implement_every_perturbation_alike(robot):
     for backend in ("native", "mjx"):
         pb = make_problem(robot, ref, ep, physics=phys, backend=backend)
         out[backend] = make_evaluator(pb, ("duration", "modification"), backend)(
-            P, jax.random.key(3), scale=apart_scales(ALL, 8)[[7, 7, 0, 4]])  # all, push, mass
+            P, jax.random.key(3), scale=apart_scales(ALL, 16)[[0, 2, 1, 9]])  # all, all, push, mass
     (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
     assert dn["fell"].sum() >= 1  # the comparison includes falls
     t = np.rint(dn["duration_s"] / pb.dt).astype(int)  # the step each fell in

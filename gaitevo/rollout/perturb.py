@@ -34,9 +34,9 @@ perturbations and not others (a walker of worlds that are all noisy may
 rely on the noise: docs/RESULTS.md).
 
 ``scale`` may also be a vector of one scale per kind, in the order of
-:data:`MIX_KINDS`: :func:`apart_scales` makes the walker check's worlds with it,
-each with one kind of perturbation alone (and one in ``n + 1`` with all
-``n`` kinds the config has), as the robustness table's worlds are.
+:data:`MIX_KINDS`: :func:`apart_scales` makes the walker check's worlds with it:
+half of them with every kind the config has, half with one kind alone, as
+the robustness table's worlds are.
 """
 
 from __future__ import annotations
@@ -197,17 +197,17 @@ def present_kinds(cfg: PerturbConfig) -> tuple[str, ...]:
 
 
 def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
-    """``float[worlds, len(MIX_KINDS)]``: per-kind scales of ``worlds`` worlds in
-    which the ``n`` kinds ``cfg`` has (:func:`present_kinds`) take turns, one
-    alone at ``scale`` in world ``w`` for ``w mod (n + 1) < n``, all of them
-    at once in the others: the robustness table's worlds, at ``cfg``'s
-    strengths (numpy; :func:`draw` takes a row as its ``scale``)."""
+    """``float[worlds, len(MIX_KINDS)]``: per-kind scales of ``worlds`` worlds, the
+    even ones with all the kinds ``cfg`` has (:func:`present_kinds`) at
+    ``scale``, the odd ones with one of them alone, the kinds taking turns
+    (world ``2 i + 1`` has kind ``i mod n``): the robustness table's two sorts
+    of world, at ``cfg``'s strengths (numpy; :func:`draw` takes a row as its
+    ``scale``)."""
     import numpy as np
     kinds = present_kinds(cfg)
     out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
     for w in range(worlds):
-        turn = w % (len(kinds) + 1)
-        on = kinds if turn == len(kinds) else kinds[turn:turn + 1]
+        on = kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1]
         out[w, [MIX_KINDS.index(k) for k in on]] = scale
     return out
 

@@ -96,11 +96,11 @@ class Config:
     walker_candidates: int = param(4, "", "first-front controllers the walker check "
                                    "tries (longest walk, then least modification, first); "
                                    "the best share of them counts", max_value=64)
-    walker_apart: bool = param(False, "", "each of the walker check's worlds has one kind of "
-                               "perturbation alone at full strength (pushes, sensor noise, "
-                               "start pose, ...), one in (kinds + 1) all of them, as the "
-                               "robustness table's (false: all of them in every world, as "
-                               "evolution's)")
+    walker_apart: bool = param(False, "", "half of the walker check's worlds have every kind "
+                               "of perturbation at full strength, half one kind alone (pushes, "
+                               "sensor noise, start pose, ...), as the robustness table's; a "
+                               "controller's share is the lesser of the halves' (false: every "
+                               "kind in every world, as evolution's)")
     walker_rescore: bool = param(True, "", "after a failed walker check, its candidates are "
                                  "scored by the check's worlds (every objective, aggregated "
                                  "as in evolution) in place of their generation's: a lucky "
@@ -124,6 +124,8 @@ class Config:
                 "must be >= 1 (or null)")
         require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
         require(1 <= self.walker_candidates <= 64, "walker_candidates", "must be in [1, 64]")
+        require(not self.walker_apart or self.walker_worlds == 0 or self.walker_worlds >= 2,
+                "walker_apart", "needs walker_worlds >= 2 (half of them with one kind alone)")
         require(finite(self.walker_share) and 0 < self.walker_share <= 1, "walker_share",
                 "must be in (0, 1]")
         require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")

@@ -247,9 +247,11 @@ class Engine:
         candidates' objectives replaced by their values over the check's worlds
         (aggregated as evolution aggregates its trials), so a controller that was
         lucky in its generation's few worlds leaves the first front. With
-        ``apart`` (the ``walker_apart`` option) each world has one kind of
-        perturbation alone, or all of them (:func:`~gaitevo.rollout.perturb.apart_scales`):
-        a walker that leans on one kind (sensor noise) fails the worlds without it."""
+        ``apart`` (the ``walker_apart`` option) half of the worlds have every
+        kind of perturbation, half one kind alone
+        (:func:`~gaitevo.rollout.perturb.apart_scales`), and a controller's share
+        is the lesser of the two halves': a walker that leans on one kind (sensor
+        noise) fails the worlds without it."""
         pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
@@ -274,7 +276,9 @@ class Engine:
             # the steps the backend took, padded candidates included
             steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
             fell, alive = fell[: n * worlds], alive[: n * worlds]
-            walked = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds).mean(1)
+            ok = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds)
+            walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if apart \
+                else ok.mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
             shares.append(float(walked[i]))
             winners.append(X[cand[i]])
