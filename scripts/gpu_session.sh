@@ -19,6 +19,8 @@
 #   run:     RUN_CONFIG (default: default) on the GPU for each seed in SEEDS, each run
 #            its own process and time limit (RUN_LIMIT_S), RUN_SET extra overrides; the
 #            run folders (no checkpoints) are tarred into $OUT, one as each run ends.
+#   rob:     each run of "run" not yet re-simulated: its walker in 50 native worlds a kind
+#            (bench_robust) on cores 2-15, beside the call's GPU work ($OUT/NAME.rob.json).
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
 #   cpu:     CPU runs beside the GPU's that outlive the call (setsid) while the machine
 #            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
@@ -99,6 +101,17 @@ fi
 if [[ $what == abwait ]]; then
   wait; tar czf "$OUT/ab_${AB_TAG:-1}.tgz" -C /tmp/ab . ; rm -rf /tmp/ab; continue
 fi
+if [[ $what == rob ]]; then
+  # each GPU run of this machine not yet re-simulated: its walker in 50 native worlds a
+  # kind on cores 2-15 (bench_robust), beside this call's GPU work; the call waits for it
+  for d in /tmp/runs/*/; do
+    n=$(basename "$d"); [[ -f /tmp/runs/$n.rob.json ]] && continue
+    (JAX_PLATFORMS=cpu taskset -c 2-15 python3 scripts/bench_robust.py --runs "$d" \
+      --machine "$(cat "$OUT/card.txt")" --json "/tmp/runs/$n.rob.json" --out "/tmp/rob/$n" \
+      > "/tmp/runs/$n.rob.log" 2>&1; cp "/tmp/runs/$n.rob.json" "$OUT/" ) &
+  done
+  continue
+fi
 if [[ $what == latency ]]; then
   b() { timeout 200 taskset -c 0-1 python3 scripts/bench_rollout.py --backend mjx --seconds 1 --no-bare "$@" \
         2>&1 | grep -v warp | tee -a "$OUT/latency.log"; }
@@ -131,3 +144,4 @@ if [[ $what == agree ]]; then
     --json "$OUT/agreement_gpu.json" 2>&1 | grep -v warp | tee "$OUT/agreement.log"
 fi
 done
+wait  # the "rob" re-simulations of this call
