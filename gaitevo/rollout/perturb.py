@@ -206,7 +206,7 @@ def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
     import numpy as np
     kinds = present_kinds(cfg)
     out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
-    for w in range(worlds):
+    for w in range(worlds if kinds else 0):
         on = kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1]
         out[w, [MIX_KINDS.index(k) for k in on]] = scale
     return out
