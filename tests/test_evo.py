@@ -315,8 +315,8 @@ def test_every_algorithm_same_contract(name):
 def test_rescored_parents_lose_a_lucky_score():
     """algorithm.reevaluate: ``rescore`` replaces the parents' objectives, so a
     parent that dominated once (a lucky world) survives only on its new score;
-    it needs one population (islands: 1)."""
-    from gaitevo.schema import Invalid
+    islands keep their scores."""
+    from gaitevo.evo import make_algorithm
     algo = NSGA2(NSGA2Config(), pop_size=4, n_dims=2, lo=-1.0, hi=1.0)
     X0 = jnp.asarray([[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [0.4, 0.4]])
     state = algo.init(X0, jnp.asarray([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]))
@@ -328,8 +328,9 @@ def test_rescored_parents_lose_a_lucky_score():
     new = algo.tell(again, kids, Fk)
     assert sorted(map(tuple, np.asarray(new.X).tolist())) == sorted(map(tuple, kids.tolist()))
     assert np.isinf(np.asarray(again.F)[3, 0])  # a blown-up re-score counts as the worst
-    with pytest.raises(Invalid):
-        NSGA2Config(reevaluate=True, islands=2).check()
+    NSGA2Config(reevaluate=True, islands=2).check()  # the robust default's, with islands
+    assert not hasattr(make_algorithm(NSGA2Config(reevaluate=True, islands=2), 8, 2, -1.0, 1.0),
+                       "reevaluated")
     # reevaluate_top: only the best parents (the state's first rows) are scored again
     assert algo.reevaluated() == 0
     top = NSGA2(NSGA2Config(reevaluate=True, reevaluate_top=1), 4, 2, -1.0, 1.0)

@@ -270,8 +270,8 @@ def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
 
 
 CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode.duration_s=1.5",
-           "--set", "reference.duration_s=2.0", "--set", "walker_worlds=4",
-           "--set", "walker_share=0.75", "--set", "checkpoint.every=1", "--set", "export=false",
+           "--set", "reference.duration_s=2.0", "--set", "walker_worlds=8",
+           "--set", "walker_share=0.5", "--set", "checkpoint.every=1", "--set", "export=false",
            "--set", "time_limit_s=null", "--set", "backend=native",
            "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_jitter_s=0.1",
            "--set", "episode.perturb.push_n=[0,8]"]
@@ -289,9 +289,9 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     rows = [json.loads(x) for x in (full / "metrics.jsonl").read_text().splitlines()]
     checked = [x for x in rows if "walker_check_share" in x]
     assert checked, "no generation had a walker to check"
-    assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.75
+    assert "fresh worlds" in r.stdout and checked[-1]["walker_check_share"] >= 0.5
     # a walker that failed the check did not stop the run
-    assert len(checked) >= 2 and checked[0]["walker_check_share"] < 0.75
+    assert len(checked) >= 2 and checked[0]["walker_check_share"] < 0.5
     assert rows[-1] is checked[-1] or rows[-1] == checked[-1]
     assert gaitevo.load_run(full).best == checked[-1]["walker_check_solution"]
     # the same run stopped two generations short of its walker, then resumed
@@ -324,11 +324,11 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         "walker_check_solution"] != other[first].get("walker_check_solution")
     assert [x["hypervolume"] for x in other[first + 1:]] != [
         x["hypervolume"] for x in rows[first + 1:]]
-    # walker_apart: the same search up to the first check, whose worlds (one kind
-    # of perturbation alone, or all) give another share
+    # walker_apart (the default) against evolution's worlds: the same search up to
+    # the first check, whose worlds (every kind in each) give another share
     apart = tmp_path / "apart"
     r = _cli("run", "default", "--out", str(apart), "--quiet", *CHECKED,
-             "--set", "walker_apart=true")
+             "--set", "walker_apart=false")
     assert r.returncode == 0, r.stderr[-3000:]
     got = [json.loads(x) for x in (apart / "metrics.jsonl").read_text().splitlines()]
     assert [[x.get(k) for k in same[:2]] for x in got[:first + 1]] == [

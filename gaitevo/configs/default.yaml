@@ -8,11 +8,14 @@
 # start pose, friction, masses, centres of mass, motor strength), scored by the
 # lower quartile of the four, observing the IMU's velocity and correcting the
 # hips in roll and pitch and the ankles in pitch and roll; NSGA-II with half
-# of each generation's candidates from SNES on the walking time; a curriculum
+# of each generation's candidates from SNES on the walking time, its 32 best
+# parents scored again each generation in the offspring's worlds; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
 # stops at a controller that walks all four worlds at full strength and 75 % of
-# 16 fresh ones, and a failed check's candidates keep the scores of those worlds
-# (docs/RESULTS.md: robust walkers in 13-17 minutes of one CPU core for five
-# seeds of six), or after 1200 s, and exports the front, a report, a video, the
-# standalone controller, and its robustness and similarity. `gaitevo run nominal` is the one-world search.
+# each half of 64 fresh ones (half with every kind of perturbation, half with one
+# kind alone, as the robustness table's), and a failed check's candidate keeps
+# the scores of those worlds (docs/RESULTS.md: robust walkers of seeds 0, 1 and 2
+# in 11-12 minutes of two CPU cores), or after 1200 s, and exports the front, a
+# report, a video, the standalone controller, and its robustness and similarity.
+# `gaitevo run nominal` is the one-world search.
 name: default

@@ -63,7 +63,8 @@ class NSGA2Config(AlgorithmConfig):
                                           "minimisation form (empty: 1, then 0.1 each)")
     reevaluate: bool = param(False, "", "evaluate the parents again each generation, in the "
                              "offspring's worlds, and select on those scores (randomised "
-                             "worlds: no parent keeps a lucky score; twice the episodes)")
+                             "worlds: no parent keeps a lucky score; twice the episodes; "
+                             "one population: islands keep their scores)")
     reevaluate_top: int = param(0, "", "with reevaluate: only this many parents, the best by "
                                 "rank and crowding (the first front's most spread first); 0: "
                                 "every parent")
@@ -79,7 +80,6 @@ class NSGA2Config(AlgorithmConfig):
         require(finite(self.eta_c) and 0 <= self.eta_c <= 1e3, "eta_c", "must be in [0, 1000]")
         require(finite(self.eta_m) and 0 <= self.eta_m <= 1e3, "eta_m", "must be in [0, 1000]")
         require(1 <= self.islands <= 4096, "islands", "must be in [1, 4096]")
-        require(not self.reevaluate or self.islands == 1, "reevaluate", "needs islands: 1")
         require(0 <= self.reevaluate_top <= 10**6, "reevaluate_top", "must be >= 0")
         require(1 <= self.migrate_every <= 10**6, "migrate_every", "must be >= 1")
         require(0 <= self.migrants <= 10**6, "migrants", "must be >= 0")

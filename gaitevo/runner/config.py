@@ -73,7 +73,8 @@ class Config:
     curriculum: CurriculumConfig = CurriculumConfig(perturb_start=0.3)
     objectives: tuple[str, ...] = param(("duration", "modification"), "",
                                         "one to three of gaitevo.objectives.REGISTRY")
-    algorithm: AlgorithmConfig = NSGA2Config(es="snes")
+    # the 32 best parents scored again each generation in the offspring's worlds
+    algorithm: AlgorithmConfig = NSGA2Config(es="snes", reevaluate=True, reevaluate_top=32)
     population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
     generations: int = param(400, "", "generations in all (resume can extend)",
                              max_value=10**7)
@@ -88,15 +89,15 @@ class Config:
     output_dir: str = param("runs", "", "where run folders go (relative: the working folder)")
     stop_at_walker: bool = param(True, "", "stop (with a checkpoint) at the generation a "
                                  "controller first walked the whole episode in every trial")
-    walker_worlds: int = param(16, "", "randomised worlds: a walker must also walk "
+    walker_worlds: int = param(64, "", "randomised worlds: a walker must also walk "
                                "walker_share of this many fresh worlds to stop the run (0: "
                                "no such check)", max_value=4096)
     walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds, at full "
                                 "perturbation strength, that a walker must walk")
-    walker_candidates: int = param(4, "", "first-front controllers the walker check "
+    walker_candidates: int = param(1, "", "first-front controllers the walker check "
                                    "tries (longest walk, then least modification, first); "
                                    "the best share of them counts", max_value=64)
-    walker_apart: bool = param(False, "", "half of the walker check's worlds have every kind "
+    walker_apart: bool = param(True, "", "half of the walker check's worlds have every kind "
                                "of perturbation at full strength, half one kind alone (pushes, "
                                "sensor noise, start pose, ...), as the robustness table's; a "
                                "controller's share is the lesser of the halves' (false: every "
@@ -343,8 +344,9 @@ RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False},
                                    "perturb": {k: list(v) if isinstance(v, tuple) else v for k, v
                                                in dataclasses.asdict(PerturbConfig()).items()}},
                        "curriculum": {"start_s": None, "perturb_start": 1.0},
-                       "stop_at_walker": False, "export": False, "walker_worlds": 0}
-NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none"}
+                       "stop_at_walker": False, "export": False, "walker_worlds": 0,
+                       "walker_candidates": 4, "walker_apart": False}
+NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none", "reevaluate": False, "reevaluate_top": 0}
 
 
 def load_run_config(path: str | os.PathLike) -> Config:
