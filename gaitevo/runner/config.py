@@ -126,7 +126,8 @@ class Config:
         require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
         require(1 <= self.walker_candidates <= 64, "walker_candidates", "must be in [1, 64]")
         require(not self.walker_apart or self.walker_worlds == 0 or self.walker_worlds >= 2,
-                "walker_apart", "needs walker_worlds >= 2 (half of them with one kind alone)")
+                "walker_worlds", "must be 0 or >= 2 with walker_apart (half of the worlds "
+                "with one kind alone)")
         require(finite(self.walker_share) and 0 < self.walker_share <= 1, "walker_share",
                 "must be in (0, 1]")
         require(1 <= len(self.objectives) <= 3, "objectives", "choose one to three")
