@@ -329,7 +329,7 @@ def test_rescored_parents_lose_a_lucky_score():
     assert sorted(map(tuple, np.asarray(new.X).tolist())) == sorted(map(tuple, kids.tolist()))
     assert np.isinf(np.asarray(again.F)[3, 0])  # a blown-up re-score counts as the worst
     NSGA2Config(reevaluate=True, islands=2).check()  # the robust default's, with islands
-    assert not hasattr(make_algorithm(NSGA2Config(reevaluate=True, islands=2), 8, 2, -1.0, 1.0),
+    assert not hasattr(make_algorithm(NSGA2Config(reevaluate=True, islands=2), 16, 2, -1.0, 1.0),
                        "reevaluated")
     # reevaluate_top: only the best parents (the state's first rows) are scored again
     assert algo.reevaluated() == 0
