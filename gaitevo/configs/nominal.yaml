@@ -19,3 +19,7 @@ episode:
 curriculum:
   perturb_start: 1.0
 time_limit_s: 600
+# one world: no parent's score is lucky, so none is scored again (the robust
+# default scores its 32 best parents again each generation)
+algorithm:
+  reevaluate: false

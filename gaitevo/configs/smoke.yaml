@@ -22,3 +22,5 @@ checkpoint:
 stop_at_walker: false
 export: false
 time_limit_s: null
+algorithm:
+  reevaluate: false   # one world: no lucky score to score again
