@@ -14,8 +14,8 @@
 # stops at a controller that walks all four worlds at full strength and 75 % of
 # each half of 64 fresh ones (half with every kind of perturbation, half with one
 # kind alone, as the robustness table's), and a failed check's candidate keeps
-# the scores of those worlds (docs/RESULTS.md: robust walkers of seeds 0, 1 and 2
-# in 11-12 minutes of two CPU cores), or after 1200 s, and exports the front, a
+# the scores of those worlds (docs/RESULTS.md: robust walkers of seeds 0-3 in
+# 11-16 minutes of two CPU cores), or after 1200 s, and exports the front, a
 # report, a video, the standalone controller, and its robustness and similarity.
 # `gaitevo run nominal` is the one-world search.
 name: default
