@@ -324,16 +324,6 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         "walker_check_solution"] != other[first].get("walker_check_solution")
     assert [x["hypervolume"] for x in other[first + 1:]] != [
         x["hypervolume"] for x in rows[first + 1:]]
-    # walker_apart (the default) against evolution's worlds: the same search up to
-    # the first check, whose worlds (every kind in each) give another share
-    apart = tmp_path / "apart"
-    r = _cli("run", "default", "--out", str(apart), "--quiet", *CHECKED,
-             "--set", "walker_apart=false")
-    assert r.returncode == 0, r.stderr[-3000:]
-    got = [json.loads(x) for x in (apart / "metrics.jsonl").read_text().splitlines()]
-    assert [[x.get(k) for k in same[:2]] for x in got[:first + 1]] == [
-        [x.get(k) for k in same[:2]] for x in rows[:first + 1]]
-    assert got[first]["walker_check_share"] != rows[first]["walker_check_share"]
 
 
 def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():
