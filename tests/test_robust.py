@@ -25,6 +25,12 @@ ALL = PerturbConfig(push_n=(20.0, 40.0), push_s=0.1, push_every_s=0.4, push_jitt
                     com_m=0.005, motor_strength=(0.8, 1.2), delay_p=0.5)
 
 
+#: The fields of a :class:`Draw` each kind of :data:`perturb.MIX_KINDS` sets.
+KIND_FIELDS = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
+               "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"],
+               "delay": ["delay"]}
+
+
 def _same_draws(a, b, but=("k_obs",)):
     """Every field of two :class:`Draw` batches equal, bit for bit, but those named."""
     from gaitevo.rollout.perturb import Draw
@@ -118,9 +124,7 @@ def test_apart_share_draws_each_kind_apart():
     on_all = Pt.draws(keys, ALL, sizes, scale)
     mixed = Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.5), sizes, scale)
     neutral = Pt.neutral_draws(ALL, n, *sizes[:3], sizes[3])
-    fields = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
-              "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"],
-              "delay": ["delay"]}
+    fields = KIND_FIELDS
     on, drawn = {}, np.ones(n, bool)
     for kind, names in fields.items():
         got = [np.asarray(getattr(mixed, f)).reshape(n, -1) for f in names]
@@ -178,8 +182,7 @@ def test_apart_scales_draw_the_tables_worlds():
     full = Pt.draws(keys, cfg, sizes)
     apart = Pt.draws(keys, cfg, sizes, rows)
     neutral = Pt.neutral_draws(cfg, n, *sizes[:3], sizes[3])
-    fields = {"push": ["push_f"], "noise": ["obs_scale"], "init": ["init_dq"],
-              "friction": ["friction"], "mass": ["mass", "com"], "motor": ["kp"]}
+    fields = {k: v for k, v in KIND_FIELDS.items() if k != "delay"}
     for w in range(n):
         for i, (kind, names) in enumerate(fields.items()):
             want = full if w % 2 == 0 or (w // 2) % 6 == i else neutral

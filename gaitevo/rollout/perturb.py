@@ -206,7 +206,7 @@ def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
     import numpy as np
     kinds = present_kinds(cfg)
     out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
-    for w in range(worlds if kinds else 0):
+    for w in range(worlds if kinds else 0):  # a neutral config: the robot's own worlds
         on = kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1]
         out[w, [MIX_KINDS.index(k) for k in on]] = scale
     return out
@@ -230,8 +230,7 @@ def draws(keys, cfg: PerturbConfig, sizes: tuple, scale=None) -> Draw:
 
 def is_neutral(cfg: PerturbConfig) -> bool:
     """Whether ``cfg`` perturbs nothing: every :func:`draw` is then the same."""
-    return (not cfg.pushes and cfg.sensor_noise == 0 and cfg.init_noise_rad == 0
-            and not cfg.model_varies and cfg.delay_p == 0)
+    return not present_kinds(cfg)
 
 
 def neutral_draws(cfg: PerturbConfig, n: int, n_joints: int, n_body: int, n_act: int,

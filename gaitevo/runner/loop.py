@@ -253,6 +253,7 @@ class Engine:
         is the lesser of the two halves': a walker that leans on one kind (sensor
         noise) fails the worlds without it."""
         pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
+        rows = apart_scales(pb.episode.perturb, worlds) if apart else None
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
             front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
@@ -268,8 +269,8 @@ class Engine:
             E = (most if self.ev.impl.compiles_per_shape else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
-            scale = jnp.asarray(apart_scales(pb.episode.perturb, worlds)[np.arange(E) % worlds]
-                                ) if apart else jnp.ones(E, jnp.float32)
+            scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if apart else \
+                jnp.ones(E, jnp.float32)
             st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
                                   jnp.full(E, pb.n_steps, jnp.int32), scale)
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
