@@ -313,20 +313,23 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(a["X"], b["X"])
     # walker_rescore (the default): a failed check's candidates are scored by its
     # worlds; without it the search is the same up to the first check, then not
+    # (two generations past the first check are enough to tell them apart)
+    first = checked[0]["generation"]
     plain = tmp_path / "plain"
     r = _cli("run", "default", "--out", str(plain), "--quiet", *CHECKED,
-             "--set", "walker_rescore=false")
+             "--set", "walker_rescore=false", "--set", f"generations={first + 2}")
     assert r.returncode == 0, r.stderr[-3000:]
     other = [json.loads(x) for x in (plain / "metrics.jsonl").read_text().splitlines()]
-    first = checked[0]["generation"]
+    n = min(len(other), len(rows))
+    assert n > first + 1
     same = ("hypervolume", "best_duration_s", "walker_check_share", "physics_steps")
     assert [[x.get(k) for k in same] for x in other[:first + 1]] == [
         [x.get(k) for k in same] for x in rows[:first + 1]]
     # the failed check's best candidate, scored by its worlds, left the front
     assert "walker_check_solution" not in rows[first] or rows[first][
         "walker_check_solution"] != other[first].get("walker_check_solution")
-    assert [x["hypervolume"] for x in other[first + 1:]] != [
-        x["hypervolume"] for x in rows[first + 1:]]
+    assert [x["hypervolume"] for x in other[first + 1:n]] != [
+        x["hypervolume"] for x in rows[first + 1:n]]
 
 
 def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():
