@@ -124,9 +124,8 @@ def test_apart_share_draws_each_kind_apart():
     on_all = Pt.draws(keys, ALL, sizes, scale)
     mixed = Pt.draws(keys, dataclasses.replace(ALL, apart_share=0.5), sizes, scale)
     neutral = Pt.neutral_draws(ALL, n, *sizes[:3], sizes[3])
-    fields = KIND_FIELDS
     on, drawn = {}, np.ones(n, bool)
-    for kind, names in fields.items():
+    for kind, names in KIND_FIELDS.items():
         got = [np.asarray(getattr(mixed, f)).reshape(n, -1) for f in names]
         full = [np.asarray(getattr(on_all, f)).reshape(n, -1) for f in names]
         off = [np.broadcast_to(np.asarray(getattr(neutral, f)).reshape(n, -1), g.shape)
@@ -139,7 +138,7 @@ def test_apart_share_draws_each_kind_apart():
         drawn &= differs
         share = (is_on & differs).sum() / differs.sum()
         assert 0.7 < share < 0.8, (kind, share)  # 1/2 + 1/2 * 1/2
-    every = np.all([on[k] for k in fields], axis=0)[drawn].mean()
+    every = np.all([on[k] for k in KIND_FIELDS], axis=0)[drawn].mean()
     assert 0.47 < every < 0.55, every  # all seven: 1/2 + 1/2 * 2**-7
     both = (on["push"] & on["noise"])[drawn].mean()
     assert 0.59 < both < 0.66, both  # apart: 1/2 + 1/2 * 1/4
