@@ -331,6 +331,53 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         x["hypervolume"] for x in rows[first + 1:n]]
 
 
+def test_the_walker_check_in_the_next_generations_batch(tmp_path):
+    """``walker_in_batch``: generation g's candidate is checked in generation g+1's
+    batch, in the worlds the check of its own would have drawn (the same share, a
+    generation later); a passing check takes the run back to generation g, its
+    checkpoint written again (every generation is checkpointed here); a run stopped
+    with a check due and resumed checks what the uninterrupted one did, bit for bit."""
+    import gaitevo
+    fold = ["--set", "walker_in_batch=true"]
+    plain, full, part = tmp_path / "plain", tmp_path / "full", tmp_path / "part"
+
+    def rows_of(d):
+        return [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]
+    r = _cli("run", "default", "--out", str(full), "--quiet", *CHECKED, *fold)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = rows_of(full)
+    checked = [x for x in rows if "walker_check_share" in x]
+    assert len(checked) >= 2 and checked[0]["walker_check_share"] < 0.5  # a failed one
+    last = rows[-1]
+    assert last is checked[-1] and last["walker_check_share"] >= 0.5
+    assert "fresh worlds" in r.stdout and last["walker_check_wall_s"] >= last["wall_s"]
+    assert gaitevo.load_run(full).best == last["walker_check_solution"]
+    ck = gaitevo.load_run(full)
+    assert ck.generation == last["generation"]
+    # the first check: one generation later than without walker_in_batch, the same share
+    first = checked[0]["generation"] - 1
+    r = _cli("run", "default", "--out", str(plain), "--quiet", *CHECKED,
+             "--set", f"generations={first}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    other = rows_of(plain)
+    assert other[-1]["walker_check_share"] == checked[0]["walker_check_share"]
+    same = ("hypervolume", "best_duration_s", "physics_steps")
+    assert [[x[k] for k in same] for x in other[:first]] == [
+        [x[k] for k in same] for x in rows[:first]]
+    # stopped with that check due (its plan made, not run), then resumed
+    r = _cli("run", "default", "--out", str(part), "--quiet", *CHECKED, *fold,
+             "--set", f"generations={first}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = _cli("resume", str(part), "--quiet", "--generations", "40")
+    assert r.returncode == 0, r.stderr[-3000:]
+    keys = ("hypervolume", "best_duration_s", "walker_check_share", "walker_check_solution",
+            "physics_steps", "generation")
+    assert [[x.get(k) for k in keys] for x in rows_of(part)] == [
+        [x.get(k) for k in keys] for x in rows]
+    with np.load(full / "front.npz") as a, np.load(part / "front.npz") as b:
+        np.testing.assert_array_equal(a["X"], b["X"])
+
+
 def test_the_curriculum_goes_on_to_harder_worlds_past_the_full_episode():
     """perturb_max: two growth steps past the full episode the strength is 1.5,
     episodes stay full length, nothing grows without a walker of the horizon, and

@@ -11,5 +11,6 @@
 name: gpu
 backend: mjx
 population: 512
+walker_in_batch: true    # the check's 64 episodes in the next generation's batch
 physics:
   impl: warp

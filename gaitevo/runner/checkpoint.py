@@ -143,6 +143,10 @@ class Checkpointer:
         ocp = self.ocp
         if jax.process_count() > 1:  # orbax writes only global arrays across processes:
             state = jax.tree_util.tree_map(np.asarray, state)  # this process's copy, as numpy
+        if int(generation) in self.mgr.all_steps():
+            # written again (walker_in_batch: a run that goes back a generation to stop
+            # there); a crash before the new one is whole leaves the older steps
+            self.mgr.delete(int(generation))
         self.mgr.save(int(generation), args=ocp.args.Composite(
             state=ocp.args.StandardSave(state), meta=ocp.args.JsonSave(meta)), force=True)
         hook = os.environ.get("GAITEVO_TEST_KILL_IN_SAVE")

@@ -108,6 +108,12 @@ class Config:
                                  "as in evolution) in place of their generation's: a lucky "
                                  "score does not stay on the front (NSGA-II with one "
                                  "population; islands and other algorithms keep theirs)")
+    walker_in_batch: bool = param(False, "", "the walker check's episodes run in the next "
+                                  "generation's batch, padded lanes when there is none: one "
+                                  "program and no wait of its own, for a GPU, where a wider "
+                                  "batch costs about what a narrow one does; the check is of "
+                                  "the generation before, and when it passes the run stops "
+                                  "there (the generation it ran in is dropped)")
     export: bool = param(True, "", "export the front when the run ends (tables, plots, "
                          "motions, a video of the best walker)")
 

@@ -36,7 +36,7 @@ from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
 from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout.engine import Evaluator, episode_keys
-from gaitevo.rollout.perturb import apart_scales
+from gaitevo.rollout.perturb import MIX_KINDS, apart_scales, is_neutral
 from gaitevo.rollout.problem import Problem
 
 
@@ -55,6 +55,18 @@ class RunState(NamedTuple):
 
 ROW_KEYS = ("hypervolume", "best_duration_s", "best_distance_m", "best_heading_deg",
             "best_walk_share", "front_size", "horizon_s", "perturb_scale", "physics_steps")
+
+
+class CheckPlan(NamedTuple):
+    """A walker check's candidates and episodes (:meth:`Engine.check_plan`)."""
+
+    generation: int  # whose front the candidates are from
+    cands: tuple  # each member's candidate rows (int arrays), in check order
+    X: tuple  # each member's candidates' weights [n, P]
+    sizes: tuple  # each member's episodes in ``batch``
+    worlds: int
+    apart: bool
+    batch: tuple  # (X, keys, horizon, scale) of every member's episodes, in order
 
 
 @dataclasses.dataclass
@@ -115,6 +127,12 @@ class Engine:
         # episodes of one generation's batch (offspring, and parents with reevaluate)
         self._gen_E = self.pb.episode.trials * sum(
             m.cfg.population + _reevaluates(m) for m in members)
+        # walker_in_batch: the walker check's lanes after them in every generation's
+        # batch (padding when no check is due), so one program runs them all
+        cfg = members[0].cfg
+        folds = bool(getattr(cfg, "walker_in_batch", False) and cfg.stop_at_walker
+                     and cfg.walker_worlds and not is_neutral(self.pb.episode.perturb))
+        self.extra_E = len(members) * cfg.walker_candidates * cfg.walker_worlds if folds else 0
 
     # --------------------------------------------------------------- pieces
     def _batch(self, Xs, kes, horizons):
@@ -231,8 +249,33 @@ class Engine:
             # parents scored again): on a GPU, generation 0 padded to it (lanes of one
             # step, left out of every score and count) runs the generations' program
             # instead of compiling its own
-            batch = pad_batch(*batch, self._gen_E)
+            batch = pad_batch(*self._kinds(batch), self._gen_E + self.extra_E)
         return self._init(X0s, self.ev.episodes(*batch))
+
+    def _kinds(self, batch):
+        """``batch`` with its scales per kind (``[E, kinds]``, every kind the lane's
+        scale: the same worlds bit for bit) when the walker check shares the batch
+        (its worlds are per kind); as it is otherwise."""
+        X, keys, h, scale = batch
+        if self.extra_E and scale.ndim == 1:
+            scale = jnp.broadcast_to(scale[:, None], (scale.shape[0], len(MIX_KINDS)))
+        return X, keys, h, scale
+
+    def step_with(self, states, g: int, plan=None):
+        """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
+        padding lanes) in its batch (``walker_in_batch``): ``(states, rows, stats of
+        the check's lanes)``."""
+        g = jnp.int32(g)
+        Xs, asked, batch = self._ask(states, g)
+        X, keys, h, scale = self._kinds(batch)
+        if plan is not None:
+            X, keys, h, scale = (jnp.concatenate([a, b]) for a, b in
+                                 zip((X, keys, h, scale), plan.batch))
+        stats = self.ev.episodes(*pad_batch(X, keys, h, scale, self._gen_E + self.extra_E))
+        E = self._gen_E
+        gen = jax.tree_util.tree_map(lambda a: a[:E], stats)
+        new, rows = self._tell(states, Xs, asked, gen, g)
+        return new, rows, jax.tree_util.tree_map(lambda a: a[E:], stats)
 
     def validate(self, states, g: int, worlds: int, most: int = 4,
                  rescore_below: float | None = None,
@@ -252,7 +295,20 @@ class Engine:
         (:func:`~gaitevo.rollout.perturb.apart_scales`), and a controller's share
         is the lesser of the two halves': a walker that leans on one kind (sensor
         noise) fails the worlds without it."""
-        pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
+        plan = self.check_plan(states, g, worlds, most, apart,
+                               fixed=self.ev.impl.compiles_per_shape)
+        st, at = [], 0
+        for E in plan.sizes:  # one batch a member
+            st.append(self.ev.episodes(*(a[at:at + E] for a in plan.batch)))
+            at += E
+        return self.check_outcome(states, plan, st, rescore_below)
+
+    def check_plan(self, states, g: int, worlds: int, most: int, apart: bool,
+                   fixed: bool = True) -> "CheckPlan":
+        """The walker check's candidates and episodes (:meth:`validate`), each
+        member's ``most`` candidates (the last repeated) with ``fixed`` (one batch
+        shape whatever the size of the front), else only its own."""
+        pb, cands, Xc, sizes, parts = self.pb, [], [], [], []
         rows = apart_scales(pb.episode.perturb, worlds) if apart else None
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
@@ -263,34 +319,63 @@ class Engine:
                 else np.zeros(len(front))
             cand = front[np.lexsort((mod, dur))][:most]  # F is minimised: -duration first
             key = jax.random.fold_in(jax.random.fold_in(m.key, VALID_TAG), g)
-            # MJX: always `most` candidates (the last repeated), one batch shape and
-            # so one compiled program whatever the size of the front
             n = len(cand)
-            E = (most if self.ev.impl.compiles_per_shape else n) * worlds
+            E = (most if fixed else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
             scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if apart else \
-                jnp.ones(E, jnp.float32)
-            st = self.ev.episodes(jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
-                                  jnp.full(E, pb.n_steps, jnp.int32), scale)
+                jnp.ones((E, len(MIX_KINDS)) if self.extra_E else E, jnp.float32)
+            parts.append((jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
+                          jnp.full(E, pb.n_steps, jnp.int32), scale))
+            cands.append(cand)
+            Xc.append(X[cand])
+            sizes.append(E)
+        batch = tuple(jnp.concatenate(p) for p in zip(*parts))
+        return CheckPlan(int(g), tuple(cands), tuple(Xc), tuple(sizes), worlds, apart, batch)
+
+    def check_outcome(self, states, plan: "CheckPlan", stats, rescore_below=None,
+                      locate: bool = False) -> tuple[list, list, float, tuple]:
+        """:meth:`validate`'s result from the check's episode ``stats`` (a list, one
+        a member, or the lanes of all members in a row). With ``locate``
+        (``walker_in_batch``: ``states`` are a generation past the plan's) the
+        candidates are found in ``states`` by their weights for the rescoring;
+        one that left the population is not scored again."""
+        pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
+        worlds, at = plan.worlds, 0
+        for m, s, cand, Xc, E, j in zip(self.members, states, plan.cands, plan.X,
+                                        plan.sizes, range(len(plan.sizes))):
+            if isinstance(stats, list):  # one EpisodeStats a member (a NamedTuple)
+                st = stats[j]
+            else:
+                st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
+                at += E
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
             # the steps the backend took, padded candidates included
             steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
+            n = len(cand)
             fell, alive = fell[: n * worlds], alive[: n * worlds]
             ok = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds)
-            walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if apart \
+            walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if plan.apart \
                 else ok.mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
             shares.append(float(walked[i]))
-            winners.append(X[cand[i]])
+            winners.append(Xc[i])
             rescore = getattr(m.algo, "rescore_rows", None)
             if rescore_below is not None and walked[i] < rescore_below and rescore is not None:
-                e = pb.episode
+                e, names = pb.episode, list(m.cfg.objectives)
                 # the candidates' episode stats [n, worlds], as _split shapes a generation's
                 per = jax.tree_util.tree_map(
                     lambda a: jnp.asarray(a)[: n * worlds].reshape(n, worlds), st)
                 Fc = objective_matrix(jnp, per, pb.context, names, e.aggregate, e.aggregate_q)
-                s = s._replace(algo=rescore(s.algo, cand, Fc))
+                rows = np.asarray(cand)
+                if locate:  # where the candidates are now, if still in the population
+                    Xn = np.asarray(s.algo.X)
+                    hit = [np.flatnonzero(np.all(Xn == x, axis=1)) for x in Xc]
+                    keep = np.array([h.size > 0 for h in hit], bool)
+                    rows = np.array([h[0] for h in hit if h.size], np.int64)
+                    Fc = Fc[np.flatnonzero(keep)]
+                if rows.size:
+                    s = s._replace(algo=rescore(s.algo, rows, Fc))
             out.append(s)
         return shares, winners, steps, tuple(out)
 

@@ -115,13 +115,45 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     per generation and a checkpoint every ``checkpoint.every``; stop at the first
     checkpoint past ``time_limit_s``, or with ``stop_at_walker`` at the generation
     whose best controller walked the whole episode (checkpointed there).
+
+    In randomised worlds such a walker must also pass the walker check
+    (:meth:`~gaitevo.runner.loop.Engine.validate`). With ``walker_in_batch`` the
+    check of generation ``g``'s candidate runs in generation ``g + 1``'s batch;
+    if it passes, the run goes back to generation ``g`` (its states, rows and
+    checkpoint) and stops there; if not, its candidates are scored again where
+    generation ``g + 1`` still holds them. What is due next follows from the
+    states and rows alone, so a resumed run checks what the uninterrupted one did.
     Returns ``(g, states)``."""
     cfg = engine.members[0].cfg
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
+    fold = engine.extra_E > 0
+    checks = cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb)
+    rescore = cfg.walker_share if cfg.walker_rescore else None
+
+    def due(states, g):  # walker_in_batch: the check generation g's rows call for
+        if fold and cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist):
+            return engine.check_plan(states, g, cfg.walker_worlds, cfg.walker_candidates,
+                                     cfg.walker_apart)
+        return None
+
+    def record(shares, winners, states, steps):
+        for h, v, w, s in zip(hist, shares, winners, states):
+            Xf, _ = io.front_arrays(s.algo)
+            h[-1]["walker_check_share"] = v
+            h[-1]["physics_steps"] += steps / len(hist)
+            at = np.flatnonzero(np.all(Xf == w, axis=1))
+            if at.size:  # a rescored candidate may have left the front
+                h[-1]["walker_check_solution"] = int(at[0])
+
+    plan = due(states, g)
     last = time.perf_counter()
     while g < total:
         g += 1
-        states, rows = engine.step(states, g)
+        if fold:
+            before = states
+            states, rows, xst = engine.step_with(states, g, plan)
+        else:
+            states, rows = engine.step(states, g)
         rows = jax.device_get(rows)
         now = time.perf_counter()
         new = [rows_to_host(r, [g], [now - t_start])[0] for r in rows]
@@ -133,22 +165,31 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         if bar is not None:
             bar.update_to(g, new[0])
         walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
-        if walker and cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb):
+        if fold and plan is not None:
+            shares, winners, steps, checked = engine.check_outcome(states, plan, xst,
+                                                                   rescore, locate=True)
+            walker = all(v >= cfg.walker_share for v in shares)
+            if walker:  # back to the generation checked; the one it ran in is dropped
+                dropped = sum(h.pop()["physics_steps"] for h in hist)
+                g, states = plan.generation, before
+                record(shares, winners, states, steps + dropped)
+                for h in hist:
+                    h[-1]["walker_check_wall_s"] = now - t_start
+            else:
+                states = checked if rescore is not None else states
+                record(shares, winners, states, steps)
+        elif fold:
+            walker = False  # its check runs in the next generation's batch
+        elif walker and checks:
             # in randomised worlds a walker of K worlds must also walk fresh ones
             shares, winners, steps, checked = engine.validate(
                 states, g, cfg.walker_worlds, most=cfg.walker_candidates,
-                rescore_below=cfg.walker_share if cfg.walker_rescore else None,
-                apart=cfg.walker_apart)
+                rescore_below=rescore, apart=cfg.walker_apart)
             walker = all(v >= cfg.walker_share for v in shares)
             if not walker:  # walker_rescore: the failed members' candidates scored again
                 states = checked
-            for h, v, w, s in zip(hist, shares, winners, states):
-                Xf, _ = io.front_arrays(s.algo)
-                h[-1]["walker_check_share"] = v
-                h[-1]["physics_steps"] += steps / len(hist)
-                at = np.flatnonzero(np.all(Xf == w, axis=1))
-                if at.size:  # a rescored candidate may have left the front
-                    h[-1]["walker_check_solution"] = int(at[0])
+            record(shares, winners, states, steps)
+        plan = None if walker else due(states, g)
         if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
                 ck.save(g, s, {"generation": g, "history": h})
