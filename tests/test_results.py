@@ -13,7 +13,9 @@ ankles' roll corrected too; ``results/twocore_robust`` (the built-in gait on two
 32-world walker check); ``results/twocore_apart_robust`` (the built-in gait on two CPU cores,
 the default since 2026-12-22: a walker check in the robustness table's sorts of world, the
 best parents scored again); ``results/gpu_apart_robust`` (the same recipe at population 512 on
-MuJoCo Warp, one H100)."""
+MuJoCo Warp, one H100); ``results/twocore_share85_robust`` (the built-in gait on two CPU cores,
+the default since the evening of 2026-12-22: the check's share 85 %) and
+``results/gpu_batch_robust`` (the same on one H100, the check in the next generation's batch)."""
 
 import json
 from pathlib import Path
@@ -71,7 +73,8 @@ def test_committed_op3_walker_walks_the_whole_episode():
                                   "cmu35_robust", "cmu0201_robust", "cmu1615_robust",
                                   "bandai1_robust", "gpu_ankle_robust", "rescore_robust",
                                   "sfu_robust", "twocore_robust", "twocore_apart_robust",
-                                  "gpu_apart_robust"])
+                                  "gpu_apart_robust", "twocore_share85_robust",
+                                  "gpu_batch_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """Each committed robust walker (the module docstring says what each is;
     docs/RESULTS.md, "Committed runs", how it was found) walks the nominal 20 s, and its

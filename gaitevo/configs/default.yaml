@@ -11,11 +11,12 @@
 # of each generation's candidates from SNES on the walking time, its 32 best
 # parents scored again each generation in the offspring's worlds; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
-# stops at a controller that walks all four worlds at full strength and 75 % of
+# stops at a controller that walks all four worlds at full strength and 85 % of
 # each half of 64 fresh ones (half with every kind of perturbation, half with one
 # kind alone, as the robustness table's), and a failed check's candidate keeps
 # the scores of those worlds (docs/RESULTS.md: robust walkers of seeds 0-3 in
-# 11-16 minutes of two CPU cores), or after 1200 s, and exports the front, a
+# 10-20 minutes of two CPU cores, and of five of six other walks), or after
+# 1200 s, and exports the front, a
 # report, a video, the standalone controller, and its robustness and similarity.
 # `gaitevo run nominal` is the one-world search.
 name: default

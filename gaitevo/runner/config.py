@@ -92,7 +92,7 @@ class Config:
     walker_worlds: int = param(64, "", "randomised worlds: a walker must also walk "
                                "walker_share of this many fresh worlds to stop the run (0: "
                                "no such check)", max_value=4096)
-    walker_share: float = param(0.75, "", "share of the walker_worlds fresh worlds (with "
+    walker_share: float = param(0.85, "", "share of the walker_worlds fresh worlds (with "
                                 "walker_apart: of each half), at full perturbation strength, "
                                 "that a walker must walk")
     walker_candidates: int = param(1, "", "first-front controllers the walker check "
