@@ -236,10 +236,8 @@ class Engine:
         return tuple(new), tuple(rows)
 
     def step(self, states, g: int):
-        """Generation ``g``: ``(states, rows)``."""
-        g = jnp.int32(g)
-        Xs, asked, batch = self._ask(states, g)
-        return self._tell(states, Xs, asked, self.ev.episodes(*batch), g)
+        """Generation ``g``: ``(states, rows)`` (:meth:`step_with`, no check due)."""
+        return self.step_with(states, g)[:2]
 
     def run_initial(self, X0s):
         X0s = tuple(jnp.asarray(x) for x in X0s)
@@ -263,8 +261,8 @@ class Engine:
 
     def step_with(self, states, g: int, plan=None):
         """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
-        padding lanes) in its batch (``walker_in_batch``): ``(states, rows, stats of
-        the check's lanes)``."""
+        padding lanes, or none without ``walker_in_batch``) in its batch: ``(states,
+        rows, stats of the check's lanes)``."""
         g = jnp.int32(g)
         Xs, asked, batch = self._ask(states, g)
         X, keys, h, scale = self._kinds(batch)
@@ -298,9 +296,11 @@ class Engine:
         plan = self.check_plan(states, g, worlds, most, apart,
                                fixed=self.ev.impl.compiles_per_shape)
         st, at = [], 0
-        for E in plan.sizes:  # one batch a member
+        for E in plan.sizes:  # one batch a member, as the lanes of all in a row
             st.append(self.ev.episodes(*(a[at:at + E] for a in plan.batch)))
             at += E
+        st = jax.tree_util.tree_map(lambda *a: np.concatenate([np.asarray(x) for x in a]),
+                                    *st)
         return self.check_outcome(states, plan, st, rescore_below)
 
     def check_plan(self, states, g: int, worlds: int, most: int, apart: bool,
@@ -335,20 +335,16 @@ class Engine:
 
     def check_outcome(self, states, plan: "CheckPlan", stats, rescore_below=None,
                       locate: bool = False) -> tuple[list, list, float, tuple]:
-        """:meth:`validate`'s result from the check's episode ``stats`` (a list, one
-        a member, or the lanes of all members in a row). With ``locate``
+        """:meth:`validate`'s result from the check's episode ``stats`` (the lanes of
+        all members in a row). With ``locate``
         (``walker_in_batch``: ``states`` are a generation past the plan's) the
         candidates are found in ``states`` by their weights for the rescoring;
         one that left the population is not scored again."""
         pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
         worlds, at = plan.worlds, 0
-        for m, s, cand, Xc, E, j in zip(self.members, states, plan.cands, plan.X,
-                                        plan.sizes, range(len(plan.sizes))):
-            if isinstance(stats, list):  # one EpisodeStats a member (a NamedTuple)
-                st = stats[j]
-            else:
-                st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
-                at += E
+        for m, s, cand, Xc, E in zip(self.members, states, plan.cands, plan.X, plan.sizes):
+            st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
+            at += E
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
             # the steps the backend took, padded candidates included
             steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))

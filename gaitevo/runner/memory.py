@@ -21,7 +21,7 @@ def estimate_bytes(engine) -> int:
     """Bytes a run of ``engine`` needs, about."""
     pb, ev = engine.pb, engine.ev
     pop = sum(m.cfg.population for m in engine.members)
-    episodes = pop * pb.episode.trials + getattr(engine, "extra_E", 0)
+    episodes = pop * pb.episode.trials + engine.extra_E
     population = 4 * pop * pb.n_params * 8
     return int(episodes * ev.impl.episode_bytes() + population
                + 4 * pb.reference.arrays.q.size * 8)

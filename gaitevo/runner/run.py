@@ -130,11 +130,12 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     checks = cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb)
     rescore = cfg.walker_share if cfg.walker_rescore else None
 
+    def walked():  # the best controller so far walked the whole episode in every trial
+        return cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
+
     def due(states, g):  # walker_in_batch: the check generation g's rows call for
-        if fold and cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist):
-            return engine.check_plan(states, g, cfg.walker_worlds, cfg.walker_candidates,
-                                     cfg.walker_apart)
-        return None
+        return engine.check_plan(states, g, cfg.walker_worlds, cfg.walker_candidates,
+                                 cfg.walker_apart) if fold and walked() else None
 
     def record(shares, winners, states, steps):
         for h, v, w, s in zip(hist, shares, winners, states):
@@ -149,11 +150,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     last = time.perf_counter()
     while g < total:
         g += 1
-        if fold:
-            before = states
-            states, rows, xst = engine.step_with(states, g, plan)
-        else:
-            states, rows = engine.step(states, g)
+        before = states
+        states, rows, xst = engine.step_with(states, g, plan)
         rows = jax.device_get(rows)
         now = time.perf_counter()
         new = [rows_to_host(r, [g], [now - t_start])[0] for r in rows]
@@ -164,7 +162,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             h.append(r)
         if bar is not None:
             bar.update_to(g, new[0])
-        walker = cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
+        walker = walked()
         if fold and plan is not None:
             shares, winners, steps, checked = engine.check_outcome(states, plan, xst,
                                                                    rescore, locate=True)
