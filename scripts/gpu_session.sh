@@ -21,6 +21,8 @@
 #            run folders (no checkpoints) are tarred into $OUT, one as each run ends.
 #   rob:     each run of "run" not yet re-simulated: its walker in 50 native worlds a kind
 #            (bench_robust) on cores 2-15, beside the call's GPU work ($OUT/NAME.rob.json).
+#   bg:      one "run" (the first of SEEDS) in the background: it outlives the call while
+#            the machine stays warm (later calls "sleep" to hold it); "bgget" tars it.
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
 #   cpu:     CPU runs beside the GPU's that outlive the call (setsid) while the machine
 #            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
@@ -138,6 +140,23 @@ if [[ $what == run ]]; then
     tar czf "$OUT/${RUN_NAME:-gpu}_s${seed}.tgz" -C /tmp/runs --exclude checkpoints \
       --exclude 'checkpoints.*' "${RUN_NAME:-gpu}_s$seed" || true
   done
+fi
+if [[ $what == bg ]]; then
+  # one GPU run (RUN_CONFIG, the first of SEEDS, RUN_LIMIT_S, RUN_SET) in its own process
+  # session, so that it outlives this call while the machine stays warm (later calls
+  # chain on with "sleep"); "bgget" tars its folder, checkpoints excluded, into $OUT
+  sets=(); for kv in ${RUN_SET:-}; do sets+=(--set "$kv"); done
+  seed=${SEEDS%% *}; d=/tmp/runs/${RUN_NAME:-gpu}_s$seed; rm -rf "$d"; mkdir -p /tmp/runs
+  setsid bash -c 'start=$(date +%s.%N); timeout "$(( $1 + 60 ))" taskset -c 0-1 python3 -m gaitevo \
+      run "$2" --out "$3" --quiet --set seed="$4" --set backend=mjx --set export=false \
+      --set time_limit_s="$1" "${@:5}" 2>&1 | grep -v warp | tail -3
+    echo "seed $4 process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s"' \
+    _ "${RUN_LIMIT_S:-150}" "${RUN_CONFIG:-default}" "$d" "$seed" "${sets[@]}" > "$d.log" 2>&1 < /dev/null &
+  sleep 5; cat "$d.log"; continue
+fi
+if [[ $what == bgget ]]; then
+  for l in /tmp/runs/*.log; do echo "$l"; tail -n 3 "$l"; done | tee -a "$OUT/run.log"
+  tar czf "$OUT/bg.tgz" -C /tmp/runs --exclude checkpoints --exclude 'checkpoints.*' . ; continue
 fi
 if [[ $what == agree ]]; then
   timeout "${AGREE_LIMIT_S:-200}" python3 scripts/check_agreement.py "${AGREE_RUN}" \
