@@ -147,11 +147,12 @@ if [[ $what == bg ]]; then
   # chain on with "sleep"); "bgget" tars its folder, checkpoints excluded, into $OUT
   sets=(); for kv in ${RUN_SET:-}; do sets+=(--set "$kv"); done
   seed=${SEEDS%% *}; d=/tmp/runs/${RUN_NAME:-gpu}_s$seed; rm -rf "$d"; mkdir -p /tmp/runs
-  setsid bash -c 'start=$(date +%s.%N); timeout "$(( $1 + 60 ))" taskset -c 0-1 python3 -m gaitevo \
+  # (in a subshell of its own: the call's closing "wait" does not wait for it)
+  (setsid bash -c 'start=$(date +%s.%N); timeout "$(( $1 + 60 ))" taskset -c 0-1 python3 -m gaitevo \
       run "$2" --out "$3" --quiet --set seed="$4" --set backend=mjx --set export=false \
       --set time_limit_s="$1" "${@:5}" 2>&1 | grep -v warp | tail -3
     echo "seed $4 process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s"' \
-    _ "${RUN_LIMIT_S:-150}" "${RUN_CONFIG:-default}" "$d" "$seed" "${sets[@]}" > "$d.log" 2>&1 < /dev/null &
+    _ "${RUN_LIMIT_S:-150}" "${RUN_CONFIG:-default}" "$d" "$seed" "${sets[@]}" > "$d.log" 2>&1 < /dev/null &) > /dev/null 2>&1
   sleep 5; cat "$d.log"; continue
 fi
 if [[ $what == bgget ]]; then
