@@ -57,6 +57,17 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$OUT/card.
 # "key=value;key=value" -> sets=(--set key=value --set key=value)
 sets_of() { local kvs kv; sets=(); IFS=';' read -ra kvs <<< "$1"
   for kv in "${kvs[@]}"; do [[ -n $kv ]] && sets+=(--set "$kv"); done; }
+# one GPU run of RUN_CONFIG (RUN_LIMIT_S, RUN_SET) into folder $1 with seed $2: its last
+# lines and its process wall ("run" calls it in the foreground, "bg" in the background)
+gpu_run() {
+  local start sets=() kv; for kv in ${RUN_SET:-}; do sets+=(--set "$kv"); done
+  rm -rf "$1"; start=$(date +%s.%N)
+  timeout "$(( ${RUN_LIMIT_S:-150} + 60 ))" taskset -c 0-1 python3 -m gaitevo run "${RUN_CONFIG:-default}" \
+    --out "$1" --quiet --set seed="$2" --set backend=mjx --set export=false \
+    --set time_limit_s=${RUN_LIMIT_S:-150} "${sets[@]}" 2>&1 | grep -v warp | tail -3
+  echo "seed $2 process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s"
+}
+export -f gpu_run
 for what in "${@:-latency}"; do
 [[ $what == stash ]] && continue
 if [[ $what == cpu ]]; then
@@ -127,32 +138,20 @@ if [[ $what == warp ]]; then
   w --pops ${LAT_POPS:-2048 32768} --json "$OUT/lat_warp.json"
 fi
 if [[ $what == run ]]; then
-  sets=(); for kv in ${RUN_SET:-}; do sets+=(--set "$kv"); done
   for seed in ${SEEDS:-0}; do
-    d=/tmp/runs/${RUN_NAME:-gpu}_s$seed
-    rm -rf "$d"; start=$(date +%s.%N)
-    timeout "$(( ${RUN_LIMIT_S:-150} + 60 ))" taskset -c 0-1 python3 -m gaitevo run "${RUN_CONFIG:-default}" \
-      --out "$d" --quiet --set seed=$seed --set backend=mjx --set export=false \
-      --set time_limit_s=${RUN_LIMIT_S:-150} "${sets[@]}" 2>&1 | grep -v warp | tail -3 \
-      | tee -a "$OUT/run.log"
-    echo "seed $seed process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s" | tee -a "$OUT/run.log"
+    gpu_run "/tmp/runs/${RUN_NAME:-gpu}_s$seed" "$seed" | tee -a "$OUT/run.log"
     # each run folder into $OUT as it ends: a call cut short keeps the runs before
     tar czf "$OUT/${RUN_NAME:-gpu}_s${seed}.tgz" -C /tmp/runs --exclude checkpoints \
       --exclude 'checkpoints.*' "${RUN_NAME:-gpu}_s$seed" || true
   done
 fi
 if [[ $what == bg ]]; then
-  # one GPU run (RUN_CONFIG, the first of SEEDS, RUN_LIMIT_S, RUN_SET) in its own process
-  # session, so that it outlives this call while the machine stays warm (later calls
-  # chain on with "sleep"); "bgget" tars its folder, checkpoints excluded, into $OUT
-  sets=(); for kv in ${RUN_SET:-}; do sets+=(--set "$kv"); done
-  seed=${SEEDS%% *}; d=/tmp/runs/${RUN_NAME:-gpu}_s$seed; rm -rf "$d"; mkdir -p /tmp/runs
-  # (in a subshell of its own: the call's closing "wait" does not wait for it)
-  (setsid bash -c 'start=$(date +%s.%N); timeout "$(( $1 + 60 ))" taskset -c 0-1 python3 -m gaitevo \
-      run "$2" --out "$3" --quiet --set seed="$4" --set backend=mjx --set export=false \
-      --set time_limit_s="$1" "${@:5}" 2>&1 | grep -v warp | tail -3
-    echo "seed $4 process wall $(python3 -c "import time; print(round(time.time() - $start, 1))") s"' \
-    _ "${RUN_LIMIT_S:-150}" "${RUN_CONFIG:-default}" "$d" "$seed" "${sets[@]}" > "$d.log" 2>&1 < /dev/null &) > /dev/null 2>&1
+  # "run" for the first of SEEDS in its own process session, so that it outlives this
+  # call while the machine stays warm (later calls chain on with "sleep"), and in a
+  # subshell of its own, so that the call's closing "wait" does not wait for it;
+  # "bgget" tars its folder, checkpoints excluded, into $OUT
+  seed=${SEEDS%% *}; d=/tmp/runs/${RUN_NAME:-gpu}_s$seed; mkdir -p /tmp/runs
+  (setsid bash -c 'gpu_run "$@"' _ "$d" "$seed" > "$d.log" 2>&1 < /dev/null &) > /dev/null 2>&1
   sleep 5; cat "$d.log"; continue
 fi
 if [[ $what == bgget ]]; then
