@@ -10,8 +10,9 @@
 #     data:... (a later call without it found none there).
 #   .wp1 .wp2: warp-lang 1.20.1 (a 150 MB wheel): .wp1 holds warp_rest.tar.xz (the
 #     package without bin/, examples/, tests/; warp-clang.so is its CPU compiler, not
-#     needed on a GPU) and so.00, .wp2 so.01: bin/warp.so xz-compressed (78-81 MB) in
-#     pieces of split -b 39050000 -d -a 2 (a third, so.02, travels in .whl).
+#     needed on a GPU) and so.00, .wp2 so.01: bin/warp.so xz-compressed (77-81 MB, by
+#     the xz that made it) in pieces of split -b 39050000 -d -a 2 (a third, so.02, if
+#     any, travels in .whl).
 # Usage there: bash scripts/gpu_session.sh [stash|latency|warp|run|agree ...]; results in $OUT.
 #   stash:   copy whatever of .wp1 .wp2 .whl came with this call to /tmp/carry.
 #   latency: ms per batched physics step, MJX-JAX, at LAT_POPS (default 2,048 and 32,768).
@@ -22,7 +23,8 @@
 #   rob:     each run of "run" not yet re-simulated: its walker in 50 native worlds a kind
 #            (bench_robust) on cores 2-15, beside the call's GPU work ($OUT/NAME.rob.json).
 #   bg:      one "run" (the first of SEEDS) in the background: it outlives the call while
-#            the machine stays warm (later calls "sleep" to hold it); "bgget" tars it.
+#            the machine stays warm (later calls "sleep" to hold it); "bgget" tars it
+#            (with BG_CHECKPOINTS=1 its checkpoints too, for re-simulating earlier fronts).
 #   agree:   scripts/check_agreement.py on AGREE_RUN (MJX here vs native MuJoCo).
 #   cpu:     CPU runs beside the GPU's that outlive the call (setsid) while the machine
 #            stays warm: each entry of CPU_RUNS "name|seed|key=value;key=value" is a
@@ -149,14 +151,16 @@ if [[ $what == bg ]]; then
   # "run" for the first of SEEDS in its own process session, so that it outlives this
   # call while the machine stays warm (later calls chain on with "sleep"), and in a
   # subshell of its own, so that the call's closing "wait" does not wait for it;
-  # "bgget" tars its folder, checkpoints excluded, into $OUT
+  # "bgget" tars its folder into $OUT (checkpoints only with BG_CHECKPOINTS=1)
   seed=${SEEDS%% *}; d=/tmp/runs/${RUN_NAME:-gpu}_s$seed; mkdir -p /tmp/runs
   (setsid bash -c 'gpu_run "$@"' _ "$d" "$seed" > "$d.log" 2>&1 < /dev/null &) > /dev/null 2>&1
   sleep 5; cat "$d.log"; continue
 fi
 if [[ $what == bgget ]]; then
   for l in /tmp/runs/*.log; do echo "$l"; tail -n 3 "$l"; done | tee -a "$OUT/run.log"
-  tar czf "$OUT/bg.tgz" -C /tmp/runs --exclude checkpoints --exclude 'checkpoints.*' . ; continue
+  if [[ ${BG_CHECKPOINTS:-0} == 1 ]]; then tar czf "$OUT/bg.tgz" -C /tmp/runs . ; else
+    tar czf "$OUT/bg.tgz" -C /tmp/runs --exclude checkpoints --exclude 'checkpoints.*' . ; fi
+  continue
 fi
 if [[ $what == agree ]]; then
   timeout "${AGREE_LIMIT_S:-200}" python3 scripts/check_agreement.py "${AGREE_RUN}" \
