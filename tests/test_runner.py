@@ -207,6 +207,33 @@ def test_time_limit_stops_at_a_checkpoint(tmp_path):
         assert int(z["generation"]) == 2
 
 
+def test_robust_history_re_simulates_each_kept_checkpoints_front(full_run, tmp_path):
+    """scripts/robust_history.py: every kept checkpoint's longest walkers in the
+    robustness table's worlds; the last one's are front.npz's, scored as
+    ``robustness`` scores them."""
+    from gaitevo.runner.robustness import KINDS, robustness
+    kinds = ["push 10 N", "all at once"]
+    out = tmp_path / "h.json"
+    r = subprocess.run([sys.executable, "scripts/robust_history.py", str(full_run), "--top",
+                        "2", "--trials", "3", "--kinds", *kinds, "--json", str(out)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    h = json.loads(out.read_text())
+    assert sorted({x["generation"] for x in h["rows"]}) == [4, 6]  # max_to_keep 2
+    X, F = front(full_run)  # generation 6's
+    last = [x for x in h["rows"] if x["generation"] == 6]
+    d = -F[:, 0]
+    assert [x["solution"] for x in last] == list(np.lexsort((F[:, 1], -d))[:2])
+    for x in last:
+        np.testing.assert_array_equal(np.float32(x["X"]), X[x["solution"]])
+        want = robustness(full_run, x["solution"], 3, 0, kinds={k: KINDS[k] for k in kinds})
+        assert x["shares"] == {k: v["walk_share"] for k, v in want["kinds"].items()}
+    bad = subprocess.run([sys.executable, "scripts/robust_history.py", str(full_run),
+                          "--kinds", "push 11 N"], capture_output=True, text=True,
+                         timeout=600, cwd=ROOT)
+    assert bad.returncode == 2 and "push 11 N" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_export_and_evaluate(full_run):
     import pandas as pd
 

@@ -181,30 +181,41 @@ class Checkpointer:
         bad = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
         return None if not bad else f"checksum mismatch in {bad[0]}"
 
-    def restore_latest(self, abstract_state):
-        """``(generation, state, meta)`` of the newest sound step, or ``None``."""
+    def restore(self, step: int, abstract_state):
+        """``(state, meta)`` of checkpoint ``step``: its files checked against their
+        digest, its floating-point leaves free of NaN; raises ``ValueError`` (what is
+        wrong) otherwise."""
         ocp = self.ocp
+        why = self.verify(step)
+        if why is not None:
+            raise ValueError(why)
         if jax.process_count() > 1:  # read as numpy, as written (:meth:`save`)
             abstract_state = jax.tree_util.tree_map(lambda a: np.zeros(a.shape, a.dtype),
                                                     abstract_state)
+        try:
+            with _quiet_unraisable():
+                r = self.mgr.restore(step, args=ocp.args.Composite(
+                    state=ocp.args.StandardRestore(abstract_state),
+                    meta=ocp.args.JsonRestore()))
+        except Exception as e:  # noqa: BLE001 - any damage: what it was, on one line
+            raise ValueError(f"{type(e).__name__}: "
+                             f"{str(e).splitlines()[0][:120] if str(e) else ''}") from None
+        leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(r.state)
+                  if hasattr(x, "dtype") and np.issubdtype(np.asarray(x).dtype, np.floating)]
+        if any(np.isnan(x).any() for x in leaves):
+            raise ValueError("NaN in restored state")
+        return r.state, r.meta
+
+    def restore_latest(self, abstract_state):
+        """``(generation, state, meta)`` of the newest sound step, or ``None``."""
         bad = []
         for step in reversed(self.steps()):
-            why = self.verify(step)
-            if why is None:
-                try:
-                    with _quiet_unraisable():
-                        r = self.mgr.restore(step, args=ocp.args.Composite(
-                            state=ocp.args.StandardRestore(abstract_state),
-                            meta=ocp.args.JsonRestore()))
-                    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(r.state)
-                              if hasattr(x, "dtype") and np.issubdtype(np.asarray(x).dtype,
-                                                                        np.floating)]
-                    if any(np.isnan(x).any() for x in leaves):
-                        raise ValueError("NaN in restored state")
-                    self._set_aside(bad)
-                    return step, r.state, r.meta
-                except Exception as e:  # noqa: BLE001 - any unreadable step: try an older one
-                    why = f"{type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}"
+            try:
+                state, meta = self.restore(step, abstract_state)
+                self._set_aside(bad)
+                return step, state, meta
+            except ValueError as e:  # an unreadable step: try an older one
+                why = str(e)
             if self.writer:
                 print(f"gaitevo: warning: checkpoint {step} in {self.dir} is unusable "
                       f"({why}); falling back to the previous one", file=sys.stderr)

@@ -1,0 +1,135 @@
+#!/usr/bin/env python
+"""How robust a run's walker was, generation by generation: its checkpoints re-simulated.
+
+A run that stops at its time limit reports the last generation's front, and
+the front's longest walker of generation 85 may walk more perturbed worlds than
+that of generation 115 (docs/RESULTS.md has such a run). For each kept
+checkpoint of ``RUN_DIR`` (every ``checkpoint.every`` generations; keep more
+than the default two with ``checkpoint.max_to_keep``) this takes the first
+front's ``--top`` longest walkers (the least corrected first among equals) and
+re-simulates each natively in ``--trials`` worlds of each robustness kind
+(:mod:`gaitevo.runner.robustness`; ``--kinds`` a subset, such as the pushes and
+"all at once" that decide most runs), drawn apart from evolution's. One table
+and a JSON file::
+
+    python scripts/robust_history.py RUN_DIR --every 10 --kinds "push 10 N" "all at once" \\
+        --json history.json
+
+A controller counts as robust when it walks at least ``--need`` of every
+single kind's worlds and ``--need-all`` of "all at once" (of the kinds asked).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def front_of(engine, ckpt, step: int):
+    """``(X, F)`` of checkpoint ``step``'s first front (as ``front.npz`` has it)."""
+    import jax
+    import numpy as np
+    from gaitevo.runner.files import front_arrays
+    # numpy targets: read on this host whatever devices wrote it (a GPU run's)
+    like = jax.tree_util.tree_map(lambda a: np.zeros(a.shape, a.dtype),
+                                  engine.abstract_states()[0])
+    state, _ = ckpt.restore(step, like)
+    return front_arrays(state.algo)
+
+
+def longest(F, objectives, top: int):
+    """Rows of the ``top`` longest walkers of a front, the least corrected first
+    among equals (F is minimised: ``-duration``)."""
+    import numpy as np
+    names = list(objectives)
+    d = F[:, names.index("duration")] if "duration" in names else F[:, 0]
+    m = F[:, names.index("modification")] if "modification" in names else np.zeros(len(F))
+    return [int(i) for i in np.lexsort((m, d))[:top]]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--every", type=int, default=1,
+                    help="every this many kept checkpoints (the last one always)")
+    ap.add_argument("--from-generation", type=int, default=0)
+    ap.add_argument("--top", type=int, default=1, help="longest walkers of each front")
+    ap.add_argument("--trials", type=int, default=50, help="worlds per kind")
+    ap.add_argument("--seed", type=int, default=0, help="evaluation seed")
+    ap.add_argument("--kinds", nargs="+", default=None, help="robustness kinds (default: all)")
+    ap.add_argument("--need", type=float, default=0.9)
+    ap.add_argument("--need-all", type=float, default=0.8)
+    ap.add_argument("--json", type=Path, default=None)
+    a = ap.parse_args(argv)
+
+    import numpy as np
+    from gaitevo.errors import GaitevoError
+    from gaitevo.objectives import natural_values
+    from gaitevo.reference import load_reference
+    from gaitevo.runner.build import RunFiles
+    from gaitevo.runner.checkpoint import Checkpointer
+    from gaitevo.runner.config import load_run_config
+    from gaitevo.runner.robustness import KINDS, robustness
+    from gaitevo.runner.run import make_engine
+
+    run = a.run_dir
+    bad = [k for k in (a.kinds or []) if k not in KINDS]
+    if not 1 <= a.every <= 10**6 or not 1 <= a.top <= 64 or not 1 <= a.trials <= 4096 or bad:
+        print(f"robust_history: bad argument ({'kind ' + repr(bad[0]) if bad else 'range'}; "
+              f"kinds: {', '.join(KINDS)})", file=sys.stderr)
+        return 2
+    try:
+        cfg = load_run_config(run / "config.yaml")
+        ref = load_reference(run / "reference.npz")
+        ckpt = Checkpointer(run / "checkpoints", writer=False)
+        steps = [s for s in ckpt.steps() if s >= a.from_generation]
+        if not steps:
+            raise GaitevoError("no checkpoints (at or past --from-generation)", run)
+        # the states' shapes only: the native backend (a GPU run's checkpoints read on a CPU)
+        engine = make_engine([dataclasses.replace(cfg, backend="native")], ref)
+    except GaitevoError as e:
+        print(f"robust_history: {e}", file=sys.stderr)
+        return 2
+    steps = sorted(set(steps[::-1][::a.every]))
+    kinds = {k: KINDS[k] for k in (a.kinds or KINDS)}
+    single = [k for k in kinds if k not in ("all at once", "push 20 N")]
+    rows = []
+    head = f"{'gen':>5} {'sol':>4} {'dur s':>6} " + " ".join(f"{k[:12]:>12}" for k in kinds)
+    print(head + "  robust")
+    for step in steps:
+        try:
+            X, F = front_of(engine, ckpt, step)
+        except ValueError as e:
+            print(f"{step:>5}  unreadable ({e})")
+            continue
+        files = RunFiles(run, cfg, ref, X, F, step)
+        v = natural_values(F, cfg.objectives)  # duration: a share of the episode
+        dur = v[:, list(cfg.objectives).index("duration")] * cfg.episode.duration_s \
+            if "duration" in cfg.objectives else np.full(len(F), np.nan)
+        for k in longest(F, cfg.objectives, a.top):
+            t = time.perf_counter()
+            rob = robustness(run, k, a.trials, a.seed, kinds=kinds, files=files)
+            sh = {n: r["walk_share"] for n, r in rob["kinds"].items()}
+            ok = all(sh[n] >= a.need for n in single) and sh.get("all at once", 1.0) >= a.need_all
+            rows.append({"generation": step, "solution": k, "duration_s": float(dur[k]),
+                         "shares": sh, "robust": bool(ok), "wall_s": time.perf_counter() - t,
+                         "X": X[k].tolist()})
+            print(f"{step:>5} {k:>4} {dur[k]:6.2f} " + " ".join(
+                f"{100 * sh[n]:>11.0f}%" for n in kinds) + f"  {'yes' if ok else 'no'}",
+                flush=True)
+    if a.json:
+        a.json.write_text(json.dumps({"run": str(run), "trials": a.trials, "seed": a.seed,
+                                      "need": a.need, "need_all": a.need_all,
+                                      "kinds": kinds, "rows": rows}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
