@@ -44,16 +44,6 @@ def front_of(engine, ckpt, step: int):
     return front_arrays(state.algo)
 
 
-def longest(F, objectives, top: int):
-    """Rows of the ``top`` longest walkers of a front, the least corrected first
-    among equals (F is minimised: ``-duration``)."""
-    import numpy as np
-    names = list(objectives)
-    d = F[:, names.index("duration")] if "duration" in names else F[:, 0]
-    m = F[:, names.index("modification")] if "modification" in names else np.zeros(len(F))
-    return [int(i) for i in np.lexsort((m, d))[:top]]
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path)
@@ -71,7 +61,7 @@ def main(argv=None) -> int:
 
     import numpy as np
     from gaitevo.errors import GaitevoError
-    from gaitevo.objectives import natural_values
+    from gaitevo.objectives import longest_first, natural_values
     from gaitevo.reference import load_reference
     from gaitevo.runner.build import RunFiles
     from gaitevo.runner.checkpoint import Checkpointer
@@ -113,7 +103,7 @@ def main(argv=None) -> int:
         v = natural_values(F, cfg.objectives)  # duration: a share of the episode
         dur = v[:, list(cfg.objectives).index("duration")] * cfg.episode.duration_s \
             if "duration" in cfg.objectives else np.full(len(F), np.nan)
-        for k in longest(F, cfg.objectives, a.top):
+        for k in longest_first(F, cfg.objectives)[:a.top].tolist():
             t = time.perf_counter()
             rob = robustness(run, k, a.trials, a.seed, kinds=kinds, files=files)
             sh = {n: r["walk_share"] for n, r in rob["kinds"].items()}

@@ -213,3 +213,14 @@ def natural_values(F: np.ndarray, names) -> np.ndarray:
     form) back to each objective's natural sense and unit."""
     sense = np.array([REGISTRY[n].sense for n in names], dtype=np.float64)
     return -sense * np.asarray(F, dtype=np.float64)
+
+
+def longest_first(F: np.ndarray, names) -> np.ndarray:
+    """Row order of ``F`` (minimisation form): the longest walk first (the
+    ``duration`` column, else the first), the least ``modification`` first among
+    equals, then by row: the order in which a run names its best walker and the
+    walker check takes its candidates."""
+    F, names = np.asarray(F), list(names)
+    d = F[:, names.index("duration")] if "duration" in names else F[:, 0]
+    m = F[:, names.index("modification")] if "modification" in names else np.zeros(len(F))
+    return np.lexsort((m, d))

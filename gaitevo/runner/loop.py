@@ -31,7 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.evo import hypervolume, make_algorithm
-from gaitevo.objectives import aggregate_trials, hv_reference, objective_matrix
+from gaitevo.objectives import (aggregate_trials, hv_reference, longest_first,
+                                objective_matrix)
 from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
 from gaitevo.rollout.backends import pad_batch
@@ -313,11 +314,7 @@ class Engine:
         for m, s in zip(self.members, states):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
             front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
-            names = list(m.cfg.objectives)
-            dur = F[front, names.index("duration")] if "duration" in names else F[front, 0]
-            mod = F[front, names.index("modification")] if "modification" in names \
-                else np.zeros(len(front))
-            cand = front[np.lexsort((mod, dur))][:most]  # F is minimised: -duration first
+            cand = front[longest_first(F[front], m.cfg.objectives)][:most]
             key = jax.random.fold_in(jax.random.fold_in(m.key, VALID_TAG), g)
             n = len(cand)
             E = (most if fixed else n) * worlds

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitevo.errors import GaitevoError
-from gaitevo.objectives import natural_values
+from gaitevo.objectives import longest_first, natural_values
 from gaitevo.runner.build import open_run, resimulate
 from gaitevo.runner.evaluate import evaluate
 from gaitevo.runner.export import export, render_motion
@@ -88,10 +88,7 @@ class RunResult:
         k = self.history[-1].get("walker_check_solution") if self.history else None
         if k is not None and 0 <= k < len(self.X):
             return int(k)
-        v = self.values
-        d = v.get("duration", np.zeros(len(self.X)))
-        m = v.get("modification", np.zeros(len(self.X)))
-        return int(np.lexsort((m, -d))[0])
+        return int(longest_first(self.F, self.config.objectives)[0])
 
     def simulate(self, k: int, native: bool = True, perturb: dict | None = None,
                  trials: int = 1, seed: int = 0) -> dict:
