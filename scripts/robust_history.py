@@ -70,10 +70,14 @@ def main(argv=None) -> int:
     from gaitevo.runner.run import make_engine
 
     run = a.run_dir
-    bad = [k for k in (a.kinds or []) if k not in KINDS]
-    if not 1 <= a.every <= 10**6 or not 1 <= a.top <= 64 or not 1 <= a.trials <= 4096 or bad:
-        print(f"robust_history: bad argument ({'kind ' + repr(bad[0]) if bad else 'range'}; "
-              f"kinds: {', '.join(KINDS)})", file=sys.stderr)
+    bad = [f"--kinds {k!r}: not a kind ({', '.join(KINDS)})" for k in (a.kinds or [])
+           if k not in KINDS]
+    for name, v, lo, hi in (("--every", a.every, 1, 10**6), ("--top", a.top, 1, 64),
+                            ("--trials", a.trials, 1, 4096)):
+        if not lo <= v <= hi:
+            bad.append(f"{name} {v}: must be in [{lo}, {hi}]")
+    if bad:
+        print(f"robust_history: {bad[0]}", file=sys.stderr)
         return 2
     try:
         cfg = load_run_config(run / "config.yaml")
