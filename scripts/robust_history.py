@@ -12,8 +12,10 @@ re-simulates each natively in ``--trials`` worlds of each robustness kind
 "all at once" that decide most runs), drawn apart from evolution's. One table
 and a JSON file::
 
-    python scripts/robust_history.py RUN_DIR --every 10 --kinds "push 10 N" "all at once" \\
+    python scripts/robust_history.py RUN_DIR --every 2 --kinds "push 10 N" "all at once" \\
         --json history.json
+
+(``--every 2``: every second kept checkpoint, counted back from the last.)
 
 A controller counts as robust when it walks at least ``--need`` of every
 single kind's worlds and ``--need-all`` of "all at once" (of the kinds asked).
@@ -73,9 +75,12 @@ def main(argv=None) -> int:
     bad = [f"--kinds {k!r}: not a kind ({', '.join(KINDS)})" for k in (a.kinds or [])
            if k not in KINDS]
     for name, v, lo, hi in (("--every", a.every, 1, 10**6), ("--top", a.top, 1, 64),
-                            ("--trials", a.trials, 1, 4096)):
+                            ("--trials", a.trials, 1, 4096), ("--seed", a.seed, 0, 2**31 - 1)):
         if not lo <= v <= hi:
             bad.append(f"{name} {v}: must be in [{lo}, {hi}]")
+    for name, v in (("--need", a.need), ("--need-all", a.need_all)):
+        if not 0 <= v <= 1:  # NaN fails too
+            bad.append(f"{name} {v}: must be a share in [0, 1]")
     if bad:
         print(f"robust_history: {bad[0]}", file=sys.stderr)
         return 2
