@@ -61,17 +61,16 @@ def one(config, capture, seed, budget_s, sets, trials, root: Path, need, need_al
 def measured(res, capture, seed, trials, need, need_all, wall=None) -> dict:
     """The row of a finished run (``gaitevo.run``'s or ``gaitevo.load_run``'s result):
     its reported walker's robustness in ``trials`` native worlds of each kind."""
-    from gaitevo.runner.robustness import robustness
+    from gaitevo.runner.robustness import is_robust, robustness
     out, k = res.run_dir, res.best
     rob = robustness(out, k, trials)
     shares = {n: r["walk_share"] for n, r in rob["kinds"].items()}
-    single = [v for n, v in shares.items() if n not in ("all at once", "push 20 N")]
     return {"capture": capture, "seed": seed, "generation": res.generation,
             "run_wall_s": res.last["wall_s"], "process_wall_s": wall,
             "physics_steps": sum(r["physics_steps"] for r in res.history),
             "walked_s": float(res.duration_s[k]) if res.duration_s is not None else None,
             "shares": shares,
-            "robust": min(single) >= need and shares.get("all at once", 0) >= need_all,
+            "robust": is_robust(shares, need, need_all),
             **similarity_columns(out, k),
             "run_dir": str(out)}
 

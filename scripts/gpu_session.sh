@@ -158,9 +158,8 @@ if [[ $what == bg ]]; then
 fi
 if [[ $what == bgget ]]; then
   for l in /tmp/runs/*.log; do echo "$l"; tail -n 3 "$l"; done | tee -a "$OUT/run.log"
-  if [[ ${BG_CHECKPOINTS:-0} == 1 ]]; then tar czf "$OUT/bg.tgz" -C /tmp/runs . ; else
-    tar czf "$OUT/bg.tgz" -C /tmp/runs --exclude checkpoints --exclude 'checkpoints.*' . ; fi
-  continue
+  ex=(--exclude checkpoints --exclude 'checkpoints.*'); [[ ${BG_CHECKPOINTS:-0} == 1 ]] && ex=()
+  tar czf "$OUT/bg.tgz" -C /tmp/runs "${ex[@]}" . ; continue
 fi
 if [[ $what == agree ]]; then
   timeout "${AGREE_LIMIT_S:-200}" python3 scripts/check_agreement.py "${AGREE_RUN}" \

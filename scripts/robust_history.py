@@ -36,13 +36,9 @@ sys.path.insert(0, str(ROOT))
 
 def front_of(engine, ckpt, step: int):
     """``(X, F)`` of checkpoint ``step``'s first front (as ``front.npz`` has it)."""
-    import jax
-    import numpy as np
     from gaitevo.runner.files import front_arrays
-    # numpy targets: read on this host whatever devices wrote it (a GPU run's)
-    like = jax.tree_util.tree_map(lambda a: np.zeros(a.shape, a.dtype),
-                                  engine.abstract_states()[0])
-    state, _ = ckpt.restore(step, like)
+    # as numpy: read on this host whatever devices wrote it (a GPU run's)
+    state, _ = ckpt.restore(step, engine.abstract_states()[0], host=True)
     return front_arrays(state.algo)
 
 
@@ -68,7 +64,7 @@ def main(argv=None) -> int:
     from gaitevo.runner.build import RunFiles
     from gaitevo.runner.checkpoint import Checkpointer
     from gaitevo.runner.config import load_run_config
-    from gaitevo.runner.robustness import KINDS, robustness
+    from gaitevo.runner.robustness import KINDS, is_robust, robustness
     from gaitevo.runner.run import make_engine
 
     run = a.run_dir
@@ -98,7 +94,6 @@ def main(argv=None) -> int:
         return 2
     steps = sorted(set(steps[::-1][::a.every]))
     kinds = {k: KINDS[k] for k in (a.kinds or KINDS)}
-    single = [k for k in kinds if k not in ("all at once", "push 20 N")]
     rows = []
     head = f"{'gen':>5} {'sol':>4} {'dur s':>6} " + " ".join(f"{k[:12]:>12}" for k in kinds)
     print(head + "  robust")
@@ -116,7 +111,7 @@ def main(argv=None) -> int:
             t = time.perf_counter()
             rob = robustness(run, k, a.trials, a.seed, kinds=kinds, files=files)
             sh = {n: r["walk_share"] for n, r in rob["kinds"].items()}
-            ok = all(sh[n] >= a.need for n in single) and sh.get("all at once", 1.0) >= a.need_all
+            ok = is_robust(sh, a.need, a.need_all)
             rows.append({"generation": step, "solution": k, "duration_s": float(dur[k]),
                          "shares": sh, "robust": bool(ok), "wall_s": time.perf_counter() - t,
                          "X": X[k].tolist()})

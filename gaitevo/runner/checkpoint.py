@@ -181,15 +181,16 @@ class Checkpointer:
         bad = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
         return None if not bad else f"checksum mismatch in {bad[0]}"
 
-    def restore(self, step: int, abstract_state):
+    def restore(self, step: int, abstract_state, host: bool = False):
         """``(state, meta)`` of checkpoint ``step``: its files checked against their
         digest, its floating-point leaves free of NaN; raises ``ValueError`` (what is
-        wrong) otherwise."""
+        wrong) otherwise. With ``host`` its arrays come as numpy, whatever devices
+        wrote them (a GPU run's checkpoints read on a CPU)."""
         ocp = self.ocp
         why = self.verify(step)
         if why is not None:
             raise ValueError(why)
-        if jax.process_count() > 1:  # read as numpy, as written (:meth:`save`)
+        if host or jax.process_count() > 1:  # as numpy (as written by several processes)
             abstract_state = jax.tree_util.tree_map(lambda a: np.zeros(a.shape, a.dtype),
                                                     abstract_state)
         try:

@@ -47,6 +47,19 @@ KINDS = {
 }
 DEFAULT_TRIALS = 50
 
+#: Kinds a robust walker need not walk to ``need``: all of them at once has its own
+#: bar (``need_all``), 20 N pushes are the stretch target.
+NOT_SINGLE = ("all at once", "push 20 N")
+
+
+def is_robust(shares: dict, need: float = 0.9, need_all: float = 0.8) -> bool:
+    """Whether a walker of ``shares`` (kind -> share of worlds walked, as
+    :func:`robustness`'s kinds have it) is robust: at least ``need`` of every
+    single kind's worlds and ``need_all`` of "all at once"; a kind not in
+    ``shares`` is not asked."""
+    return all(v >= need for n, v in shares.items() if n not in NOT_SINGLE) and \
+        shares.get("all at once", 1.0) >= need_all
+
 
 def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
     """Every fall of a one-controller re-simulation: time, phase, last push."""
