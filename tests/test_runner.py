@@ -234,6 +234,47 @@ def test_robust_history_re_simulates_each_kept_checkpoints_front(full_run, tmp_p
     assert bad.returncode == 2 and "push 11 N" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def _population(run_dir, step=None):
+    """``(X, F)`` of a run's whole population at checkpoint ``step`` (newest: None)."""
+    import dataclasses
+    from gaitevo.reference import load_reference
+    from gaitevo.runner.checkpoint import Checkpointer
+    from gaitevo.runner.config import load_run_config
+    from gaitevo.runner.run import make_engine
+    cfg = load_run_config(run_dir / "config.yaml")
+    engine = make_engine([dataclasses.replace(cfg, backend="native")],
+                         load_reference(run_dir / "reference.npz"))
+    ck = Checkpointer(run_dir / "checkpoints", writer=False)
+    state, _ = ck.restore(ck.steps()[-1] if step is None else step,
+                          engine.abstract_states()[0], host=True)
+    ck.close()
+    return np.asarray(state.algo.X), np.asarray(state.algo.F)
+
+
+def test_init_from_seeds_the_first_population_with_the_sources_walkers(full_run, tmp_path):
+    """``init_from``: the first population is the source run's newest population,
+    longest walkers first, and noisy copies of them past its size; a source of
+    other weights is refused in one line, leaving nothing behind."""
+    out = tmp_path / "seeded"
+    r = cli("run", "configs/smoke.yaml", "--out", str(out), *SMALL, "--set", "generations=0",
+            "--set", "population=12", "--set", f"init_from={full_run}",
+            "--set", "algorithm.init_sigma=0.01")
+    assert r.returncode == 0, r.stderr[-3000:]
+    Xs, Fs = _population(full_run)  # generation 6, 8 controllers
+    order = np.lexsort((Fs[:, 1], Fs[:, 0]))  # minimised: -duration, then modification
+    X0, _ = _population(out, 0)
+    assert len(Xs) == 8 and len(X0) == 12
+    np.testing.assert_array_equal(X0[:8], Xs[order])
+    d = X0[8:] - Xs[order][:4]
+    assert 0.003 < d.std() < 0.03 and np.abs(d).max() < 0.1  # neighbours, noise 0.01
+    bad = tmp_path / "bad"
+    r = cli("run", "configs/smoke.yaml", "--out", str(bad), *SMALL, "--set",
+            f"init_from={full_run}", "--set", "controller.velocity=true")
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert f"init_from: {full_run}: its controllers have" in err[0] and not bad.exists()
+
+
 def test_export_and_evaluate(full_run):
     import pandas as pd
 

@@ -45,6 +45,10 @@ class ESOffspring:
         """The strategy started at the best controller of the first population."""
         mean = X[jnp.argmin(self.fitness(F))]
         state = self.es.init(key, mean, self.params)
+        # evosax's "best so far" starts as NaN, which the checkpoint's NaN check takes
+        # for a blow-up (a generation-0 checkpoint could not be restored); the first tell
+        # replaces it whatever it holds (every fitness beats best_fitness's +inf)
+        state = state.replace(best_solution=jnp.asarray(mean, state.best_solution.dtype))
         # evosax starts some leaves weakly typed (best_fitness, best_solution); ask and
         # tell return them strongly typed, which would compile both a second time.
         return jax.tree.map(lambda x: jnp.asarray(x, x.dtype), state)

@@ -21,6 +21,7 @@ import fcntl
 import gc
 import hashlib
 import json
+import logging
 import os
 import shutil
 import sys
@@ -134,8 +135,15 @@ class Checkpointer:
         if jax.process_count() > 1:
             opts["multiprocessing_options"] = ocp.options.MultiprocessingOptions(
                 primary_host=me, active_processes={me})
-        self.mgr = ocp.CheckpointManager(self.dir, options=ocp.CheckpointManagerOptions(
-            **opts)) if writer or self.dir.is_dir() else None
+        absl = logging.getLogger("absl")
+        level = absl.level
+        if not writer:  # a reader: orbax's notes that read-only changes its options
+            absl.setLevel(logging.ERROR)
+        try:
+            self.mgr = ocp.CheckpointManager(self.dir, options=ocp.CheckpointManagerOptions(
+                **opts)) if writer or self.dir.is_dir() else None
+        finally:
+            absl.setLevel(level)
 
     def save(self, generation: int, state, meta: dict) -> None:
         if not self.writer:

@@ -76,6 +76,12 @@ class Config:
     # the 32 best parents scored again each generation in the offspring's worlds
     algorithm: AlgorithmConfig = NSGA2Config(es="snes", reevaluate=True, reevaluate_top=32)
     population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
+    init_from: str | None = param(None, "", "a run folder whose latest checkpoint's "
+                                  "population, longest walkers first, is the first population "
+                                  "(repeated with noise of algorithm.init_sigma to fill "
+                                  "population; same controller and robot; a robust phase "
+                                  "seeded by another run's walkers); null: the no-correction "
+                                  "controller and its neighbours")
     generations: int = param(400, "", "generations in all (resume can extend)",
                              max_value=10**7)
     time_limit_s: float | None = param(1200.0, "s", "stop at the first checkpoint past this "
@@ -125,6 +131,9 @@ class Config:
         require(0 <= self.generations <= 10**7, "generations", "must be >= 0")
         require(self.time_limit_s is None or (finite(self.time_limit_s) and self.time_limit_s > 0),
                 "time_limit_s", "must be > 0 (or null)")
+        require(self.init_from is None or (isinstance(self.init_from, str)
+                                           and self.init_from.strip() != ""),
+                "init_from", "must be a run folder (or null)")
         require(0 <= self.seed < 2**63, "seed", "must be an integer in [0, 2**63)")
         require(self.backend in BACKEND_CHOICES, "backend",
                 f"must be one of {', '.join(BACKEND_CHOICES)}")

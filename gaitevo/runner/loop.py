@@ -76,15 +76,28 @@ class Member:
     algo: Any
     key: jax.Array
     hv_ref: jax.Array
+    parents: np.ndarray | None = None  # init_from's controllers [n, P], best first
 
 
-def initial_population(cfg, pb: Problem) -> np.ndarray:
-    """``float32[N, P]``: the no-correction controller and Gaussian neighbours of it."""
+def initial_population(cfg, pb: Problem, parents: np.ndarray | None = None) -> np.ndarray:
+    r"""``float32[N, P]``: the no-correction controller and Gaussian neighbours of it;
+    with ``parents`` (``[n, P]``, best first: ``init_from``'s population) those
+    instead. Row :math:`i` is parent :math:`i \bmod n`, exactly for the first
+    :math:`\min(n, N)` rows and with noise of std ``algorithm.init_sigma`` after, so
+    a larger population holds every parent and neighbours of each, a smaller one
+    the best :math:`N`."""
     rng = np.random.default_rng(cfg.seed)
     base = init_params(pb.policy, pb.n_obs, rng)
     a = cfg.algorithm
-    X = base + a.init_sigma * rng.normal(size=(cfg.population, pb.n_params))
-    X[0] = base  # the "no correction" controller is always in the first population
+    noise = a.init_sigma * rng.normal(size=(cfg.population, pb.n_params))
+    if parents is None:
+        X = base + noise
+        X[0] = base  # the "no correction" controller is always in the first population
+    else:
+        parents = np.asarray(parents, np.float64)
+        n = len(parents)
+        X = parents[np.arange(cfg.population) % n] + noise
+        X[: min(n, cfg.population)] = parents[: cfg.population]
     return np.clip(X, -a.weight_bound, a.weight_bound).astype(np.float32)
 
 

@@ -24,6 +24,7 @@ it to resume; each returns the front from its own copy.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -32,6 +33,7 @@ import jax
 import numpy as np
 
 from gaitevo.errors import ConfigError, GaitevoError
+from gaitevo.objectives import longest_first
 from gaitevo.reference import load_reference
 from gaitevo.rollout import make_evaluator
 from gaitevo.rollout.perturb import is_neutral
@@ -54,6 +56,46 @@ def make_engine(cfgs: list[Config], ref) -> Engine:
     return Engine([make_member(c, pb) for c in cfgs], ev)
 
 
+def population_from(run_dir, pb) -> np.ndarray:
+    """``init_from``'s controllers ``[n, P]``: the population of run ``run_dir``'s
+    newest sound checkpoint, longest walkers first (then least modification:
+    :func:`~gaitevo.objectives.longest_first`); refused, naming the folder, unless
+    they have ``pb``'s weights (the same controller on the same robot's sensors)."""
+    src = Path(run_dir)
+    for f in ("config.yaml", "reference.npz"):
+        if not (src / f).is_file():
+            raise ConfigError(f"init_from: {src}: not a run folder (no {f})")
+    scfg = load_run_config(src / "config.yaml")
+    # its states' shapes only: a native engine (a GPU run's checkpoints read anywhere)
+    engine = make_engine([dataclasses.replace(scfg, backend="native", init_from=None)],
+                         load_reference(src / "reference.npz"))
+    ckpt = Checkpointer(src / "checkpoints", writer=False)
+    try:
+        for step in reversed(ckpt.steps()):
+            try:
+                state, _ = ckpt.restore(step, engine.abstract_states()[0], host=True)
+                break
+            except ValueError:  # an unreadable step: an older one
+                continue
+        else:
+            raise ConfigError(f"init_from: {src}: no readable checkpoint")
+    finally:
+        ckpt.close()
+    X, F = np.asarray(state.algo.X), np.asarray(state.algo.F)
+    if X.ndim != 2 or X.shape[1] != pb.n_params:
+        raise ConfigError(f"init_from: {src}: its controllers have {X.shape[-1]} weights, "
+                          f"this run's {pb.n_params} (the controller and the robot must be "
+                          "the same)")
+    return X[longest_first(F, scfg.objectives)]
+
+
+def seed_members(engine: Engine) -> None:
+    """Each member with ``init_from`` gets that run's controllers as ``parents``
+    (read before a run folder is touched, so a bad source leaves nothing behind)."""
+    engine.members = [dataclasses.replace(m, parents=population_from(m.cfg.init_from, engine.pb))
+                      if m.cfg.init_from and m.parents is None else m for m in engine.members]
+
+
 def start(engine: Engine, ckpts, restore: bool, log=print):
     """``(generation, states, histories)``: with ``restore``, the newest sound
     checkpoint of every member (all at one generation), else generation 0."""
@@ -70,7 +112,8 @@ def start(engine: Engine, ckpts, restore: bool, log=print):
         for ck, x in zip(ckpts, got):
             if x is None:
                 log(f"gaitevo: warning: {ck.dir.parent}: no readable checkpoint, starting over")
-    X0s = [initial_population(m.cfg, engine.pb) for m in engine.members]
+    seed_members(engine)
+    X0s = [initial_population(m.cfg, engine.pb, m.parents) for m in engine.members]
     states, rows = engine.run_initial(X0s)
     hist = [rows_to_host(r, [0], [0.0]) for r in rows]
     for h in hist:
@@ -237,6 +280,8 @@ def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
         cfg = resolved(cfg)
         ref = make_reference(cfg, load_robot_of(cfg))
     engine = make_engine([cfg], ref)
+    if not resume:
+        seed_members(engine)
     if jax.process_count() > 1 and not engine.ev.impl.multi_process:
         raise ConfigError("backend: several processes (--num-processes) split the episodes "
                           "on the mjx backend only; set backend: mjx")
