@@ -17,7 +17,9 @@ MuJoCo Warp, one H100); ``results/twocore_share85_robust`` (the built-in gait on
 the default since the evening of 2026-12-22: the check's share 85 %) and
 ``results/gpu_batch_robust`` (the same on one H100, the check in the next generation's batch);
 ``results/gpu_op3_robust`` (the ROBOTIS OP3 on the built-in gait, one H200: pushes of the
-table's 10 N in evolution, eight worlds a generation)."""
+table's 10 N in evolution, eight worlds a generation); ``results/gpu_op3_cmu35_robust`` (the
+OP3 on CMU 35_01, one H100: evolved in the table's own worlds, sixteen a generation scored by
+their mean, from a CPU run's walkers, ``init_from``)."""
 
 import json
 from pathlib import Path
@@ -76,7 +78,8 @@ def test_committed_op3_walker_walks_the_whole_episode():
                                   "bandai1_robust", "gpu_ankle_robust", "rescore_robust",
                                   "sfu_robust", "twocore_robust", "twocore_apart_robust",
                                   "gpu_apart_robust", "twocore_share85_robust",
-                                  "gpu_batch_robust", "gpu_op3_robust"])
+                                  "gpu_batch_robust", "gpu_op3_robust",
+                                  "gpu_op3_cmu35_robust"])
 def test_committed_robust_walker_takes_its_pushes(name):
     """Each committed robust walker (the module docstring says what each is;
     docs/RESULTS.md, "Committed runs", how it was found) walks the nominal 20 s, and its
