@@ -24,7 +24,6 @@ single kind's worlds and ``--need-all`` of "all at once" (of the kinds asked).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -34,11 +33,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def front_of(engine, ckpt, step: int):
+def front_of(abstract, ckpt, step: int):
     """``(X, F)`` of checkpoint ``step``'s first front (as ``front.npz`` has it)."""
     from gaitevo.runner.files import front_arrays
     # as numpy: read on this host whatever devices wrote it (a GPU run's)
-    state, _ = ckpt.restore(step, engine.abstract_states()[0], host=True)
+    state, _ = ckpt.restore(step, abstract, host=True)
     return front_arrays(state.algo)
 
 
@@ -62,10 +61,9 @@ def main(argv=None) -> int:
     from gaitevo.objectives import longest_first, natural_values
     from gaitevo.reference import load_reference
     from gaitevo.runner.build import RunFiles
-    from gaitevo.runner.checkpoint import Checkpointer
     from gaitevo.runner.config import load_run_config
     from gaitevo.runner.robustness import KINDS, is_robust, robustness
-    from gaitevo.runner.run import make_engine
+    from gaitevo.runner.run import read_checkpoints
 
     run = a.run_dir
     bad = [f"--kinds {k!r}: not a kind ({', '.join(KINDS)})" for k in (a.kinds or [])
@@ -83,12 +81,10 @@ def main(argv=None) -> int:
     try:
         cfg = load_run_config(run / "config.yaml")
         ref = load_reference(run / "reference.npz")
-        ckpt = Checkpointer(run / "checkpoints", writer=False)
+        ckpt, abstract = read_checkpoints(run, cfg, ref)
         steps = [s for s in ckpt.steps() if s >= a.from_generation]
         if not steps:
             raise GaitevoError("no checkpoints (at or past --from-generation)", run)
-        # the states' shapes only: the native backend (a GPU run's checkpoints read on a CPU)
-        engine = make_engine([dataclasses.replace(cfg, backend="native")], ref)
     except GaitevoError as e:
         print(f"robust_history: {e}", file=sys.stderr)
         return 2
@@ -99,7 +95,7 @@ def main(argv=None) -> int:
     print(head + "  robust")
     for step in steps:
         try:
-            X, F = front_of(engine, ckpt, step)
+            X, F = front_of(abstract, ckpt, step)
         except ValueError as e:
             print(f"{step:>5}  unreadable ({e})")
             continue

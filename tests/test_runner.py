@@ -236,17 +236,9 @@ def test_robust_history_re_simulates_each_kept_checkpoints_front(full_run, tmp_p
 
 def _population(run_dir, step=None):
     """``(X, F)`` of a run's whole population at checkpoint ``step`` (newest: None)."""
-    import dataclasses
-    from gaitevo.reference import load_reference
-    from gaitevo.runner.checkpoint import Checkpointer
-    from gaitevo.runner.config import load_run_config
-    from gaitevo.runner.run import make_engine
-    cfg = load_run_config(run_dir / "config.yaml")
-    engine = make_engine([dataclasses.replace(cfg, backend="native")],
-                         load_reference(run_dir / "reference.npz"))
-    ck = Checkpointer(run_dir / "checkpoints", writer=False)
-    state, _ = ck.restore(ck.steps()[-1] if step is None else step,
-                          engine.abstract_states()[0], host=True)
+    from gaitevo.runner.run import read_checkpoints
+    ck, abstract = read_checkpoints(run_dir)
+    state, _ = ck.restore(ck.steps()[-1] if step is None else step, abstract, host=True)
     ck.close()
     return np.asarray(state.algo.X), np.asarray(state.algo.F)
 

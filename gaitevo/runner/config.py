@@ -76,7 +76,7 @@ class Config:
     # the 32 best parents scored again each generation in the offspring's worlds
     algorithm: AlgorithmConfig = NSGA2Config(es="snes", reevaluate=True, reevaluate_top=32)
     population: int = param(128, "", "controllers per generation (even)", max_value=2**24)
-    init_from: str | None = param(None, "", "a run folder whose latest checkpoint's "
+    init_from: str | None = param(None, "", "a run folder whose newest readable checkpoint's "
                                   "population, longest walkers first, is the first population "
                                   "(repeated with noise of algorithm.init_sigma to fill "
                                   "population; same controller and robot; a robust phase "

@@ -56,9 +56,22 @@ def make_engine(cfgs: list[Config], ref) -> Engine:
     return Engine([make_member(c, pb) for c in cfgs], ev)
 
 
+def read_checkpoints(run_dir, cfg: Config | None = None, ref=None):
+    """``(ckpt, abstract)``: run ``run_dir``'s checkpoints opened for reading (nothing
+    written or set aside) and the abstract state that restores any of them on this host,
+    whatever devices wrote them: ``ckpt.restore(step, abstract, host=True)``. ``cfg``
+    and ``ref``: the run's, if already read."""
+    run_dir = Path(run_dir)
+    cfg = cfg or load_run_config(run_dir / "config.yaml")
+    ref = ref if ref is not None else load_reference(run_dir / "reference.npz")
+    # the states' shapes only: a native engine (a GPU run's checkpoints read on a CPU)
+    engine = make_engine([dataclasses.replace(cfg, backend="native")], ref)
+    return Checkpointer(run_dir / "checkpoints", writer=False), engine.abstract_states()[0]
+
+
 def population_from(run_dir, pb) -> np.ndarray:
     """``init_from``'s controllers ``[n, P]``: the population of run ``run_dir``'s
-    newest sound checkpoint, longest walkers first (then least modification:
+    newest readable checkpoint, longest walkers first (then least modification:
     :func:`~gaitevo.objectives.longest_first`); refused, naming the folder, unless
     they have ``pb``'s weights (the same controller on the same robot's sensors)."""
     src = Path(run_dir)
@@ -66,14 +79,11 @@ def population_from(run_dir, pb) -> np.ndarray:
         if not (src / f).is_file():
             raise ConfigError(f"init_from: {src}: not a run folder (no {f})")
     scfg = load_run_config(src / "config.yaml")
-    # its states' shapes only: a native engine (a GPU run's checkpoints read anywhere)
-    engine = make_engine([dataclasses.replace(scfg, backend="native", init_from=None)],
-                         load_reference(src / "reference.npz"))
-    ckpt = Checkpointer(src / "checkpoints", writer=False)
+    ckpt, abstract = read_checkpoints(src, scfg)
     try:
         for step in reversed(ckpt.steps()):
             try:
-                state, _ = ckpt.restore(step, engine.abstract_states()[0], host=True)
+                state, _ = ckpt.restore(step, abstract, host=True)
                 break
             except ValueError:  # an unreadable step: an older one
                 continue
