@@ -215,12 +215,14 @@ class Checkpointer:
             raise ValueError("NaN in restored state")
         return r.state, r.meta
 
-    def restore_latest(self, abstract_state):
-        """``(generation, state, meta)`` of the newest sound step, or ``None``."""
+    def restore_latest(self, abstract_state, host: bool = False):
+        """``(generation, state, meta)`` of the newest sound step, or ``None``
+        (``host``: as in :meth:`restore`). A writer warns of each unusable step and
+        sets it aside; a reader (``writer=False``) passes over it and changes nothing."""
         bad = []
         for step in reversed(self.steps()):
             try:
-                state, meta = self.restore(step, abstract_state)
+                state, meta = self.restore(step, abstract_state, host)
                 self._set_aside(bad)
                 return step, state, meta
             except ValueError as e:  # an unreadable step: try an older one

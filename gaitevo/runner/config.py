@@ -131,9 +131,8 @@ class Config:
         require(0 <= self.generations <= 10**7, "generations", "must be >= 0")
         require(self.time_limit_s is None or (finite(self.time_limit_s) and self.time_limit_s > 0),
                 "time_limit_s", "must be > 0 (or null)")
-        require(self.init_from is None or (isinstance(self.init_from, str)
-                                           and self.init_from.strip() != ""),
-                "init_from", "must be a run folder (or null)")
+        require(self.init_from is None or self.init_from.strip() != "", "init_from",
+                "must be a run folder (or null)")
         require(0 <= self.seed < 2**63, "seed", "must be an integer in [0, 2**63)")
         require(self.backend in BACKEND_CHOICES, "backend",
                 f"must be one of {', '.join(BACKEND_CHOICES)}")

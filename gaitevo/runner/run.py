@@ -81,16 +81,12 @@ def population_from(run_dir, pb) -> np.ndarray:
     scfg = load_run_config(src / "config.yaml")
     ckpt, abstract = read_checkpoints(src, scfg)
     try:
-        for step in reversed(ckpt.steps()):
-            try:
-                state, _ = ckpt.restore(step, abstract, host=True)
-                break
-            except ValueError:  # an unreadable step: an older one
-                continue
-        else:
-            raise ConfigError(f"init_from: {src}: no readable checkpoint")
+        got = ckpt.restore_latest(abstract, host=True)  # a reader: the source stays as it is
     finally:
         ckpt.close()
+    if got is None:
+        raise ConfigError(f"init_from: {src}: no readable checkpoint")
+    state = got[1]
     X, F = np.asarray(state.algo.X), np.asarray(state.algo.F)
     if X.ndim != 2 or X.shape[1] != pb.n_params:
         raise ConfigError(f"init_from: {src}: its controllers have {X.shape[-1]} weights, "
