@@ -1,12 +1,21 @@
-"""The command line's parser pieces, shared by ``gaitevo.cli`` and ``gaitevo.runner.cli``."""
+"""The command line's parser pieces, shared by the ``gaitevo.cli`` commands."""
 
 from __future__ import annotations
 
 import argparse
 
 
-class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Defaults shown, examples kept as written."""
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Defaults shown once (where the help does not already say it, and there is
+    one: not for a flag, nor where the default is None), examples as written."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        if action.option_strings or action.nargs in ("?", "*"):
+            return text + " (default: %(default)s)"
+        return text
 
 
 class Parser(argparse.ArgumentParser):

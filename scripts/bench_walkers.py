@@ -57,7 +57,8 @@ def similarity_columns(run_dir, k) -> dict:
     """The similarity summary of solution ``k`` as benchmark columns (None where the
     walk has too few strides to measure): stride length and cadence as ratios to the
     human's (Froude-normalised: 1.0 is the human's), joint DTW (deg), and the walk in
-    the robot's own world (walked s, distance, heading, lateral drift)."""
+    the robot's own world (walked s, distance, heading, lateral drift), its
+    human-likeness, gait features and which of the similarity targets it meets."""
     from gaitevo.runner.similarity import similarity
     sim = similarity(run_dir, k)
     s, st = sim["summary"], sim["summary"]["stride_time_ratio"]
@@ -65,7 +66,10 @@ def similarity_columns(run_dir, k) -> dict:
                           "heading_deg": s["heading_deg"], "lateral_m": s["lateral_m"]},
             "stride_ratio": s["stride_length_ratio"],
             "reference_stride_ratio": s["reference_stride_length_ratio"],
-            "cadence_ratio": 1.0 / st if st else None, "joint_dtw_deg": s["joint_dtw_deg"]}
+            "cadence_ratio": 1.0 / st if st else None, "joint_dtw_deg": s["joint_dtw_deg"],
+            "human_likeness": sim.get("human_likeness"),
+            "gait": {k: v["robot"] for k, v in (sim.get("gait") or {}).items()},
+            "targets_met": {t["feature"]: t["met"] for t in sim.get("targets", ())}}
 
 
 def one(capture, robot, seed, budget_s, backend, sets, root: Path,

@@ -15,7 +15,7 @@ def test_human_figures_of_a_real_capture_are_human():
     """CMU 35_01 (an adult's normal walk): clinical normal ranges."""
     from gaitevo.mocap.data import resolve_files
     from gaitevo.reference.gait_metrics import gait_metrics
-    from gaitevo.reference.human import human_walk
+    from gaitevo.reference.capture import human_walk
     from gaitevo.robot import load_robot
     h = human_walk([str(p) for p in resolve_files(["cmu:35_01"])], load_robot("qrio"))
     m = gait_metrics(h.fs, h.contact, h.feet, h.root, h.leg_m, h.torso_rp)

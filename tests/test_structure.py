@@ -18,6 +18,7 @@ LAYERS = [
     {"rollout"},
     {"evo"},
     {"runner"},
+    {"analysis"},
     {"cli", "__main__", ""},  # "" is the package's own __init__
 ]
 

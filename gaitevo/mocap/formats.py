@@ -47,14 +47,30 @@ register_reader((".asf", ".amc"), _asf_amc)
 register_reader((".bvh",), _bvh)
 
 
+def supported() -> str:
+    """The capture formats a reader is registered for, in words."""
+    return " or ".join(" + ".join(k) for k in READERS)
+
+
+def unsupported(path) -> str:
+    """The one line for a capture of a format no reader takes."""
+    suffix = Path(path).suffix.lower() or "(no suffix)"
+    return (f"{suffix} captures are not supported; gaitevo reads {supported()} "
+            "(convert to BVH, e.g. in Blender)")
+
+
 def load_kinematics(*paths, bvh_unit="auto", skeleton_map: str | None = None) -> Kinematics:
     """Kinematics of a capture's files, chosen by their suffixes (any order),
     mapped onto semantic segments, in metres."""
     paths = sorted((Path(p) for p in paths), key=lambda p: p.suffix.lower())
     key = tuple(p.suffix.lower() for p in paths)
     if key not in READERS:
-        known = " or ".join(" + ".join(k) for k in READERS)
-        raise InputFormatError(f"expected {known} files", " ".join(map(str, paths)))
+        if len(paths) == 1 or any(p.suffix.lower() not in {s for k in READERS for s in k}
+                                  for p in paths):
+            bad = next((p for p in paths if p.suffix.lower() not in
+                        {s for k in READERS for s in k}), paths[0])
+            raise InputFormatError(unsupported(bad), " ".join(map(str, paths)))
+        raise InputFormatError(f"expected {supported()} files", " ".join(map(str, paths)))
     kin = with_segments(READERS[key](paths, bvh_unit), skeleton_map)
     if key == (".bvh",):
         from gaitevo.mocap.kinematics import guess_unit

@@ -19,6 +19,10 @@ tracking      minimise   rad     RMS of (target - measured) over alive steps, al
 human         minimise   rad     RMS of (human - measured) over alive steps, all joints:
                                  the human's angle at the same gait phase, without the
                                  robot's stance, amplitude and crouch changes
+gait          maximise   1       human-likeness H / 100 of the episode's gait
+                                 (:mod:`gaitevo.objectives.gait`: stride, step width,
+                                 double support, stance, symmetry, clearance, torso
+                                 sway, heading, drift and joints against the human's)
 ============  =========  ======  ===================================================
 
 Per-step sums the backends accumulate are the table :data:`STEP_STATS`
@@ -46,6 +50,7 @@ class StepInputs(NamedTuple):
       joint angles after the step, rad. tau: actuator forces, N·m.
       qvel: joint velocities, rad/s. dt: control period, s. q_human: the
       human's joint angles at this step's gait phase, rad (None: not known).
+      gait: the step's :class:`~gaitevo.objectives.gait.GaitStep` (None: none).
     """
 
     delta: object
@@ -55,6 +60,7 @@ class StepInputs(NamedTuple):
     qvel: object
     dt: float
     q_human: object = None
+    gait: object = None
 
 
 #: Per-step sums over alive steps: name -> ``fn(xp, StepInputs) -> float[...]``.
@@ -90,13 +96,37 @@ class EpisodeStats(NamedTuple):
 @dataclasses.dataclass(frozen=True)
 class EpisodeContext:
     """What objectives may read besides the statistics: the full episode's
-    length ``n_steps`` of ``dt_s`` seconds, the reference's travel over it and
-    the controller's correction bound."""
+    length ``n_steps`` of ``dt_s`` seconds, the reference's travel over it, the
+    controller's correction bound, the reference's stride time ``stride_s``, the
+    robot's leg length ``leg_m`` and the human's gait
+    (:func:`gaitevo.objectives.gait.target_from`; None: not known)."""
 
     n_steps: int
     dt_s: float
     reference_distance_m: float
     max_delta_rad: float
+    stride_s: float = 1.0
+    leg_m: float = 1.0
+    gait_target: tuple | None = None
+    human_joints: bool = True  # the episode knows the human's joint angles (``joints``)
+
+    def gait_features(self, xp, s: "EpisodeStats") -> dict:
+        """:func:`gaitevo.objectives.gait.features` of episodes ``s`` (``joints``
+        NaN where the episode does not know the human's angles)."""
+        from gaitevo.objectives.gait import features
+        out = features(xp, s.sums, s.lateral_m, s.heading_rad, self.dt_s, self.stride_s,
+                       self.leg_m)
+        if not self.human_joints:
+            out["joints"] = xp.full(xp.shape(out["joints"]), xp.nan)
+        return out
+
+    def human_likeness(self, xp, s: "EpisodeStats"):
+        """:func:`gaitevo.objectives.gait.human_likeness` of episodes ``s`` (NaN
+        without a target)."""
+        from gaitevo.objectives.gait import human_likeness
+        if not self.gait_target:
+            return xp.full(xp.shape(s.alive_steps), xp.nan)
+        return human_likeness(xp, self.gait_features(xp, s), self.gait_target)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,6 +178,9 @@ for _o in [
               lambda xp, s, c: xp.sqrt(s.sums["sq_human_sum"] / _alive(xp, s)), 1e3,
               "RMS distance of the joints to the human's at the same gait phase",
               lambda c: 1.0),
+    Objective("gait", +1, "1", lambda xp, s, c: c.human_likeness(xp, s) / 100.0, 0.0,
+              "human-likeness of the gait (H / 100: 1 is the human's own)",
+              lambda c: 0.0),
 ]:
     register_objective(_o)
 

@@ -66,6 +66,14 @@ class Reference(NamedTuple):
         return c[i0] * (1 - w) + c[(i0 + 1) % N] * w
 
     @property
+    def stride_s(self) -> float:
+        """Seconds a stride of the reference: from its gait phase (which advances
+        ``dt / stride_s`` a step), so any reference file knows it."""
+        d = np.mod(np.diff(np.asarray(self.arrays.phase, np.float64)), 1.0)
+        rate = float(np.median(d)) if d.size else 0.0
+        return self.control_dt / rate if rate > 1e-9 else float("inf")
+
+    @property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(self.meta["joint_names"])
 

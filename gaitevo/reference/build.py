@@ -27,6 +27,7 @@ from gaitevo.mocap.kinematics import Kinematics
 from gaitevo.reference.arrays import Reference, ReferenceArrays, sha256_file
 from gaitevo.reference.options import ReferenceOptions
 from gaitevo.reference.gait import flat_feet, foot_contacts, heel_strikes, stride_period
+from gaitevo.reference.human import human_gait_meta, walk_of
 from gaitevo.reference.retarget import apply_joint_map, human_channels
 from gaitevo.robot import RobotSpec
 
@@ -344,5 +345,80 @@ def build_reference(paths: list[str | Path], robot: RobotSpec,
     walk["walk_span_s"] = [dropped / fs + t for t in walk["walk_span_s"]]
     meta = {"source": [Path(p).name for p in paths],
             "source_sha256": {Path(p).name: sha256_file(p) for p in paths},
-            "dropped_leading_frames": dropped, **info, **walk}
+            "dropped_leading_frames": dropped, **info, **walk,
+            **human_gait_meta(walk_of(kin, robot, opts, cycle.stride_s))}
     return reference_from_cycle(cycle, robot, opts, meta)
+
+
+
+def _drop_tpose(kin: Kinematics, jump_m: float = 0.05) -> tuple[Kinematics, int]:
+    """Drop leading frames that jump (a T-pose before the take, as in CMU BVH)."""
+    n = 0
+    pts = np.concatenate([kin.start, kin.end], axis=1)
+    while n < min(5, kin.n_frames - 2):
+        if np.max(np.linalg.norm(pts[n + 1] - pts[n], axis=-1)) > jump_m:
+            n += 1
+        else:
+            break
+    return (kin.drop_frames(n) if n else kin), n
+
+
+def walk_stretch(paths, opts: ReferenceOptions = ReferenceOptions()):
+    """The capture's walk: ``(kin, dropped, walk)``, the kinematics of the stretch
+    the reference is made from (the longest steady walk, or ``opts.trim_s``),
+    the leading frames dropped and the walk detector's findings."""
+    from gaitevo.errors import InputFormatError
+    from gaitevo.mocap import load_kinematics
+    from gaitevo.reference.gait import foot_contacts
+    from gaitevo.reference.walk import check_alternation, frame_rate_hint, trim_span, walk_span
+    kin = load_kinematics(*paths, bvh_unit=opts.bvh_unit_value, skeleton_map=opts.skeleton_map)
+    if opts.frame_time_s is not None:
+        kin = dataclasses.replace(kin, frame_rate_hz=1.0 / opts.frame_time_s)
+    kin, dropped = _drop_tpose(kin)
+    fs, source = kin.frame_rate_hz, kin.source
+    try:
+        if opts.trim_s is not None:
+            a, b, walk = trim_span(opts.trim_s, kin.n_frames, fs, source)
+        else:
+            a, b, walk = walk_span(kin.root_position()[:, :2], fs, kin.leg_length_m(), source)
+    except InputFormatError as e:
+        hint = frame_rate_hint(kin.foot_points()[:, :, 0, 2], fs)
+        if hint:
+            raise InputFormatError(f"{e.message}; {hint}", source) from None
+        raise
+    span = kin.frames(a, b)
+    walk.update(check_alternation(foot_contacts(span, opts.contact_height_m), fs, source))
+    return span, dropped, walk
+
+
+def build_reference(paths: list[str | Path], robot: RobotSpec,
+                    opts: ReferenceOptions = ReferenceOptions()) -> Reference:
+    """Reference arrays from mocap files (``[asf, amc]``, ``[bvh]``): the
+    skeleton mapped by meaning, the gait cycle taken from the longest steady
+    walk (or ``opts.trim_s``), refused if it does not travel."""
+    from gaitevo.reference.walk import check_stride
+    kin, dropped, walk = walk_stretch(paths, opts)
+    fs, source = kin.frame_rate_hz, kin.source
+    cycle, info = cycle_from_kinematics(kin, robot, opts.contact_height_m, opts.sole_tilt)
+    check_stride(info["stride_length_m_human"], cycle.stride_s, cycle.leg_length_m, source)
+    if opts.symmetric:
+        cycle = symmetrize(cycle, robot)
+    walk["walk_span_s"] = [dropped / fs + t for t in walk["walk_span_s"]]
+    meta = {"source": [Path(p).name for p in paths],
+            "source_sha256": {Path(p).name: sha256_file(p) for p in paths},
+            "dropped_leading_frames": dropped, **info, **walk,
+            **human_gait_meta(walk_of(kin, robot, opts, cycle.stride_s))}
+    return reference_from_cycle(cycle, robot, opts, meta)
+
+
+def human_gait_meta(walk) -> dict:
+    """The reference meta's ``human_gait`` (the human-likeness score's target,
+    :func:`gaitevo.objectives.gait.target_table`) and ``human_gait_features``
+    (the human's features and their stride-to-stride spread) of a
+    :class:`~gaitevo.reference.human.HumanWalk`."""
+    from gaitevo.objectives.gait import target_table
+    from gaitevo.reference.human import gait_target
+    feats, spread, target = gait_target(walk)
+    return {"human_gait": target_table(target),
+            "human_gait_features": {k: {"value": v, "spread": spread.get(k)}
+                                    for k, v in feats.items() if np.isfinite(v)}}

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from gaitevo.reference.build import CYCLE_SAMPLES, GaitCycle, reference_from_cycle
+from gaitevo.reference.human import HumanWalk, human_gait_meta
 from gaitevo.reference.options import ReferenceOptions
 from gaitevo.robot.joint_map import apply_joint_map
 from gaitevo.robot import RobotSpec
@@ -100,10 +101,23 @@ def normative_cycle(robot: RobotSpec, sole_tilt: float = 0.0) -> GaitCycle:
                      leg_length_m=LEG_LENGTH_M)
 
 
+def normative_walk(robot: RobotSpec, opts: ReferenceOptions = ReferenceOptions(),
+                   strides: int = 6) -> HumanWalk:
+    """The normative gait as a :class:`~gaitevo.reference.human.HumanWalk` of
+    ``strides`` strides (no feet or trunk: the curves give joint angles only)."""
+    c = normative_cycle(robot, opts.sole_tilt)
+    fs = len(c.q) / c.stride_s
+    root = np.cumsum(np.tile(c.root_vel, (strides, 1)), axis=0) / fs
+    return HumanWalk(q=np.tile(c.q, (strides, 1)), contact=np.tile(c.contact > 0.5, (strides, 1)),
+                     feet=None, root=root, torso_rp=None, fs=fs, leg_m=c.leg_length_m,
+                     source="built-in normative gait", stride_s=c.stride_s)
+
+
 def normative_reference(robot: RobotSpec, opts: ReferenceOptions = ReferenceOptions()):
     """The built-in default :class:`~gaitevo.reference.arrays.Reference`."""
     meta = {"source": ["builtin:normative"], "source_sha256": {},
-            "description": "normative adult gait (Winter 2009 / Perry 2010 curve shapes)"}
+            "description": "normative adult gait (Winter 2009 / Perry 2010 curve shapes)",
+            **human_gait_meta(normative_walk(robot, opts))}
     cycle = normative_cycle(robot, opts.sole_tilt)
     if opts.symmetric:  # already symmetric by construction; kept for the same options
         from gaitevo.reference.build import symmetrize

@@ -85,6 +85,18 @@ class RobotSpec:
             out.append(self.joint_names.index(joint))
         return np.asarray(out, dtype=np.int32)
 
+    def gait_joints(self) -> list[int]:
+        """Indices of the leg joints a gait is compared on: those mapped from the
+        channels of :data:`GAIT_CHANNELS` (hip pitch and roll, knee, ankle pitch
+        and roll, both sides)."""
+        return [j for j, n in enumerate(self.joint_names)
+                if (e := self.joint_map.get(n)) is not None and e.channel
+                and e.channel[2:] in GAIT_CHANNELS and e.channel[:2] in ("l_", "r_")]
+
+
+#: The leg channels a gait is compared on (joint curves, the ``joints`` feature).
+GAIT_CHANNELS = ("hip_pitch", "hip_roll", "knee", "ankle_pitch", "ankle_roll")
+
 
 def _menagerie_xml(name: str) -> Path:
     """The default scene of Menagerie robot ``name`` (package ``mujoco-menagerie``)."""

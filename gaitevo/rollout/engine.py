@@ -37,8 +37,11 @@ from gaitevo.rollout.backends import backend_class, pick_backend  # noqa: F401 (
 from gaitevo.rollout.problem import Problem
 
 def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
-    """Human-unit figures per episode."""
-    return {
+    """Human-unit figures per episode: walking time, distance, heading, correction,
+    energy, the gait's features (``gait_<name>``, :mod:`gaitevo.objectives.gait`)
+    and, where the reference knows the human's gait, its human-likeness."""
+    ctx = pb.context
+    out = {
         "duration_s": stats.alive_steps * pb.dt,
         "fell": stats.fell,
         "distance_m": stats.distance_m,
@@ -47,7 +50,10 @@ def diagnostics(xp, stats: EpisodeStats, pb: Problem) -> dict:
         "mean_correction_rad": stats.sums["abs_correction_sum"] / xp.maximum(
             stats.alive_steps + stats.fell, 1),
         "energy_j": stats.sums["energy_j"],
+        "human_likeness": ctx.human_likeness(xp, stats),
     }
+    out.update({f"gait_{k}": v for k, v in ctx.gait_features(xp, stats).items()})
+    return out
 
 
 def trial_keys(key, trials: int):

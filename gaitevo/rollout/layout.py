@@ -31,6 +31,7 @@ class ModelLayout:
       touch: ``int[2]`` sensordata addresses of (left, right) foot touch.
       weight_n: robot weight, N (normalises foot forces).
       foot_geoms: ``int[K]`` geoms that touch the floor (to set the start height).
+      feet_body: ``int[2]`` body ids of the (left, right) feet.
     """
 
     qpos_joint: np.ndarray
@@ -45,6 +46,7 @@ class ModelLayout:
     touch: np.ndarray
     weight_n: float
     foot_geoms: np.ndarray
+    feet_body: np.ndarray
 
     @classmethod
     def build(cls, spec: RobotSpec, model: mujoco.MjModel) -> "ModelLayout":
@@ -61,7 +63,8 @@ class ModelLayout:
         joints = [jid(n) for n in spec.joint_names]
         torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, spec.torso_body)
         root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
-        feet = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f) for f in spec.feet}
+        feet_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f) for f in spec.feet]
+        feet = set(feet_ids)
         pair_geoms = set(model.pair_geom1.tolist() + model.pair_geom2.tolist())
         foot_geoms = [g for g in pair_geoms if model.geom_bodyid[g] in feet]
         if not foot_geoms:  # no explicit pairs: the feet's colliding geoms
@@ -76,7 +79,7 @@ class ModelLayout:
             acc=sensor(spec.imu["accelerometer"], 3), vel=sensor(VELOCIMETER, 3),
             touch=np.concatenate([sensor(n, 1) for n in touch_sensors(spec)]),
             weight_n=float(model.body_subtreemass[root] * -model.opt.gravity[2]),
-            foot_geoms=np.array(sorted(foot_geoms)))
+            foot_geoms=np.array(sorted(foot_geoms)), feet_body=np.array(feet_ids))
 
 
 def initial_qpos(model: mujoco.MjModel, layout: ModelLayout, q0: np.ndarray) -> np.ndarray:

@@ -13,6 +13,8 @@ import math
 import numpy as np
 
 from gaitevo.objectives import STEP_STATS, StepInputs
+from gaitevo.objectives.gait import SUM_KEYS as GAIT_KEYS
+from gaitevo.objectives.gait import step_sums
 from gaitevo.rollout.perturb import PerturbConfig
 from gaitevo.schema import finite, param, require
 
@@ -131,8 +133,9 @@ def fallen_np(torso_z, torso_z0, up_z, finite_state, cfg: FallConfig, lag_m=None
 
 
 def stats_zero(xp, shape=()) -> dict:
-    """The per-step sums of :data:`gaitevo.objectives.STEP_STATS`, all zero."""
-    return {k: xp.zeros(shape) for k in STEP_STATS}
+    """The per-step sums of :data:`gaitevo.objectives.STEP_STATS` and the gait's
+    (:func:`gaitevo.objectives.gait.step_sums`), all zero."""
+    return {k: xp.zeros(shape) for k in (*STEP_STATS, *GAIT_KEYS)}
 
 
 def stats_update(xp, sums: dict, alive, inputs: StepInputs) -> dict:
@@ -141,9 +144,11 @@ def stats_update(xp, sums: dict, alive, inputs: StepInputs) -> dict:
     Every term is zeroed where not alive or not finite, so a blow-up adds nothing.
     """
     a = alive.astype(inputs.delta.dtype)
-    out = {}
-    for k, fn in STEP_STATS.items():
-        x = fn(xp, inputs)
+    terms = {k: fn(xp, inputs) for k, fn in STEP_STATS.items()}
+    if inputs.gait is not None:
+        terms.update(step_sums(xp, inputs.gait))
+    out = dict(sums)
+    for k, x in terms.items():
         out[k] = sums[k] + a * xp.where(xp.isfinite(x), x, 0.0)
     return out
 

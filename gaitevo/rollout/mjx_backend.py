@@ -101,9 +101,11 @@ def make_episode(problem: Problem, worlds: int = 1):
     qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
     torso = L.torso_body
 
+    feet = jnp.asarray(L.feet_body)
+
     def read(d):
         return S.Reading(d.qpos, d.qvel, d.sensordata, d.xpos[torso, 2], d.xmat[torso, 2, 2],
-                         d.actuator_force)
+                         d.actuator_force, d.xpos[feet], d.xmat[torso, 2])
 
     def episode(params, key, horizon, scale):
         dr = P.draw(key, pcfg, *pb.draw_sizes, scale=scale)

@@ -64,10 +64,11 @@ class NativeRunner:
             fields[k][:n] = v
 
     def _read(self, n: int) -> S.Reading:
-        torso = self.pb.layout.torso_body
+        torso, feet = self.pb.layout.torso_body, self.pb.layout.feet_body
         return S.Reading(self.qpos[:n], self.qvel[:n], self.sensordata[:n],
                          self.xpos[:n, torso, 2], self.xmat[:n, torso, 8],
-                         self.actuator_force[:n])
+                         self.actuator_force[:n], self.xpos[:n][:, feet],
+                         self.xmat[:n, torso, 6:9])
 
     def run(self, params: np.ndarray, draws: P.Draw, horizon: np.ndarray,
             obs_noise: np.ndarray | None = None, on_step=None) -> EpisodeStats:

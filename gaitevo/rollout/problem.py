@@ -57,7 +57,9 @@ class Problem:
     context: EpisodeContext
     ref_x: np.ndarray
     mjx_impl: str = "jax"
-    human_targets: bool = False  # the episode keeps the human's angles per step (Tables.q_human)
+    human_targets: bool = False  # an objective reads the human's angles (Tables.q_human)
+    gait_joints: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, int))
+    ramp_steps: int = 0  # the reference's ramp-in, control steps (left out of the gait)
 
     @property
     def dt(self) -> float:
@@ -113,11 +115,20 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
         raise ConfigError(f"episode.duration_s: {episode.duration_s:g} s is outside the "
                           f"reference's {reference.n_steps * dt:g} s")
     corrected = spec.joint_index(policy.joints)
+    from gaitevo.objectives.gait import parse_target
+    try:
+        target = parse_target(reference.meta.get("human_gait"))
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
     k = n_obs(len(corrected), policy.joint_errors, policy.heading, policy.velocity,
               policy.phase_velocity)
     ctx = EpisodeContext(n_steps=n_steps, dt_s=dt,
                          reference_distance_m=reference.distance_m(n_steps),
-                         max_delta_rad=policy.max_delta_rad)
+                         max_delta_rad=policy.max_delta_rad,
+                         stride_s=reference.stride_s, leg_m=spec.leg_length_m,
+                         gait_target=target if reference.human_cycle is not None or target is None
+                         else tuple(t for t in target if t[0] != "joints"),
+                         human_joints=reference.human_cycle is not None)
     return Problem(spec=spec, model=model, layout=layout, reference=reference, episode=episode,
                    policy=policy, n_steps=n_steps, substeps=substeps, corrected=corrected,
                    qpos0=initial_qpos(model, layout, reference.arrays.q[0]),
@@ -125,4 +136,6 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
                    n_params=n_params(policy, k), context=ctx,
                    ref_x=reference.travel_m(n_steps),
-                   mjx_impl=physics.impl, human_targets=human_targets)
+                   mjx_impl=physics.impl, human_targets=human_targets,
+                   gait_joints=np.array(spec.gait_joints(), int),
+                   ramp_steps=int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)))

@@ -35,6 +35,7 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 
 from gaitevo.objectives import EpisodeStats, StepInputs
+from gaitevo.objectives.gait import CONTACT_SHARE, GaitStep
 from gaitevo.policy import apply as policy_apply
 from gaitevo.policy import observe
 from gaitevo.rollout.logic import fallen, root_pose, stats_update, stats_zero
@@ -51,7 +52,7 @@ class Tables(NamedTuple):
       pace_x: ``[T]`` the pace to keep (:attr:`Problem.pace_x`), m.
       lo, hi: ``[nu]`` actuator control ranges, rad.
       q_human: ``[T, nu]`` the human's joint angles at each step's phase, rad
-        (only where an objective reads them: ``human``).
+        (None where the reference does not hold the human's gait cycle).
     """
 
     q_ref: Any
@@ -67,7 +68,8 @@ def tables(xp, pb: Problem, dtype=None) -> Tables:
     def arr(a):
         return xp.asarray(np.asarray(a), dtype=dtype)
     ref = pb.reference.arrays
-    human = arr(pb.reference.human_at(ref.phase[: pb.n_steps])) if pb.human_targets else None
+    human = arr(pb.reference.human_at(ref.phase[: pb.n_steps])) \
+        if pb.reference.human_cycle is not None else None
     return Tables(arr(ref.q[: pb.ref_steps]), arr(ref.phase[: pb.ref_steps]), arr(pb.pace_x),
                   arr(pb.ctrl_lo), arr(pb.ctrl_hi), human)
 
@@ -75,7 +77,9 @@ def tables(xp, pb: Problem, dtype=None) -> Tables:
 class Reading(NamedTuple):
     """What the episode reads of the simulation after a control step
     (``[..., ·]``): the state, the sensors, the torso's height (m) and the
-    z component of its up axis, and the actuator forces (N·m)."""
+    z component of its up axis, the actuator forces (N·m), the feet's
+    positions (``[..., 2, 3]``, m) and the torso frame's last row
+    (``[..., 3]``: its roll and pitch)."""
 
     qpos: Any
     qvel: Any
@@ -83,6 +87,8 @@ class Reading(NamedTuple):
     torso_z: Any
     up_z: Any
     actuator_force: Any
+    feet: Any
+    torso_row: Any
 
 
 class Carry(NamedTuple):
@@ -225,10 +231,11 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     x, y, yaw = root_pose(xp, r.qpos, L.root_qpos)
     fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, T.pace_x[t] - (x - c.x0),
                   y - c.y0, yaw)
+    q_human = None if T.q_human is None else T.q_human[t]
     sums = stats_update(xp, c.sums, active,
                         StepInputs(out, q_ref, r.qpos[..., qj], r.actuator_force,
-                                   r.qvel[..., vj], pb.dt,
-                                   None if T.q_human is None else T.q_human[t]))
+                                   r.qvel[..., vj], pb.dt, q_human,
+                                   gait_step(xp, pb, t, r, c.qpos, yaw, q_human)))
     keep = active & finite
     alive = c.alive & ~(fell & active)
     return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),
@@ -237,6 +244,24 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
                       prev=ctrl, alive=alive, s=c.s + 1 + out[..., -1] if rate else None,
                       alive_steps=c.alive_steps + (active & alive).astype(c.alive_steps.dtype),
                       sums=sums)
+
+
+def gait_step(xp, pb: Problem, t, r: Reading, qpos_before, yaw, q_human) -> GaitStep:
+    """The gait's inputs of control step ``t`` (:mod:`gaitevo.objectives.gait`):
+    feet on the ground where their touch sensors bear ``CONTACT_SHARE`` of the
+    weight; the ramp-in's steps left out."""
+    L = pb.layout
+    on = xp.where(t >= pb.ramp_steps, 1.0, 0.0) * xp.ones_like(r.torso_z)
+    contact = (r.sensordata[..., L.touch] > CONTACT_SHARE * L.weight_n).astype(r.torso_z.dtype)
+    row = r.torso_row
+    rp = xp.stack([xp.arcsin(xp.clip(row[..., 1], -1, 1)),
+                   -xp.arcsin(xp.clip(row[..., 0], -1, 1))], axis=-1)
+    dx = r.qpos[..., L.root_qpos] - qpos_before[..., L.root_qpos]
+    jsq = None
+    if q_human is not None and len(pb.gait_joints):
+        g = pb.gait_joints
+        jsq = xp.mean((q_human[..., g] - r.qpos[..., L.qpos_joint[g]]) ** 2, axis=-1)
+    return GaitStep(on, contact, r.feet, yaw, rp, dx, jsq)
 
 
 def finish(xp, pb: Problem, c: Carry) -> EpisodeStats:

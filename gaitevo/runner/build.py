@@ -105,7 +105,7 @@ def open_run(run_dir) -> RunFiles:
         if not (run_dir / f).exists():
             raise GaitevoError(f"not a finished gaitevo run (no {f})", run_dir)
     cfg = load_run_config(run_dir / "config.yaml")
-    ref = load_reference(run_dir / "reference.npz")
+    ref = with_human_gait(cfg, load_reference(run_dir / "reference.npz"))
     try:
         with np.load(run_dir / "front.npz") as z:
             X, F, g = z["X"], z["F"], int(z["generation"])
@@ -114,6 +114,46 @@ def open_run(run_dir) -> RunFiles:
     if X.ndim != 2 or len(X) == 0 or len(X) != len(F) or not np.all(np.isfinite(X)):
         raise InputFormatError("front.npz holds no finite front", run_dir)
     return RunFiles(run_dir, cfg, ref, X, F, g)
+
+
+def with_human_gait(cfg: Config, ref):
+    """``ref`` knowing the human's gait (its meta's ``human_gait``, the
+    human-likeness score's target): a reference written before gaitevo kept it
+    gets it from its capture (or the built-in gait), in memory; where the capture
+    cannot be read any more, it stays without (no human-likeness)."""
+    if "human_gait" in ref.meta:
+        return ref
+    from gaitevo.reference.capture import human_walk
+    from gaitevo.reference.human import human_gait_meta
+    try:
+        files = []
+        if cfg.reference.files:
+            from gaitevo.mocap.data import resolve_files
+            files = [str(p) for p in resolve_files(cfg.reference.files)]
+            if len(files) == 1 and files[0].endswith(".npz"):
+                return ref
+        extra = human_gait_meta(human_walk(files, load_robot_of(cfg), cfg.reference))
+    except GaitevoError:
+        return ref
+    return ref._replace(meta={**ref.meta, **extra})
+
+
+def chosen_walker(files: RunFiles) -> int:
+    """The run's chosen walker, the one ``evaluate``, ``view`` and the API name when
+    no solution is given: the controller the walker check passed (or last
+    checked), else the front's longest walk (least modification among equals)."""
+    import json
+    from gaitevo.objectives import longest_first
+    m = files.run_dir / "metrics.jsonl"
+    if m.exists():
+        lines = [ln for ln in m.read_text().splitlines() if ln.strip()]
+        try:
+            k = json.loads(lines[-1]).get("walker_check_solution") if lines else None
+        except json.JSONDecodeError:
+            k = None
+        if isinstance(k, int) and 0 <= k < len(files.X):
+            return k
+    return int(longest_first(files.F, files.cfg.objectives)[0])
 
 
 # ----------------------------------------------------------- re-simulation
@@ -190,7 +230,14 @@ class Resim:
                 "lateral_m": float(d["lateral_m"].mean()),
                 "mean_correction_rad": float(d["mean_correction_rad"].mean()),
                 "energy_j": float(d["energy_j"].mean()),
-                "walk_share": float(np.mean(d["fell"] == 0))}
+                "walk_share": float(np.mean(d["fell"] == 0)),
+                "human_likeness": _finite(d["human_likeness"].mean()),
+                **{k: _finite(v.mean()) for k, v in d.items() if k.startswith("gait_")}}
+
+
+def _finite(v) -> float | None:
+    v = float(v)
+    return v if np.isfinite(v) else None
 
 
 def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,

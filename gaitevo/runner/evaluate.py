@@ -1,9 +1,11 @@
-"""``gaitevo evaluate``: one front solution re-simulated, in the run's worlds or others.
+"""``gaitevo evaluate``: one front solution re-simulated, in a world it names.
 
 Re-simulation is :func:`gaitevo.runner.build.resimulate` (evaluation worlds
-of their own, apart from evolution's). ``--perturb`` sets exactly the listed
-perturbations (the rest are off); without it the run's own perturbation
-settings apply.
+of their own, apart from evolution's). The world: ``own`` (the default), the
+robot's own, unperturbed; ``run``, the run's randomised worlds (its
+``episode.perturb``); or ``--perturb``, exactly the listed perturbations (the
+rest off). Without ``--solution`` it is the run's chosen walker
+(:func:`gaitevo.runner.build.chosen_walker`).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import math
 
 from gaitevo.errors import GaitevoError
 from gaitevo.rollout import PerturbConfig, pick_backend
-from gaitevo.runner.build import open_run, resimulate
+from gaitevo.runner.build import chosen_walker, open_run, resimulate
 from gaitevo.schema import validate
 
 #: ``--perturb`` keys -> (PerturbConfig field, kind); ranges take ``lo:hi`` or one value.
@@ -60,11 +62,19 @@ def parse_perturb(text: str | None) -> dict:
     return out
 
 
-def perturbed_config(cfg, perturb: dict | None):
+WORLDS = ("own", "run")
+
+
+def perturbed_config(cfg, perturb: dict | None, world: str = "run"):
     """``cfg`` with exactly the perturbations in ``perturb`` (the rest off);
-    ``None``: the run's own."""
+    ``None``: the world ``world`` names (``run``: the run's own perturbation
+    settings; ``own``: none, the robot's own world)."""
     if perturb is None:
-        return cfg
+        if world not in WORLDS:
+            raise GaitevoError(f"--world {world!r}: one of {', '.join(WORLDS)}")
+        perturb = {} if world == "own" else None
+        if perturb is None:
+            return cfg
     e = dataclasses.replace(cfg.episode, perturb=PerturbConfig(**perturb))
     return dataclasses.replace(cfg, episode=e)
 
@@ -79,17 +89,21 @@ def check_request(files, solution: int, trials: int, seed: int) -> None:
         raise GaitevoError(f"--seed {seed}: must be >= 0")
 
 
-def evaluate(run_dir, solution: int, native: bool = False, perturb: dict | None = None,
-             trials: int = 1, seed: int = 0) -> dict:
-    """Re-simulate front solution ``solution`` in ``trials`` worlds; a summary dict."""
+def evaluate(run_dir, solution: int | None = None, native: bool = False,
+             perturb: dict | None = None, trials: int = 1, seed: int = 0,
+             world: str = "own") -> dict:
+    """Re-simulate front solution ``solution`` (None: the run's chosen walker) in
+    ``trials`` worlds of ``world`` or ``perturb`` (module docstring); a summary dict."""
     files = open_run(run_dir)
+    solution = chosen_walker(files) if solution is None else solution
     check_request(files, solution, trials, seed)
-    cfg = perturbed_config(files.cfg, perturb)
+    cfg = perturbed_config(files.cfg, perturb, world)
     cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, trials=trials))
     res = resimulate(cfg, files.ref, files.X[solution:solution + 1],
                      "native" if native else pick_backend("auto"), seed)
     return {"solution": solution, "backend": res.backend, "trials": trials, **res.row(0),
             "episode_s": float(res.problem.episode_s),
+            "world": "perturb" if perturb is not None else world,
             "perturb": {k: v for k, v in (perturb or {}).items()}}
 
 
@@ -98,11 +112,15 @@ def summary_line(res: dict) -> str:
         state = f"mean of {res['trials']} trials"
     else:
         state = "fell" if res["fell"] else "walked the whole episode"
-    line = (f"solution {res['solution']} ({res['backend']}): {state}: "
+    where = {"own": "the robot's own world", "run": "the run's worlds",
+             "perturb": "the --perturb worlds"}.get(res.get("world"), "")
+    line = (f"solution {res['solution']} ({res['backend']}, {where}): {state}: "
             f"{res['duration_s']:.2f} of {res['episode_s']:.2f} s, "
             f"{res['distance_m']:.2f} m of the reference's {res['reference_distance_m']:.2f} m, "
             f"heading {res['heading_deg']:+.1f} deg, "
             f"mean correction {res['mean_correction_rad']:.4f} rad")
+    if res.get("human_likeness") is not None:
+        line += f", human-likeness {res['human_likeness']:.0f}"
     if res["trials"] > 1:
         line += f", {100 * res['walk_share']:.0f}% of {res['trials']} trials walked"
     return line

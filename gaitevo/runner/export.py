@@ -51,14 +51,19 @@ UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
 VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
 
 
-def render_motion(pb, qpos, fps: int = VIDEO_FPS):
+def render_motion(pb, qpos, fps: int = VIDEO_FPS, human: bool = True):
     """Video frames of ``qpos[T, nq]`` (one per control step) at about ``fps``
     (an iterator, rendered as consumed), and the simulated time between them
-    (s): ``([], 0.0)`` without OpenGL."""
+    (s): ``([], 0.0)`` without OpenGL. ``human``: the human's walk on the
+    robot's body beside it, on the same clock (translucent;
+    :func:`gaitevo.runner.ghost.ghost_qpos`)."""
     every = max(1, int(round(1.0 / (fps * pb.dt))))
     try:
+        from gaitevo.runner.ghost import ghost_qpos
         from gaitevo.viz.video import render_qpos
-        return render_qpos(pb.model, qpos[::every], camera="track"), every * pb.dt
+        ghost = ghost_qpos(pb, qpos) if human else None
+        return render_qpos(pb.model, qpos[::every], camera="track",
+                           ghost=None if ghost is None else ghost[::every]), every * pb.dt
     except Exception as e:  # noqa: BLE001 - no OpenGL here: keep the tables, plots and motions
         print(f"gaitevo: warning: no video ({type(e).__name__}: {str(e).splitlines()[0]}; "
               "try MUJOCO_GL=egl or osmesa)", file=sys.stderr)
@@ -205,7 +210,8 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
                ("reference", ", ".join(cfg.reference.files) or "built-in normative gait"),
                ("generations", files.generation),
                ("wall time", f"{metrics[-1]['wall_s']:.0f} s" if metrics else "-"),
-               ("physics steps", f"{sum(m['physics_steps'] for m in metrics):,.0f}"),
+               ("physics steps", f"{sum(m.get('physics_steps', 0) for m in metrics):,.0f}"
+                if metrics and "physics_steps" in metrics[-1] else "-"),
                ("worlds a generation", f"{cfg.episode.trials} ("
                 + ("randomised" if not is_neutral(cfg.episode.perturb) else "the robot's own")
                 + ")"),
@@ -216,11 +222,13 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
                 f"{100 * b['walk_share']:.0f} % of {n_worlds} worlds; "
                 f"{b['distance_m']:.2f} m of the reference's {b['reference_distance_m']:.2f} m, "
                 f"heading {b['heading_deg']:+.1f} deg, {b['lateral_m']:+.2f} m sideways, "
-                f"mean correction {b['mean_correction_rad']:.3f} rad")]
+                f"mean correction {b['mean_correction_rad']:.3f} rad"
+                + _likeness(b.get("human_likeness")))]
     if own is not None:
         summary.append((f"solution {own['solution']} in the robot's own world",
                         f"walked {own['walked_s']:.2f} s, {own['distance_m']:.2f} m, heading "
-                        f"{own['heading_deg']:+.1f} deg, {own['lateral_m']:+.2f} m sideways"))
+                        f"{own['heading_deg']:+.1f} deg, {own['lateral_m']:+.2f} m sideways"
+                        + _likeness(own.get("human_likeness"))))
     if rob:
         summary.append(("robustness", ", ".join(f"{k} {100 * v['walk_share']:.0f} %"
                                                 for k, v in rob["kinds"].items())))
@@ -248,6 +256,10 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
     path = out / "report.html"
     path.write_text(page)
     return path
+
+
+def _likeness(h) -> str:
+    return "" if h is None else f", human-likeness {h:.0f}"
 
 
 def _ids(ids, most: int = 8) -> str:

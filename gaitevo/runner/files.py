@@ -136,8 +136,11 @@ class _Bar:
             return
         self.bar.update(g - self.done)
         self.done = g
+        hl = r.get("human_likeness", float("nan"))
         self.bar.set_postfix_str(f"HV {r['hypervolume']:.4f} best {r['best_duration_s']:.2f} s "
-                                 f"{r['best_distance_m']:.2f} m, horizon {r['horizon_s']:.1f} s, "
+                                 f"{r['best_distance_m']:.2f} m"
+                                 + (f", human-likeness {hl:.0f}" if hl == hl else "")
+                                 + f", horizon {r['horizon_s']:.1f} s, "
                                  f"{r['steps_per_s'] / 1e3:.0f}k steps/s")
 
     def close(self) -> None:

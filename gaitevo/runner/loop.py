@@ -55,7 +55,8 @@ class RunState(NamedTuple):
 
 
 ROW_KEYS = ("hypervolume", "best_duration_s", "best_distance_m", "best_heading_deg",
-            "best_walk_share", "front_size", "horizon_s", "perturb_scale", "physics_steps")
+            "best_walk_share", "human_likeness", "front_size", "horizon_s", "perturb_scale",
+            "physics_steps")
 
 
 class CheckPlan(NamedTuple):
@@ -114,12 +115,19 @@ def _reevaluates(m) -> int:
     return f() if f is not None else 0
 
 
+def _longest(st, dur_s):
+    """Row of the generation's longest aggregated walk, and of equally long ones
+    the farthest (mean distance)."""
+    dist = st.distance_m.mean(-1)
+    return jnp.argmax(jnp.where(dur_s == jnp.max(dur_s), dist, -jnp.inf))
+
+
 def _best(prev, st, dur_s, h):
     """The best walker so far: the longest aggregated walk, and of equally long
     ones the farthest (mean distance). Compared as a pair: a sum such as
     ``dur + 1e-3 * tanh(dist)`` cannot tell walkers of one length apart in float32."""
     dist = st.distance_m.mean(-1)
-    i = jnp.argmax(jnp.where(dur_s == jnp.max(dur_s), dist, -jnp.inf))
+    i = _longest(st, dur_s)
     walked = jnp.mean((st.fell[i] == 0) & (st.alive_steps[i] >= h))
     cand = jnp.stack([dur_s[i], dist[i], jnp.mean(st.heading_rad[i]) * 180 / jnp.pi, walked])
     cand = cand.astype(jnp.float32)
@@ -187,11 +195,17 @@ class Engine:
         return F, best, reached
 
     def _row(self, m: Member, s: RunState, st) -> dict:
-        pb = self.pb
+        pb, e = self.pb, self.pb.episode
         F = s.algo.F
+        n = s.algo.X.shape[0]  # this generation's controllers (not the parents evaluated again)
+        st_n = jax.tree_util.tree_map(lambda a: a[:n], st)
+        dur = aggregate_trials(jnp, st_n.alive_steps, +1, e.aggregate, e.aggregate_q)
+        i = _longest(st_n, dur)
+        hl = jnp.mean(pb.context.human_likeness(jnp, jax.tree_util.tree_map(lambda a: a[i],
+                                                                            st_n)))
         return {"hypervolume": hypervolume(F, m.hv_ref), "best_duration_s": s.best[0],
                 "best_distance_m": s.best[1], "best_heading_deg": s.best[2],
-                "best_walk_share": s.best[3],
+                "best_walk_share": s.best[3], "human_likeness": hl.astype(jnp.float32),
                 "front_size": jnp.sum(s.algo.rank == 0).astype(jnp.int32),
                 "horizon_s": C.episode_horizon(s.horizon, pb.n_steps) * pb.dt,
                 "perturb_scale": C.perturb_scale(self.cur, s.horizon, pb.n_steps, pb.dt),

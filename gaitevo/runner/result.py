@@ -82,20 +82,29 @@ class RunResult:
 
     @property
     def best(self) -> int:
-        """Index of the front's longest walker (the least-corrected among equals);
-        in a randomised run stopped by the walker check, the controller that
-        passed it."""
+        """The run's chosen walker: the front's longest walker (the least-corrected
+        among equals); in a randomised run stopped by the walker check, the
+        controller that passed it (:func:`gaitevo.runner.build.chosen_walker`)."""
         k = self.history[-1].get("walker_check_solution") if self.history else None
         if k is not None and 0 <= k < len(self.X):
             return int(k)
         return int(longest_first(self.F, self.config.objectives)[0])
 
-    def simulate(self, k: int, native: bool = True, perturb: dict | None = None,
-                 trials: int = 1, seed: int = 0) -> dict:
-        """Re-simulate front controller ``k`` (:func:`gaitevo.runner.evaluate.evaluate`):
-        walking time, distance, heading, mean correction, share of trials walked."""
-        return evaluate(self.run_dir, k, native=native, perturb=perturb, trials=trials,
-                        seed=seed)
+    def simulate(self, k: int | None = None, native: bool = True, perturb: dict | None = None,
+                 trials: int = 1, seed: int = 0, world: str = "own") -> dict:
+        """Re-simulate front controller ``k`` (default: :attr:`best`) in ``world``
+        (``own``: the robot's unperturbed world; ``run``: the run's randomised
+        ones) or the ``perturb`` worlds (:func:`gaitevo.runner.evaluate.evaluate`):
+        walking time, distance, heading, sideways drift, mean correction, share of
+        trials walked, human-likeness and the gait's features."""
+        return evaluate(self.run_dir, self.best if k is None else k, native=native,
+                        perturb=perturb, trials=trials, seed=seed, world=world)
+
+    def human_likeness(self, k: int | None = None) -> float | None:
+        """Controller ``k``'s (default: :attr:`best`) human-likeness in the robot's
+        own world, 0-100 (:mod:`gaitevo.objectives.gait`; None where the run's
+        reference does not know the human's gait)."""
+        return self.simulate(k)["human_likeness"]
 
     def robustness(self, k: int, trials: int = DEFAULT_TRIALS, seed: int = 0) -> dict:
         """Controller ``k``'s share of perturbed worlds walked, per kind and all at

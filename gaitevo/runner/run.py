@@ -46,7 +46,7 @@ from gaitevo.runner.config import (Config, config_from_dict, load_config, load_r
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
 from gaitevo.runner.memory import check_memory, estimate_bytes
 from gaitevo.runner.result import RunResult
-from gaitevo.runner import xla_cache
+from gaitevo.runner import RESUME_KEYS, xla_cache
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
@@ -356,16 +356,37 @@ def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
     else:
         from gaitevo.runner.shipped import config_path
         cfg = load_config(config_path(config), overrides)
-    run_dir = Path(out) if out else Path(cfg.output_dir) / cfg.name
+    run_dir = Path(out) if out else free_run_dir(Path(cfg.output_dir) / cfg.name)
     return execute(cfg, run_dir, resume=False, progress=progress,
                    source=None if isinstance(config, (Config, dict)) else str(config))
+
+
+def holds_run(d: Path) -> bool:
+    """Whether folder ``d`` holds a run (a checkpoint, or a finished front)."""
+    ck = d / "checkpoints"
+    return (ck.is_dir() and any(ck.iterdir())) or (d / "front.npz").exists()
+
+
+def free_run_dir(d: Path) -> Path:
+    """``d``, or where it holds a run the first of ``d-2``, ``d-3``, ... that does
+    not (runs are numbered, never refused, when no ``--out`` is given)."""
+    if not holds_run(d):
+        return d
+    i = 2
+    while holds_run(d.with_name(f"{d.name}-{i}")):
+        i += 1
+    return d.with_name(f"{d.name}-{i}")
 
 
 def _plain(cfg: Config) -> dict:
     return to_dict(cfg)
 
 
-def resume(run_dir, generations: int | None = None, progress: bool = True) -> RunResult:
+def resume(run_dir, generations: int | None = None, progress: bool = True,
+           overrides=()) -> RunResult:
+    """Continue ``run_dir`` from its newest checkpoint; ``overrides`` (``key=value``,
+    keys of :data:`RESUME_KEYS`) change its loop's settings, saved to its
+    ``config.yaml`` before it goes on."""
     xla_cache.enable()
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").exists():
@@ -373,6 +394,16 @@ def resume(run_dir, generations: int | None = None, progress: bool = True) -> Ru
     if generations is not None and generations < 0:
         raise GaitevoError(f"--generations {generations}: must be >= 0")
     cfg = load_run_config(run_dir / "config.yaml")
+    if overrides:
+        for item in overrides:
+            key = item.split("=", 1)[0].strip()
+            if key not in RESUME_KEYS:
+                raise ConfigError(f"--set {item}: resume changes only "
+                                  f"{', '.join(RESUME_KEYS)} (the rest would not restore)")
+        cfg = config_from_dict(to_dict(cfg), overrides=overrides)
+        if writes():
+            from gaitevo.runner.config import save_config
+            save_config(cfg, run_dir / "config.yaml")
     return execute(cfg, run_dir, resume=True, generations=generations, progress=progress,
                    source=str(run_dir / "config.yaml"))
 

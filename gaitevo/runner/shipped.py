@@ -14,9 +14,19 @@ from gaitevo.errors import ConfigError
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
-def shipped() -> dict[str, Path]:
-    """Shipped config names -> files."""
-    return {p.stem: p for p in sorted(CONFIGS.glob("*.yaml"))}
+def is_sweep(path: Path) -> bool:
+    """Whether a shipped YAML file is a sweep file (``gaitevo sweep``), not a run config."""
+    import yaml
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError:
+        return False
+    return isinstance(raw, dict) and bool({"grid", "zip"} & set(raw))
+
+
+def shipped(sweeps: bool = False) -> dict[str, Path]:
+    """Shipped run config names -> files (``sweeps``: the sweep files instead)."""
+    return {p.stem: p for p in sorted(CONFIGS.glob("*.yaml")) if is_sweep(p) == sweeps}
 
 
 def config_path(name_or_path) -> Path:

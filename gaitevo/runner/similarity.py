@@ -3,7 +3,7 @@
 :func:`similarity` re-simulates one front solution in the robot's own world
 (native MuJoCo), takes its feet, root, torso and joint angles after every
 control step, and compares them with the human's walk
-(:func:`gaitevo.reference.human.human_walk`: the capture retargeted onto the
+(:func:`gaitevo.reference.capture.human_walk`: the capture retargeted onto the
 robot's joints as the reference is, without the robot's stance, amplitude,
 crouch and time scaling) and with the reference the robot was asked to follow:
 
@@ -31,16 +31,108 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from gaitevo.objectives import gait as G
 from gaitevo.reference import gait_metrics as GM
 from gaitevo.reference.gait import debounce
-from gaitevo.reference.human import human_walk
+from gaitevo.reference.capture import human_walk
+from gaitevo.robot.spec import GAIT_CHANNELS as CURVE_CHANNELS
 from gaitevo.rollout.layout import lowest_point
 from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import load_robot_of, open_run, resimulate
 
-#: the joints compared over the gait cycle: robot joints mapped from these channels
-CURVE_CHANNELS = ("hip_pitch", "hip_roll", "knee", "ankle_pitch", "ankle_roll")
 CONTACT_M = 0.004  # a robot foot is on the floor when its lowest point is this low
+
+#: The walker's targets: (feature, what is compared, the bound, how it reads).
+#: ``ratio``: robot / human within [lo, hi]; ``diff``: |robot - human| <= bound;
+#: ``abs``: |robot| <= bound. ``joints`` is the mean DTW of the joint curves.
+TARGETS = (("stride_length", "ratio", (0.85, np.inf), "stride >= 0.85x the human's"),
+           ("step_width", "ratio", (0.0, 1.5), "step width <= 1.5x"),
+           ("double_support", "ratio", (0.0, 1.5), "double support <= 1.5x"),
+           ("pitch_sway", "ratio", (0.0, 2.0), "torso pitch sway <= 2x"),
+           ("asymmetry", "diff", 10.0, "stance asymmetry within 10 points"),
+           ("heading", "abs", 5.0, "heading within 5 deg"),
+           ("lateral", "abs", 0.3, "sideways drift within 0.3 m"),
+           ("joint_dtw_deg", "abs", 3.0, "joint curves within 3 deg (DTW)"))
+
+
+def narrowest_step(pb) -> float:
+    """The narrowest step width the robot's feet allow (m): the sideways
+    distance of the feet's origins at which their geoms' inner edges meet
+    (the feet level, side by side, as at the start)."""
+    m = pb.model
+    inner = []
+    for side, b in zip((1, -1), pb.layout.feet_body):
+        edges = []
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] != b:
+                continue
+            y, t, size = m.geom_pos[g, 1], m.geom_type[g], m.geom_size[g]
+            half = size[1] if t == mujoco.mjtGeom.mjGEOM_BOX else size[0]
+            edges.append(-(y - half) if side > 0 else (y + half))
+        inner.append(max(edges) if edges else 0.0)
+    return float(sum(inner))
+
+
+def targets(gait: dict, human: dict, dtw: float | None, reach: dict | None = None) -> list[dict]:
+    """Each of :data:`TARGETS`: the robot's and the human's values, the bound and
+    whether it is met (None where a value is missing). ``reach``: a feature's
+    measured limit (:func:`limits`, robot units) where it is past the human's: the
+    ratio is then taken to the limit, and the target says so."""
+    out = []
+    reach = reach or {}
+    for name, kind, bound, text in TARGETS:
+        r = dtw if name == "joint_dtw_deg" else gait.get(name)
+        h = 0.0 if kind == "abs" else human.get(name)
+        if name in reach and h is not None and reach[name] > h:
+            h, text = reach[name], text.replace("x", "x the robot's limit", 1)
+        ok = None
+        if r is not None and h is not None and np.isfinite(r) and np.isfinite(h):
+            if kind == "ratio":
+                ok = h > 0 and bound[0] <= r / h <= bound[1]
+            elif kind == "diff":
+                ok = abs(r - h) <= bound
+            else:
+                ok = abs(r) <= bound
+        out.append({"feature": name, "target": text, "robot": r, "human": h,
+                    "ratio": r / h if kind == "ratio" and r is not None and h else None,
+                    "met": ok})
+    return out
+
+
+def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list[dict]:
+    """Where the robot or its reference cannot reach the human's gait, measured:
+    the narrowest step its feet allow against the human's step width (and
+    whether the walker's feet overlap, which a model without foot-to-foot
+    contacts lets them), the stride the reference asks for (its amplitude) and
+    the joints its range clips for more than 5 % of the gait."""
+    out = []
+    w = narrowest_step(pb) / spec.leg_length_m
+    hw = human.get("step_width")
+    if hw is not None and np.isfinite(hw) and w > hw:
+        out.append({"feature": "step_width", "limit": "foot width",
+                    "value": w, "human": hw, "reachable_ratio": w / hw,
+                    "note": f"the feet's own width: their edges meet at a step of {w:.3f} leg "
+                            f"lengths ({w / hw:.2f}x the human's {hw:.3f})"})
+    rw = (robot or {}).get("step_width")
+    if rw is not None and rw < w:
+        out.append({"feature": "step_width", "limit": "feet overlap", "value": rw,
+                    "note": f"the walker's mean step ({rw:.3f} leg lengths) is narrower than "
+                            f"its feet allow ({w:.3f}): they overlap, which only a model "
+                            "without foot-to-foot contacts permits"})
+    amp = meta.get("amplitude")
+    if amp is not None and amp < 0.999:
+        out.append({"feature": "stride_length", "limit": "reference amplitude", "value": amp,
+                    "note": f"the reference moves the joints {amp:.2f} of the human's "
+                            f"excursion (reference.stride_legs {meta.get('stride_legs', '-')})"})
+    for name, share in (meta.get("clipped_fraction") or {}).items():
+        if share > 0.05:
+            j = spec.joint_names.index(name) if name in spec.joint_names else None
+            rng = "" if j is None else (f" to [{spec.joint_lower[j]:.2f}, "
+                                        f"{spec.joint_upper[j]:.2f}] rad")
+            out.append({"feature": "joints", "limit": f"{name} range", "value": share,
+                        "note": f"{name}'s range{rng} clips the human's angle "
+                                f"{100 * share:.0f} % of the time"})
+    return out
 
 
 def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
@@ -150,8 +242,25 @@ def similarity(run_dir, solution: int, files=None) -> dict:
                                                for j in out_joints.values()]))
                if out_joints else None,
                "heading_deg": row["heading_deg"], "lateral_m": row["lateral_m"]}
+    hg = files.ref.meta.get("human_gait_features") or {}
+    h_feats = {k: v["value"] for k, v in hg.items()}
+    gait = {k[5:]: v for k, v in row.items() if k.startswith("gait_")}
+    target = {n: {"value": h, "tolerance": t} for n, h, t in pb.context.gait_target or ()}
+    z = G.deviations(np, {k: np.float64(np.nan if v is None else v) for k, v in gait.items()},
+                     pb.context.gait_target or ())
+    summary["human_likeness"] = row.get("human_likeness")
+    lims = limits(pb, spec, {**files.ref.meta, "stride_legs": cfg.reference.stride_legs},
+                  h_feats, gait)
     return {"solution": int(solution), "human_source": human.source,
             "walked_s": row["duration_s"], "distance_m": row["distance_m"],
+            "human_likeness": row.get("human_likeness"),
+            "gait": {k: {"robot": v, "human": h_feats.get(k, target.get(k, {}).get("value")),
+                         "tolerance": target.get(k, {}).get("tolerance"),
+                         "z": float(z[k]) if k in z else None} for k, v in gait.items()},
+            "targets": targets(gait, h_feats, summary["joint_dtw_deg"],
+                               {lim["feature"]: lim["value"] for lim in lims
+                                if lim["limit"] == "foot width"}),
+            "limits": lims,
             "summary": summary,
             "metrics": {k: {"robot": m_r[k], "human": m_h[k], "ratio": ratios.get(k)}
                         for k in m_r},
@@ -163,9 +272,25 @@ def similarity(run_dir, solution: int, files=None) -> dict:
 
 def table(sim: dict) -> str:
     """The similarity dict as plain text."""
+    hl = sim.get("human_likeness")
     lines = [f"solution {sim['solution']}: gait against {sim['human_source']} "
-             f"({sim['strides']['robot']} robot strides, {sim['strides']['human']} human)",
-             f"{'measure':22s} {'robot':>8s} {'human':>8s} {'ratio':>6s}"]
+             f"({sim['strides']['robot']} robot strides, {sim['strides']['human']} human)"
+             + ("" if hl is None else f"; human-likeness {hl:.0f} of 100")]
+    if sim.get("gait"):
+        lines.append(f"{'gait feature':22s} {'robot':>8s} {'human':>8s} {'tol':>6s} {'z':>6s}")
+        for k, v in sim["gait"].items():
+            def f(x, w=8, p=3):
+                return f"{'-':>{w}s}" if x is None else f"{x:{w}.{p}f}"
+            lines.append(f"{k:22s} {f(v['robot'])} {f(v['human'])} {f(v['tolerance'], 6, 2)} "
+                         f"{f(v['z'], 6, 2)}")
+    for t in sim.get("targets", ()):
+        mark = {True: "met", False: "NOT met", None: "-"}[t["met"]]
+        val = "-" if t["robot"] is None else (f"{t['ratio']:.2f}x" if t["ratio"] is not None
+                                              else f"{t['robot']:+.2f}")
+        lines.append(f"target: {t['target']:36s} {val:>8s}  {mark}")
+    for lim in sim.get("limits", ()):
+        lines.append(f"limit: {lim['note']}")
+    lines.append(f"{'clinical measure':22s} {'robot':>8s} {'human':>8s} {'ratio':>6s}")
     for k, v in sim["metrics"].items():
         if k == "strides":
             continue

@@ -107,7 +107,8 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
         "phase": np.asarray(pb.reference.arrays.phase[:pb.ref_steps], float).tolist(),
         "pace_x": np.asarray(pb.pace_x, float).tolist(),
         "expected": {"walked_s": row["duration_s"], "distance_m": row["distance_m"],
-                     "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"]},
+                     "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"],
+                     "human_likeness": row.get("human_likeness")},
     }
     return c, res
 

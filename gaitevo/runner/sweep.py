@@ -162,11 +162,13 @@ def _summary(label: str, size: int, d: Path) -> dict:
     return {"run": label, "group_size": size, "generations": h[-1]["generation"],
             "final_hypervolume": h[-1]["hypervolume"], "best_duration_s": best["best_duration_s"],
             "best_distance_m": best.get("best_distance_m", float("nan")),
+            "best_heading_deg": best.get("best_heading_deg", float("nan")),
+            "human_likeness": h[-1].get("human_likeness", float("nan")),
             "wall_s": h[-1]["wall_s"]}
 
 
 HEADER = (f"{'run':36s} {'group':>5s} {'gens':>5s} {'final HV':>9s} {'best (s)':>9s} "
-          f"{'dist (m)':>9s} {'wall (s)':>9s}")
+          f"{'dist (m)':>9s} {'head (deg)':>10s} {'human':>6s} {'wall (s)':>9s}")
 
 
 def sweep(path, out=None, log=print) -> list[dict]:
@@ -184,7 +186,8 @@ def sweep(path, out=None, log=print) -> list[dict]:
     for r in rows:
         log(f"{r['run']:36s} {r['group_size']:5d} {r['generations']:5d} "
             f"{r['final_hypervolume']:9.4f} {r['best_duration_s']:9.2f} "
-            f"{r['best_distance_m']:9.2f} {r['wall_s']:9.1f}")
+            f"{r['best_distance_m']:9.2f} {r['best_heading_deg']:+10.1f} "
+            f"{r['human_likeness']:6.0f} {r['wall_s']:9.1f}")
     write_sweep_report(root, name, rows)
     log(f"wrote {root / 'summary.csv'} and {root / 'report.html'}")
     return rows

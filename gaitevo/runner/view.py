@@ -19,7 +19,7 @@ import numpy as np
 
 from gaitevo.errors import GaitevoError
 from gaitevo.runner import play_controller as P
-from gaitevo.runner.build import open_run
+from gaitevo.runner.build import chosen_walker, open_run
 from gaitevo.runner.standalone import controller_dict
 
 PUSH_S = 0.1
@@ -32,8 +32,10 @@ def has_display() -> bool:
 
 
 def view(run_dir, solution: int | None = None, seconds: float | None = None,
-         push_n: float = 20.0, log=print) -> None:
-    """Run solution ``solution`` (default: the front's longest walk) in the viewer."""
+         push_n: float = 20.0, log=print, human: bool = False) -> None:
+    """Run solution ``solution`` (default: the run's chosen walker) in the viewer;
+    ``human``: the human's walk on the robot's body beside it, on the same clock
+    (translucent, :func:`gaitevo.runner.ghost.ghost_qpos`)."""
     import mujoco
     if not has_display():
         raise GaitevoError("gaitevo view needs a display (DISPLAY is not set); on a headless "
@@ -42,11 +44,14 @@ def view(run_dir, solution: int | None = None, seconds: float | None = None,
     files = open_run(run_dir)
     if solution is not None and not 0 <= solution < len(files.X):
         raise GaitevoError(f"--solution {solution}: the front has {len(files.X)} solutions")
-    k = int(np.argmin(files.F[:, list(files.cfg.objectives).index("duration")])) \
-        if solution is None and "duration" in files.cfg.objectives else (solution or 0)
+    k = chosen_walker(files) if solution is None else solution
     raw, res = controller_dict(files, k)
     c, model = P.arrays(raw), res.problem.model
     data = mujoco.MjData(model)
+    from gaitevo.runner.ghost import ghost_qpos
+    from gaitevo.viz.video import add_ghost
+    ghost = mujoco.MjData(model) if human and res.problem.reference.human_cycle is not None \
+        else None
     pending = []
 
     def key(code):
@@ -79,6 +84,12 @@ def view(run_dir, solution: int | None = None, seconds: float | None = None,
                     until[0] = now + PUSH_S
                 elif now >= until[0]:
                     d.xfrc_applied[torso, :2] = 0.0
+                if ghost is not None:
+                    ghost.qpos[:] = ghost_qpos(res.problem, d.qpos[None], t)[0]
+                    mujoco.mj_kinematics(model, ghost)
+                    with v.lock():
+                        v.user_scn.ngeom = 0
+                        add_ghost(model, ghost, v.user_scn)
                 v.sync()
                 time.sleep(max(0.0, t0 + now - time.perf_counter()))
                 if not v.is_running() or (seconds is not None

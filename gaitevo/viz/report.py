@@ -155,8 +155,8 @@ def page(title: str, lead: str, sections: list[str]) -> str:
 FRONT_COLS = [("solution", "solution"), ("duration_s", "walked (s)"),
               ("walk_share", "worlds walked"), ("mean_correction_rad", "correction (rad)"),
               ("distance_m", "distance (m)"), ("heading_deg", "heading (deg)"),
-              ("lateral_m", "sideways (m)"), ("run_walking_time_s", "run's score (s)"),
-              ("on_front", "on front")]
+              ("lateral_m", "sideways (m)"), ("human_likeness", "human-likeness"),
+              ("run_walking_time_s", "run's score (s)"), ("on_front", "on front")]
 
 
 def run_page(d: dict) -> str:
@@ -173,6 +173,8 @@ def run_page(d: dict) -> str:
              f"({100 * r['walk_share']:.0f} % of worlds)",
              f"correction {r['mean_correction_rad']:.3f} rad",
              f"distance {r['distance_m']:.2f} m", f"heading {r['heading_deg']:+.1f} deg"]
+        if r.get("human_likeness") is not None:
+            t.append(f"human-likeness {r['human_likeness']:.0f}")
         if rob and rob["solution"] == r["solution"]:
             t.append("robustness: " + ", ".join(f"{k} {100 * v['walk_share']:.0f} %"
                                                 for k, v in rob["kinds"].items()))
@@ -216,11 +218,32 @@ def run_page(d: dict) -> str:
                             table(rr, [(k, k) for k in rr[0]])))
     if d.get("similarity"):
         sim = d["similarity"]
+        body = ""
+        hl = sim.get("human_likeness")
+        if hl is not None:
+            body += (f"<p><b>Human-likeness {hl:.0f} of 100</b> (100: the human's own walk; "
+                     "71: every feature one tolerance off; the formula is in "
+                     "<code>gaitevo.objectives.gait</code>).</p>")
+        gr = [{"feature": k, "robot": v.get("robot"), "human": v.get("human"),
+               "tolerance": v.get("tolerance"), "z": v.get("z")}
+              for k, v in (sim.get("gait") or {}).items()]
+        if gr:
+            body += table(gr, [(k, k) for k in gr[0]])
+        tr = [{"target": t["target"], "robot": t["ratio"] if t["ratio"] is not None
+               else t["robot"], "met": {True: "yes", False: "no", None: "-"}[t["met"]]}
+              for t in sim.get("targets", ())]
+        if tr:
+            body += "<h3>Targets</h3>" + table(tr, [(k, k) for k in tr[0]])
+        if sim.get("limits"):
+            body += "<h3>What the robot cannot reach</h3><ul>" + "".join(
+                f"<li>{esc(lim['note'])}</li>" for lim in sim["limits"]) + "</ul>"
         sr = [{"measure": k, "robot": v.get("robot"), "human": v.get("human"),
                "unit": v.get("unit", "")} for k, v in sim.get("metrics", {}).items()]
         if sr:
-            secs.append(section("similarity", "Gait similarity to the human capture",
-                                table(sr, [(k, k) for k in sr[0]])))
+            body += "<h3>Clinical measures, stride by stride</h3>" + table(
+                sr, [(k, k) for k in sr[0]])
+        if body:
+            secs.append(section("similarity", "Gait similarity to the human capture", body))
     m = d.get("metrics") or []
     if m:
         g = [r["generation"] for r in m]
@@ -231,6 +254,11 @@ def run_page(d: dict) -> str:
                          {"x": g, "y": [r.get("horizon_s", float("nan")) for r in m],
                           "label": "curriculum horizon", "color": "#ff7f0e"}],
                         "generation", "seconds")
+        hl = [r.get("human_likeness") for r in m]
+        if any(v is not None and v == v for v in hl):
+            walk += svg_plot([{"x": g, "y": [float("nan") if v is None else v for v in hl],
+                               "label": "human-likeness of the generation's longest walker",
+                               "color": "#9467bd"}], "generation", "human-likeness (0-100)")
         secs.append(section("progress", "Progress over generations", curves + walk))
     secs.append(section("config", "Config", f"<pre>{esc(d['config_yaml'])}</pre>"))
     secs.append(section("reproduce", "Reproduce and take it with you",
@@ -238,10 +266,11 @@ def run_page(d: dict) -> str:
     return page(d["name"], d["lead"], secs)
 
 
-def sweep_page(name: str, members: list[dict]) -> str:
+def sweep_page(name: str, members: list[dict], title: str | None = None) -> str:
     """A sweep's comparison: one row per member (``label``, numbers, ``report``:
     a relative link to its run report or None) and a chart of each member's
-    best walking time over generations (``curve``: (generations, seconds))."""
+    best walking time over generations (``curve``: (generations, seconds));
+    ``title``: the page's (default ``sweep NAME``)."""
     cols = [k for k in members[0] if k not in ("report", "curve")] if members else []
     rows = []
     for r in members:
@@ -260,4 +289,4 @@ def sweep_page(name: str, members: list[dict]) -> str:
             section("progress", "Best walking time over generations", chart)]
     if links:
         secs.append(section("reports", "Member reports", f"<ul>{links}</ul>"))
-    return page(f"sweep {name}", f"{len(members)} members", secs)
+    return page(title or f"sweep {name}", f"{len(members)} members", secs)

@@ -49,21 +49,43 @@ def renderer(model, height: int = 360, width: int = 480):
     return r
 
 
-def render_qpos(model, qpos, camera: str | int = -1, height: int = 360, width: int = 480):
+GHOST_RGBA = (0.85, 0.45, 0.2, 0.45)  # the human's walk beside the robot: translucent orange
+
+
+def add_ghost(model, data, scene, rgba=GHOST_RGBA) -> None:
+    """Add the model's geoms at ``data``'s pose to ``scene``, tinted ``rgba``
+    (a second body in the same picture: the human's walk beside the robot)."""
+    import mujoco
+    n0 = scene.ngeom
+    mujoco.mjv_addGeoms(model, data, mujoco.MjvOption(), mujoco.MjvPerturb(),
+                        mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+    for i in range(n0, scene.ngeom):
+        scene.geoms[i].rgba[:] = rgba
+
+
+def render_qpos(model, qpos, camera: str | int = -1, height: int = 360, width: int = 480,
+                ghost=None):
     """RGB frames ``uint8[height, width, 3]``, one per row of ``qpos[T, nq]`` (the
     model's kinematics at that pose, seen from ``camera``), made as they are
     consumed (:func:`write_video` encodes one while the next renders). The
-    renderer is made here, so a missing OpenGL raises at the call."""
+    renderer is made here, so a missing OpenGL raises at the call. ``ghost``:
+    ``qpos[T, nq]`` of a second, translucent body drawn in the same frames (the
+    human's walk on the robot's body, :func:`gaitevo.runner.ghost.ghost_qpos`)."""
     import mujoco
     r = renderer(model, height, width)
     data = mujoco.MjData(model)
+    other = mujoco.MjData(model) if ghost is not None else None
 
     def frames():
         try:
-            for q in qpos:
+            for i, q in enumerate(qpos):
                 data.qpos[:] = q
                 mujoco.mj_forward(model, data)
                 r.update_scene(data, camera=camera)
+                if other is not None:
+                    other.qpos[:] = ghost[min(i, len(ghost) - 1)]
+                    mujoco.mj_kinematics(model, other)
+                    add_ghost(model, other, r.scene)
                 yield r.render()
         finally:
             r.close()

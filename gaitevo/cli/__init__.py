@@ -22,13 +22,16 @@ from gaitevo.errors import ConfigError, GaitevoError
 
 DESCRIPTION = """\
 gaitevo turns recorded human walking (motion capture) into a dynamically balanced
-walk for a humanoid robot: a small neural network corrects six leg joints on top of
-the retargeted capture, and NSGA-II evolves its weights for walking time against
-how much the human's walk is modified."""
+walk for a humanoid robot: a small neural network corrects the hip and ankle joints
+(eight by default) on top of the retargeted capture, and NSGA-II evolves its weights
+for walking time against how much the human's walk is modified, reporting how
+robust and how human the walk is."""
 
 EPILOG = """\
 examples:
-  gaitevo run default                                # the built-in gait, a walker in minutes
+  gaitevo run nominal                                # the quick one-world search (minutes)
+  gaitevo run default                                # the robust search (up to 20 min, 2 cores)
+  gaitevo runs                                       # every run: status, walker, robustness
   gaitevo run configs/qrio_cmu35.yaml --set population=256
   gaitevo mocap import cmu:35_01 -o 35_01.npz        # a CMU trial by name
   gaitevo export runs/default                        # tables, plots, motions, videos
@@ -96,7 +99,8 @@ def cmd_mocap_import(a) -> int:
     robot = load_robot(a.robot)
     files = resolve_files(a.files)
     if len(files) == 1 and files[0].suffix.lower() != ".bvh":
-        raise GaitevoError("one file must be a .bvh; give ASF and AMC together", files[0])
+        from gaitevo.mocap.formats import unsupported
+        raise GaitevoError(unsupported(files[0]), files[0])
     opts = _ref_options(a, [str(f) for f in files])
     out = Path(a.output) if a.output else Path.cwd() / f"{files[-1].stem}_{robot.name}.npz"
     _check_output(out, ".npz")
@@ -228,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"gaitevo {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     _mocap_commands(sub)
-    from gaitevo.runner.cli import add_run_commands
+    from gaitevo.cli.run_commands import add_run_commands
     add_run_commands(sub)
     return p
 

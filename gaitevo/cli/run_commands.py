@@ -1,4 +1,4 @@
-"""CLI commands of the runner: run, resume, sweep, export, evaluate, config."""
+"""CLI commands of a run and a finished run: run, resume, sweep, export, evaluate, view, runs, compare, config."""
 
 from __future__ import annotations
 
@@ -9,9 +9,11 @@ import sys
 
 def _summary(res) -> str:
     last = res.last
+    hl = last.get("human_likeness", float("nan"))
     return (f"{res.run_dir}: generation {res.generation}, front of {len(res.F)}, "
             f"HV {last['hypervolume']:.4f}, best {last['best_duration_s']:.2f} s walked, "
-            f"{last['best_distance_m']:.2f} m, heading {last['best_heading_deg']:+.1f} deg")
+            f"{last['best_distance_m']:.2f} m, heading {last['best_heading_deg']:+.1f} deg"
+            + (f", human-likeness {hl:.0f}" if hl == hl else ""))
 
 
 def cmd_run(a) -> int:
@@ -20,7 +22,8 @@ def cmd_run(a) -> int:
     if a.check:
         print(check(a.config, a.set or ()))
         return 0
-    sets = list(a.set or ()) + (["export=true"] if a.export else [])
+    sets = list(a.set or ()) + (["export=true"] if a.export else []) \
+        + ([f"seed={a.seed}"] if a.seed is not None else [])
     res = run(a.config, out=a.out, overrides=sets, progress=not a.quiet)
     if writes():
         print(_summary(res))
@@ -30,7 +33,8 @@ def cmd_run(a) -> int:
 def cmd_resume(a) -> int:
     from gaitevo.runner.run import join_processes, resume, writes
     join_processes(a.coordinator, a.num_processes, a.process_id)
-    res = resume(a.run_dir, generations=a.generations, progress=not a.quiet)
+    res = resume(a.run_dir, generations=a.generations, progress=not a.quiet,
+                 overrides=a.set or ())
     if writes():
         print(_summary(res))
     return 0
@@ -53,6 +57,14 @@ def cmd_export(a) -> int:
 
 
 def cmd_evaluate(a) -> int:
+    from gaitevo.errors import GaitevoError
+    if (a.similarity or a.robustness) and a.world is not None:
+        raise GaitevoError("--world: --similarity is in the robot's own world and "
+                           "--robustness in worlds of its own; leave out --world")
+    if a.similarity or a.robustness:
+        from gaitevo.runner.build import chosen_walker, open_run
+        if a.solution is None:
+            a.solution = chosen_walker(open_run(a.run_dir))
     if a.similarity:
         from pathlib import Path
 
@@ -72,7 +84,6 @@ def cmd_evaluate(a) -> int:
 
         from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness, table, write
         if a.perturb is not None:
-            from gaitevo.errors import GaitevoError
             raise GaitevoError("--robustness draws its own worlds of every kind; "
                                "leave out --perturb")
         rob = robustness(a.run_dir, a.solution, trials=a.trials or DEFAULT_TRIALS, seed=a.seed)
@@ -83,8 +94,10 @@ def cmd_evaluate(a) -> int:
         return 0
     from gaitevo.runner.evaluate import evaluate, parse_perturb, summary_line
     perturb = parse_perturb(a.perturb) if a.perturb is not None else None
+    if perturb is not None and a.world is not None:
+        raise GaitevoError("--world and --perturb: give one (--perturb names its worlds)")
     res = evaluate(a.run_dir, a.solution, native=a.native, perturb=perturb,
-                   trials=a.trials or 1, seed=a.seed)
+                   trials=a.trials or 1, seed=a.seed, world=a.world or "own")
     print(json.dumps(res) if a.json else summary_line(res))
     return 0
 
@@ -96,7 +109,7 @@ def cmd_view(a) -> int:
         raise GaitevoError(f"--seconds {a.seconds:g}: must be in (0, 1e6]")
     if not 0 <= a.push <= 1000:
         raise GaitevoError(f"--push {a.push:g}: must be in [0, 1000] N")
-    view(a.run_dir, a.solution, a.seconds, a.push)
+    view(a.run_dir, a.solution, a.seconds, a.push, human=a.human)
     # MuJoCo's passive viewer can crash in its GLFW teardown at interpreter exit
     # (seen under Xvfb): the session is over and everything is printed, so leave now
     sys.stdout.flush()
@@ -104,20 +117,55 @@ def cmd_view(a) -> int:
     os._exit(0)
 
 
+def cmd_runs(a) -> int:
+    from gaitevo.analysis.runs import runs_table
+    print(runs_table(a.dir))
+    return 0
+
+
+def cmd_compare(a) -> int:
+    from gaitevo.analysis.runs import compare
+    text, out = compare(a.run_dirs, a.out)
+    print(text)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_config(a) -> int:
+    import yaml
+
+    from gaitevo.errors import GaitevoError
     from gaitevo.runner.shipped import config_path, shipped
     if a.action == "list":
-        for name, path in shipped().items():
-            first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines()
-                          if ln.startswith("#")), "")
-            print(f"{name:28s} {first}")
+        for sweeps in (False, True):
+            if sweeps:
+                print("\nsweep files (gaitevo sweep NAME.yaml, from configs/):")
+            for name, path in shipped(sweeps=sweeps).items():
+                first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines()
+                              if ln.startswith("#")), "")
+                print(f"{name:28s} {first}")
     elif a.action == "show":
-        print(config_path(a.name or "default").read_text(), end="")
+        from pathlib import Path
+        target = a.name or "default"
+        run_cfg = Path(target) / "config.yaml"
+        if run_cfg.is_file():  # a run folder: its resolved config, every key
+            print(run_cfg.read_text(), end="")
+        elif a.resolved:
+            from gaitevo.runner.config import load_config, to_dict
+            cfg = load_config(config_path(target), a.set or ())
+            print(yaml.safe_dump(to_dict(cfg), sort_keys=False), end="")
+        else:
+            if a.set:
+                raise GaitevoError("--set: with --resolved only (the file is shown as written)")
+            print(config_path(target).read_text(), end="")
     else:
         from gaitevo.runner.config import Config
         from gaitevo.schema import describe
+        word = (a.name or "").lower()
         for key, unit, doc, default in describe(Config):
-            print(f"{key:34s} {unit:4s} {json.dumps(default)[:24]:24s} {doc}")
+            if word and word not in key.lower() and word not in doc.lower():
+                continue
+            print(f"{key:34s} {unit:4s} {json.dumps(default):24s} {doc}")
     return 0
 
 
@@ -131,13 +179,16 @@ def _process_options(p) -> None:
 
 def add_run_commands(sub) -> None:
     from gaitevo.argparsing import sub_parser
+    from gaitevo.runner import RESUME_KEYS
     p = sub_parser(sub, "run", "evolve controllers for a config (a file or a shipped name)",
                    "  gaitevo run default\n"
                    "  gaitevo run configs/qrio_cmu35.yaml --set backend=native --set seed=1\n")
     p.add_argument("config", help="config file, or a shipped config's name (gaitevo config list)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a config key (repeatable; gaitevo config keys lists them)")
-    p.add_argument("--out", help="run folder (default: output_dir/name)")
+    p.add_argument("--out", help="run folder (default: output_dir/name, numbered name-2, "
+                   "name-3, ... where that holds a run)")
+    p.add_argument("--seed", type=int, help="the run's random seed (--set seed=N)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--export", action="store_true", help="export the front when done")
     p.add_argument("--check", action="store_true", help="only check the config, robot, "
@@ -149,6 +200,9 @@ def add_run_commands(sub) -> None:
     r.add_argument("run_dir", help="a run folder")
     r.add_argument("--generations", type=int, help="run up to this many generations in all "
                    "(default: the config's)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="change a setting that leaves the run's shapes alone (repeatable): "
+                   + ", ".join(RESUME_KEYS))
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     _process_options(r)
     r.set_defaults(func=cmd_resume)
@@ -174,11 +228,15 @@ def add_run_commands(sub) -> None:
                    "  gaitevo evaluate runs/default --solution 0 --native --perturb push=10 "
                    "--trials 50\n  gaitevo evaluate runs/default --solution 0 --robustness\n")
     v.add_argument("run_dir", help="a finished run folder")
-    v.add_argument("--solution", type=int, required=True, help="index into the front")
+    v.add_argument("--solution", type=int, help="index into the front (default: the run's "
+                   "chosen walker: the one its walker check passed, else its longest walk)")
+    v.add_argument("--world", choices=("own", "run"), help="own: the robot's own, "
+                   "unperturbed world (the default); run: the run's randomised worlds "
+                   "(its episode.perturb)")
     v.add_argument("--native", action="store_true", help="native MuJoCo instead of MJX")
     v.add_argument("--perturb", help="exactly these perturbations: push=N or LO:HI, push_s, "
                    "push_every, noise, init (rad), friction, mass, motor (scales or LO:HI), "
-                   "com (m), delay (p); default: the run's own")
+                   "com (m), delay (p); instead of --world")
     v.add_argument("--trials", type=int, help="independent worlds (default: 1; 50 a kind "
                    "with --robustness)")
     v.add_argument("--robustness", action="store_true", help="the share of worlds walked "
@@ -195,14 +253,33 @@ def add_run_commands(sub) -> None:
                    "  gaitevo view runs/default\n  gaitevo view runs/default --solution 3\n")
     w.add_argument("run_dir", help="a finished run folder")
     w.add_argument("--solution", type=int, default=None,
-                   help="index into the front (default: the longest walk)")
+                   help="index into the front (default: the run's chosen walker)")
     w.add_argument("--push", type=float, default=20.0, metavar="N",
                    help="force of an arrow key's push on the torso, N (0.1 s)")
     w.add_argument("--seconds", type=float, default=None, help="close after this long")
+    w.add_argument("--human", action="store_true", help="the human's walk on the robot's "
+                   "body beside it, on the same clock (translucent)")
     w.set_defaults(func=cmd_view)
+    n = sub_parser(sub, "runs", "list run folders: status, generation, best walker, "
+                   "robustness, human-likeness",
+                   "  gaitevo runs\n  gaitevo runs results\n")
+    n.add_argument("dir", nargs="?", default="runs", help="a folder of runs (or one run)")
+    n.set_defaults(func=cmd_runs)
+    m = sub_parser(sub, "compare", "compare runs side by side: a table and a page",
+                   "  gaitevo compare runs/default runs/default-2 --out compare.html\n")
+    m.add_argument("run_dirs", nargs="+", help="run folders")
+    m.add_argument("--out", default="compare.html", help="the page (.html)")
+    m.set_defaults(func=cmd_compare)
     c = sub_parser(sub, "config", "list or show the shipped configs, or every config key",
                    "  gaitevo config list\n  gaitevo config show qrio_cmu35\n"
-                   "  gaitevo config keys\n")
+                   "  gaitevo config show gpu --resolved\n  gaitevo config show runs/default\n"
+                   "  gaitevo config keys walker\n")
     c.add_argument("action", choices=("list", "show", "keys"), help="what to print")
-    c.add_argument("name", nargs="?", help="a shipped config (for show)")
+    c.add_argument("name", nargs="?", help="show: a shipped config's name, a config file or a "
+                   "run folder (default: default); keys: a word the key or its description "
+                   "holds")
+    c.add_argument("--resolved", action="store_true", help="show: every key with its value, "
+                   "the defaults filled in")
+    c.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="show --resolved: with these overrides")
     c.set_defaults(func=cmd_config)

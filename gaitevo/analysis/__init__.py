@@ -1,0 +1,1 @@
+"""Stage 7: what a finished run's folder says (its files only, never the loop's internals)."""
