@@ -21,7 +21,7 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - a source tree not i
 
 
 def run(config, out=None, overrides=(), progress: bool = True):
-    """Run an experiment; returns a :class:`~gaitevo.runner.result.RunResult`.
+    """Run an experiment; returns a :class:`~gaitevo.analysis.result.RunResult`.
 
     Args:
       config: a config file, a shipped config's name (``"default"``), a dict or a
@@ -30,12 +30,22 @@ def run(config, out=None, overrides=(), progress: bool = True):
       overrides: ``"key=value"`` strings, as ``--set`` takes them.
       progress: show a progress bar.
     """
+    from gaitevo.analysis.result import finish
     from gaitevo.runner.run import run as _run
-    return _run(config, out=out, overrides=overrides, progress=progress)
+    return finish(_run(config, out=out, overrides=overrides, progress=progress))
+
+
+def resume(run_dir, generations=None, overrides=(), progress: bool = True):
+    """Continue a run from its newest checkpoint (``overrides``: the loop's settings,
+    :data:`gaitevo.runner.RESUME_KEYS`); returns a :class:`~gaitevo.analysis.result.RunResult`."""
+    from gaitevo.analysis.result import finish
+    from gaitevo.runner.run import resume as _resume
+    return finish(_resume(run_dir, generations=generations, progress=progress,
+                          overrides=overrides))
 
 
 def load_run(path):
     """A run folder read back: the front in natural units, ``simulate(k)``,
-    ``video(k, path)``, ``export()``; see :mod:`gaitevo.runner.result`."""
-    from gaitevo.runner.result import load_run as _load
+    ``video(k, path)``, ``export()``; see :mod:`gaitevo.analysis.result`."""
+    from gaitevo.analysis.result import load_run as _load
     return _load(path)

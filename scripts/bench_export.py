@@ -19,8 +19,8 @@ import gaitevo  # noqa: F401 - picks the headless OpenGL backend before MuJoCo l
 import mujoco
 
 from gaitevo.runner.build import open_run, resimulate
-from gaitevo.runner.export import export
-from gaitevo.runner.motion_export import bvh_rotations
+from gaitevo.analysis.export import export
+from gaitevo.analysis.motion_export import bvh_rotations
 from gaitevo.runner import xla_cache
 from gaitevo.viz.video import renderer
 

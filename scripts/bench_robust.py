@@ -6,7 +6,7 @@ adds overrides), stopping at the generation whose best controller walked the
 whole episode in every one of its trial worlds at full perturbation strength
 (``stop_at_walker``) or at the budget; then it re-simulates the run's longest
 walker in ``--trials`` native worlds of each robustness kind
-(:mod:`gaitevo.runner.robustness`: pushes of 10 and 20 N, sensor noise, start
+(:mod:`gaitevo.analysis.robustness`: pushes of 10 and 20 N, sensor noise, start
 pose, friction, masses, motors, all at once). One table, with the machine or
 card, and a JSON file::
 
@@ -61,7 +61,7 @@ def one(config, capture, seed, budget_s, sets, trials, root: Path, need, need_al
 def measured(res, capture, seed, trials, need, need_all, wall=None) -> dict:
     """The row of a finished run (``gaitevo.run``'s or ``gaitevo.load_run``'s result):
     its reported walker's robustness in ``trials`` native worlds of each kind."""
-    from gaitevo.runner.robustness import is_robust, robustness
+    from gaitevo.analysis.robustness import is_robust, robustness
     out, k = res.run_dir, res.best
     rob = robustness(out, k, trials)
     shares = {n: r["walk_share"] for n, r in rob["kinds"].items()}

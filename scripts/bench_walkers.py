@@ -8,7 +8,7 @@ re-simulates the run's longest walker in native MuJoCo. One table (capture, robo
 time and generation of the first 20 s walker, distance / reference distance, heading
 drift, mean correction, and how human the walk is: stride length and cadence against
 the capture's, Froude-normalised, and the joints' DTW distance over the gait cycle,
-from :func:`gaitevo.runner.similarity.similarity`) and a JSON file::
+from :func:`gaitevo.analysis.similarity.similarity`) and a JSON file::
 
     python scripts/bench_walkers.py --budget 900 --seeds 0 1 2 --json bench_walkers.json
     python scripts/bench_walkers.py --captures cmu:35_01 --robots op3 --budget 900
@@ -59,7 +59,7 @@ def similarity_columns(run_dir, k) -> dict:
     human's (Froude-normalised: 1.0 is the human's), joint DTW (deg), and the walk in
     the robot's own world (walked s, distance, heading, lateral drift), its
     human-likeness, gait features and which of the similarity targets it meets."""
-    from gaitevo.runner.similarity import similarity
+    from gaitevo.analysis.similarity import similarity
     sim = similarity(run_dir, k)
     s, st = sim["summary"], sim["summary"]["stride_time_ratio"]
     return {"own_world": {"walked_s": sim["walked_s"], "distance_m": sim["distance_m"],
@@ -76,7 +76,7 @@ def one(capture, robot, seed, budget_s, backend, sets, root: Path,
         config: str = "default") -> dict:
     import gaitevo
     from gaitevo.robot import load_robot
-    from gaitevo.runner.evaluate import evaluate
+    from gaitevo.analysis.evaluate import evaluate
     name = f"{Path(capture).stem.replace(':', '_')}_{Path(robot).stem}_s{seed}"
     cfg = {"name": name, "robot": robot, "reference": {"files": files_of(capture)},
            "seed": seed, "backend": backend, "time_limit_s": budget_s, "generations": 100000,

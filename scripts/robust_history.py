@@ -8,7 +8,7 @@ checkpoint of ``RUN_DIR`` (every ``checkpoint.every`` generations; keep more
 than the default two with ``checkpoint.max_to_keep``) this takes the first
 front's ``--top`` longest walkers (the least corrected first among equals) and
 re-simulates each natively in ``--trials`` worlds of each robustness kind
-(:mod:`gaitevo.runner.robustness`; ``--kinds`` a subset, such as the pushes and
+(:mod:`gaitevo.analysis.robustness`; ``--kinds`` a subset, such as the pushes and
 "all at once" that decide most runs), drawn apart from evolution's. One table
 and a JSON file::
 
@@ -62,7 +62,7 @@ def main(argv=None) -> int:
     from gaitevo.reference import load_reference
     from gaitevo.runner.build import RunFiles
     from gaitevo.runner.config import load_run_config
-    from gaitevo.runner.robustness import KINDS, is_robust, robustness
+    from gaitevo.analysis.robustness import KINDS, is_robust, robustness
     from gaitevo.runner.run import read_checkpoints
 
     run = a.run_dir

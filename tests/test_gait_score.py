@@ -87,7 +87,7 @@ def test_a_walker_that_drifts_and_limps_scores_worse_than_one_that_walks_straigh
     """Two committed robust walkers of the built-in gait, re-simulated in the robot's
     own world: the one that turns 22 degrees, drifts 2 m and keeps one foot down
     longer than the other scores well below the one that walks straight."""
-    from gaitevo.runner.evaluate import evaluate
+    from gaitevo.analysis.evaluate import evaluate
     straight = evaluate(RESULTS / "ankle_robust", 0, native=True)
     limping = evaluate(RESULTS / "twocore_share85_robust", 0, native=True)
     assert straight["duration_s"] == pytest.approx(20.0) and not limping["fell"]

@@ -113,7 +113,7 @@ def test_export_plays_at_real_time_and_bvh_reads_back_in_bvhio(tmp_path):
     import imageio.v2 as imageio
     import mujoco
 
-    from gaitevo.runner.motion_export import write_bvh
+    from gaitevo.analysis.motion_export import write_bvh
     from gaitevo.robot import load_model, load_robot
     out = tmp_path / "run"
     assert main(["run", "smoke", "--out", str(out), "--quiet"]) == 0
@@ -159,7 +159,7 @@ def test_readme_api_example_runs(tmp_path, monkeypatch):
     code = code.replace('"walker.mp4"', repr(str(tmp_path / "walker.mp4")))
     # Its robustness table on 10 worlds a kind, not 50 (test_results re-simulates
     # the committed 50-world tables).
-    from gaitevo.runner.result import RunResult
+    from gaitevo.analysis.result import RunResult
     monkeypatch.setattr(RunResult, "robustness",
                         functools.partialmethod(RunResult.robustness, trials=10))
     exec(compile(code, "README.md", "exec"), {})

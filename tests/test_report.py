@@ -31,7 +31,7 @@ def _chromium(*args, timeout=120):
 @pytest.mark.timeout(600)
 def test_report_renders_in_a_browser(tmp_path):
     import gaitevo
-    from gaitevo.runner.export import export
+    from gaitevo.analysis.export import export
     run = tmp_path / "run"
     gaitevo.run({"population": 8, "generations": 2, "episode": {"duration_s": 2.0},
                  "reference": {"duration_s": 3.0}, "curriculum": {"start_s": None},

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from gaitevo.runner.evaluate import evaluate
+from gaitevo.analysis.evaluate import evaluate
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
@@ -85,7 +85,7 @@ def test_committed_robust_walker_takes_its_pushes(name):
     docs/RESULTS.md, "Committed runs", how it was found) walks the nominal 20 s, and its
     committed robustness table re-simulates (the 10 N pushes, 50 worlds): the same
     worlds walked and the same falls (``_close``)."""
-    from gaitevo.runner.robustness import KINDS, robustness
+    from gaitevo.analysis.robustness import KINDS, robustness
     run = RESULTS / name
     table = json.loads((run / "robustness.json").read_text())
     res = evaluate(run, table["solution"], native=True, perturb={})  # nominal world

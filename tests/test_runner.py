@@ -211,7 +211,7 @@ def test_robust_history_re_simulates_each_kept_checkpoints_front(full_run, tmp_p
     """scripts/robust_history.py: every kept checkpoint's longest walkers in the
     robustness table's worlds; the last one's are front.npz's, scored as
     ``robustness`` scores them."""
-    from gaitevo.runner.robustness import KINDS, robustness
+    from gaitevo.analysis.robustness import KINDS, robustness
     kinds = ["push 10 N", "all at once"]
     out = tmp_path / "h.json"
     r = subprocess.run([sys.executable, "scripts/robust_history.py", str(full_run), "--top",
@@ -315,7 +315,7 @@ def test_export_of_a_front_too_large_to_record_is_the_same(full_run, tmp_path, m
     their tables and motions are the same bytes as when the front is recorded."""
     import shutil
 
-    from gaitevo.runner import export as E
+    from gaitevo.analysis import export as E
     runs = {}
     for name, limit in (("recorded", E.RECORD_LIMIT_BYTES), ("again", 0)):
         run = tmp_path / name
@@ -337,7 +337,7 @@ def test_amc_export_matches_mujoco_kinematics(tmp_path):
 
     from gaitevo.mocap import amc_kinematics, read_amc, read_asf
     from gaitevo.robot import load_model, load_robot
-    from gaitevo.runner.motion_export import write_amc, write_asf
+    from gaitevo.analysis.motion_export import write_amc, write_asf
     m = load_model(load_robot())
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)

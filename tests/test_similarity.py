@@ -37,7 +37,7 @@ def test_dtw():
 
 
 def test_similarity_of_committed_walkers(tmp_path):
-    from gaitevo.runner.similarity import similarity, write
+    from gaitevo.analysis.similarity import similarity, write
     s = similarity(RESULTS / "builtin_robust", 0)
     assert s["walked_s"] == pytest.approx(20.0)
     assert s["strides"]["robot"] >= 30

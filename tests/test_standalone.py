@@ -67,7 +67,7 @@ def _clean_venv(where: Path) -> Path:
 @pytest.mark.timeout(300)
 def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     from gaitevo.runner.build import open_run
-    from gaitevo.runner.standalone import controller_dict, write_controller
+    from gaitevo.analysis.standalone import controller_dict, write_controller
     files = open_run(RUN)
     out = tmp_path / "controller"
     out.mkdir()
@@ -110,8 +110,8 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     every pose are gaitevo's."""
     import dataclasses
     from gaitevo.runner.build import open_run
-    from gaitevo.runner.standalone import controller_dict, write_controller
-    sys.path.insert(0, str(ROOT / "gaitevo" / "runner"))
+    from gaitevo.analysis.standalone import controller_dict, write_controller
+    sys.path.insert(0, str(ROOT / "gaitevo" / "analysis"))
     import play_controller as P
     files = open_run(RUN)
     k = int(np.argmax(files.F[:, 0]))  # the shortest walk of the front

@@ -46,7 +46,7 @@ def run_row(d: Path) -> dict:
     import yaml
 
     from gaitevo.runner.checkpoint import is_locked
-    from gaitevo.runner.robustness import is_robust
+    from gaitevo.analysis.robustness import is_robust
     d = Path(d)
     hist = _rows(d / "metrics.jsonl")
     last = hist[-1] if hist else {}

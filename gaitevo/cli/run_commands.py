@@ -17,7 +17,8 @@ def _summary(res) -> str:
 
 
 def cmd_run(a) -> int:
-    from gaitevo.runner.run import check, join_processes, run, writes
+    from gaitevo import run
+    from gaitevo.runner.run import check, join_processes, writes
     join_processes(a.coordinator, a.num_processes, a.process_id)
     if a.check:
         print(check(a.config, a.set or ()))
@@ -31,10 +32,11 @@ def cmd_run(a) -> int:
 
 
 def cmd_resume(a) -> int:
-    from gaitevo.runner.run import join_processes, resume, writes
+    from gaitevo import resume
+    from gaitevo.runner.run import join_processes, writes
     join_processes(a.coordinator, a.num_processes, a.process_id)
-    res = resume(a.run_dir, generations=a.generations, progress=not a.quiet,
-                 overrides=a.set or ())
+    res = resume(a.run_dir, generations=a.generations, overrides=a.set or (),
+                 progress=not a.quiet)
     if writes():
         print(_summary(res))
     return 0
@@ -47,7 +49,7 @@ def cmd_sweep(a) -> int:
 
 
 def cmd_export(a) -> int:
-    from gaitevo.runner.export import export
+    from gaitevo.analysis.export import export
     from gaitevo.errors import GaitevoError
     if not 0 <= a.robustness_trials <= 10_000:
         raise GaitevoError(f"--robustness-trials {a.robustness_trials}: must be in [0, 10000]")
@@ -69,8 +71,8 @@ def cmd_evaluate(a) -> int:
         from pathlib import Path
 
         from gaitevo.runner.build import open_run
-        from gaitevo.runner.evaluate import check_request
-        from gaitevo.runner.similarity import similarity, table, write
+        from gaitevo.analysis.evaluate import check_request
+        from gaitevo.analysis.similarity import similarity, table, write
         files = open_run(a.run_dir)
         check_request(files, a.solution, 1, a.seed)
         sim = similarity(a.run_dir, a.solution, files=files)
@@ -82,7 +84,7 @@ def cmd_evaluate(a) -> int:
     if a.robustness:
         from pathlib import Path
 
-        from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness, table, write
+        from gaitevo.analysis.robustness import DEFAULT_TRIALS, robustness, table, write
         if a.perturb is not None:
             raise GaitevoError("--robustness draws its own worlds of every kind; "
                                "leave out --perturb")
@@ -92,7 +94,7 @@ def cmd_evaluate(a) -> int:
         if not a.json:
             print(f"wrote {paths[0]} and {paths[1]}")
         return 0
-    from gaitevo.runner.evaluate import evaluate, parse_perturb, summary_line
+    from gaitevo.analysis.evaluate import evaluate, parse_perturb, summary_line
     perturb = parse_perturb(a.perturb) if a.perturb is not None else None
     if perturb is not None and a.world is not None:
         raise GaitevoError("--world and --perturb: give one (--perturb names its worlds)")
@@ -104,7 +106,7 @@ def cmd_evaluate(a) -> int:
 
 def cmd_view(a) -> int:
     from gaitevo.errors import GaitevoError
-    from gaitevo.runner.view import view
+    from gaitevo.analysis.view import view
     if a.seconds is not None and not (0 < a.seconds <= 1e6):
         raise GaitevoError(f"--seconds {a.seconds:g}: must be in (0, 1e6]")
     if not 0 <= a.push <= 1000:

@@ -3,7 +3,7 @@
 The one place the runner builds what it simulates: :func:`make_reference`,
 :func:`make_problem_from` and :func:`resolved` for a new run; :func:`open_run`
 for a run folder; and :func:`resimulate`, the re-simulation of a front that
-``gaitevo evaluate``, ``gaitevo export`` and :class:`~gaitevo.runner.result.RunResult`
+``gaitevo evaluate``, ``gaitevo export`` and :class:`~gaitevo.analysis.result.RunResult`
 all use, with its one result row (:meth:`Resim.row`).
 
 Evaluation worlds are drawn from a key of their own

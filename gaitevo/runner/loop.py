@@ -31,17 +31,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.evo import hypervolume, make_algorithm
-from gaitevo.objectives import (aggregate_trials, hv_reference, longest_first,
-                                objective_matrix)
+from gaitevo.objectives import aggregate_trials, hv_reference, objective_matrix
 from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
 from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout.engine import Evaluator, episode_keys
-from gaitevo.rollout.perturb import MIX_KINDS, apart_scales, is_neutral
+from gaitevo.rollout.perturb import MIX_KINDS, is_neutral
 from gaitevo.rollout.problem import Problem
 
 
-VALID_TAG = 2**31 - 2  # the walker check's worlds (build.EVAL_TAG: the evaluation's)
 
 
 class RunState(NamedTuple):
@@ -57,18 +55,6 @@ class RunState(NamedTuple):
 ROW_KEYS = ("hypervolume", "best_duration_s", "best_distance_m", "best_heading_deg",
             "best_walk_share", "human_likeness", "front_size", "horizon_s", "perturb_scale",
             "physics_steps")
-
-
-class CheckPlan(NamedTuple):
-    """A walker check's candidates and episodes (:meth:`Engine.check_plan`)."""
-
-    generation: int  # whose front the candidates are from
-    cands: tuple  # each member's candidate rows (int arrays), in check order
-    X: tuple  # each member's candidates' weights [n, P]
-    sizes: tuple  # each member's episodes in ``batch``
-    worlds: int
-    apart: bool
-    batch: tuple  # (X, keys, horizon, scale) of every member's episodes, in order
 
 
 @dataclasses.dataclass
@@ -302,102 +288,6 @@ class Engine:
         gen = jax.tree_util.tree_map(lambda a: a[:E], stats)
         new, rows = self._tell(states, Xs, asked, gen, g)
         return new, rows, jax.tree_util.tree_map(lambda a: a[E:], stats)
-
-    def validate(self, states, g: int, worlds: int, most: int = 4,
-                 rescore_below: float | None = None,
-                 apart: bool = False) -> tuple[list, list, float, tuple]:
-        """The walker check: up to ``most`` of each member's first-front
-        controllers, longest walk first (then least modification), each in
-        ``worlds`` fresh worlds (full length and perturbation strength, drawn
-        from ``fold_in(key, VALID_TAG)`` and ``g``). Returns each member's best
-        share of worlds walked, that controller's weights, the physics steps
-        the check took (host), and the states: with ``rescore_below`` (the
-        ``walker_rescore`` option), a member whose best share is below it has its
-        candidates' objectives replaced by their values over the check's worlds
-        (aggregated as evolution aggregates its trials), so a controller that was
-        lucky in its generation's few worlds leaves the first front. With
-        ``apart`` (the ``walker_apart`` option) half of the worlds have every
-        kind of perturbation, half one kind alone
-        (:func:`~gaitevo.rollout.perturb.apart_scales`), and a controller's share
-        is the lesser of the two halves': a walker that leans on one kind (sensor
-        noise) fails the worlds without it."""
-        plan = self.check_plan(states, g, worlds, most, apart,
-                               fixed=self.ev.impl.compiles_per_shape)
-        st, at = [], 0
-        for E in plan.sizes:  # one batch a member, as the lanes of all in a row
-            st.append(self.ev.episodes(*(a[at:at + E] for a in plan.batch)))
-            at += E
-        st = jax.tree_util.tree_map(lambda *a: np.concatenate([np.asarray(x) for x in a]),
-                                    *st)
-        return self.check_outcome(states, plan, st, rescore_below)
-
-    def check_plan(self, states, g: int, worlds: int, most: int, apart: bool,
-                   fixed: bool = True) -> "CheckPlan":
-        """The walker check's candidates and episodes (:meth:`validate`), each
-        member's ``most`` candidates (the last repeated) with ``fixed`` (one batch
-        shape whatever the size of the front), else only its own."""
-        pb, cands, Xc, sizes, parts = self.pb, [], [], [], []
-        rows = apart_scales(pb.episode.perturb, worlds) if apart else None
-        for m, s in zip(self.members, states):
-            X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
-            front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
-            cand = front[longest_first(F[front], m.cfg.objectives)][:most]
-            key = jax.random.fold_in(jax.random.fold_in(m.key, VALID_TAG), g)
-            n = len(cand)
-            E = (most if fixed else n) * worlds
-            keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
-            pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
-            scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if apart else \
-                jnp.ones((E, len(MIX_KINDS)) if self.extra_E else E, jnp.float32)
-            parts.append((jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
-                          jnp.full(E, pb.n_steps, jnp.int32), scale))
-            cands.append(cand)
-            Xc.append(X[cand])
-            sizes.append(E)
-        batch = tuple(jnp.concatenate(p) for p in zip(*parts))
-        return CheckPlan(int(g), tuple(cands), tuple(Xc), tuple(sizes), worlds, apart, batch)
-
-    def check_outcome(self, states, plan: "CheckPlan", stats, rescore_below=None,
-                      locate: bool = False) -> tuple[list, list, float, tuple]:
-        """:meth:`validate`'s result from the check's episode ``stats`` (the lanes of
-        all members in a row). With ``locate``
-        (``walker_in_batch``: ``states`` are a generation past the plan's) the
-        candidates are found in ``states`` by their weights for the rescoring;
-        one that left the population is not scored again."""
-        pb, shares, winners, steps, out = self.pb, [], [], 0.0, []
-        worlds, at = plan.worlds, 0
-        for m, s, cand, Xc, E in zip(self.members, states, plan.cands, plan.X, plan.sizes):
-            st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
-            at += E
-            fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
-            # the steps the backend took, padded candidates included
-            steps += float(self.ev.physics_steps(np, (alive + fell).astype(np.float64)))
-            n = len(cand)
-            fell, alive = fell[: n * worlds], alive[: n * worlds]
-            ok = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds)
-            walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if plan.apart \
-                else ok.mean(1)
-            i = int(np.argmax(walked))  # the first of the best, in the order above
-            shares.append(float(walked[i]))
-            winners.append(Xc[i])
-            rescore = getattr(m.algo, "rescore_rows", None)
-            if rescore_below is not None and walked[i] < rescore_below and rescore is not None:
-                e, names = pb.episode, list(m.cfg.objectives)
-                # the candidates' episode stats [n, worlds], as _split shapes a generation's
-                per = jax.tree_util.tree_map(
-                    lambda a: jnp.asarray(a)[: n * worlds].reshape(n, worlds), st)
-                Fc = objective_matrix(jnp, per, pb.context, names, e.aggregate, e.aggregate_q)
-                rows = np.asarray(cand)
-                if locate:  # where the candidates are now, if still in the population
-                    Xn = np.asarray(s.algo.X)
-                    hit = [np.flatnonzero(np.all(Xn == x, axis=1)) for x in Xc]
-                    keep = np.array([h.size > 0 for h in hit], bool)
-                    rows = np.array([h[0] for h in hit if h.size], np.int64)
-                    Fc = Fc[np.flatnonzero(keep)]
-                if rows.size:
-                    s = s._replace(algo=rescore(s.algo, rows, Fc))
-            out.append(s)
-        return shares, winners, steps, tuple(out)
 
     def abstract_states(self):
         """States of the right shapes and types, for orbax's restore (no simulation)."""

@@ -36,17 +36,31 @@ from gaitevo.errors import ConfigError, GaitevoError
 from gaitevo.objectives import longest_first
 from gaitevo.reference import load_reference
 from gaitevo.rollout import make_evaluator
-from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner import files as io
 from gaitevo.runner.build import load_robot_of, make_problem_from, make_reference, resolved
-from gaitevo.runner.export import export
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import (Config, config_from_dict, load_config, load_run_config,
                                    to_dict)
 from gaitevo.runner.loop import Engine, initial_population, make_member, rows_to_host
 from gaitevo.runner.memory import check_memory, estimate_bytes
-from gaitevo.runner.result import RunResult
+from gaitevo.runner.walker_check import WalkerCheck
 from gaitevo.runner import RESUME_KEYS, xla_cache
+
+
+@dataclasses.dataclass
+class Outcome:
+    """What a run or resume ends with: its config, folder, first front (weights
+    ``X``, objectives ``F`` in minimisation form), metrics rows and last
+    generation; ``writer``: whether this process wrote the folder (process 0).
+    :class:`gaitevo.analysis.result.RunResult` reads it for the user."""
+
+    cfg: Config
+    run_dir: Path
+    X: np.ndarray
+    F: np.ndarray
+    history: list
+    generation: int
+    writer: bool = True
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
@@ -166,7 +180,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     whose best controller walked the whole episode (checkpointed there).
 
     In randomised worlds such a walker must also pass the walker check
-    (:meth:`~gaitevo.runner.loop.Engine.validate`). With ``walker_in_batch`` the
+    (:class:`~gaitevo.runner.walker_check.WalkerCheck`). With ``walker_in_batch`` the
     check of generation ``g``'s candidate runs in generation ``g + 1``'s batch;
     if it passes, the run goes back to generation ``g`` (its states, rows and
     checkpoint) and stops there; if not, its candidates are scored again where
@@ -175,21 +189,18 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     Returns ``(g, states)``."""
     cfg = engine.members[0].cfg
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
-    fold = engine.extra_E > 0
-    checks = cfg.walker_worlds and not is_neutral(engine.pb.episode.perturb)
-    rescore = cfg.walker_share if cfg.walker_rescore else None
+    check = WalkerCheck(engine, cfg)
 
     def walked():  # the best controller so far walked the whole episode in every trial
         return cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
 
     def due(states, g):  # walker_in_batch: the check generation g's rows call for
-        return engine.check_plan(states, g, cfg.walker_worlds, cfg.walker_candidates,
-                                 cfg.walker_apart) if fold and walked() else None
+        return check.plan(states, g) if check.in_batch and walked() else None
 
-    def record(shares, winners, states, steps):
-        for h, v, w, s in zip(hist, shares, winners, states):
+    def record(v, states, steps):
+        for h, share, w, s in zip(hist, v.shares, v.winners, states):
             Xf, _ = io.front_arrays(s.algo)
-            h[-1]["walker_check_share"] = v
+            h[-1]["walker_check_share"] = share
             h[-1]["physics_steps"] += steps / len(hist)
             at = np.flatnonzero(np.all(Xf == w, axis=1))
             if at.size:  # a rescored candidate may have left the front
@@ -211,31 +222,23 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             h.append(r)
         if bar is not None:
             bar.update_to(g, new[0])
-        walker = walked()
-        if fold and plan is not None:
-            shares, winners, steps, checked = engine.check_outcome(states, plan, xst,
-                                                                   rescore, locate=True)
-            walker = all(v >= cfg.walker_share for v in shares)
-            if walker:  # back to the generation checked; the one it ran in is dropped
-                dropped = sum(h.pop()["physics_steps"] for h in hist)
+        walker, verdict = walked(), None
+        if check.in_batch:  # the check of generation g - 1's candidates rode in this batch
+            verdict = check.outcome(states, plan, xst, locate=True) if plan else None
+        elif walker and check.active:  # a walker of K worlds must also walk fresh ones
+            verdict = check.now(states, g)
+        if verdict is not None:
+            walker, steps = verdict.passed, verdict.steps
+            if walker and check.in_batch:  # back to the generation checked; this one dropped
+                steps += sum(h.pop()["physics_steps"] for h in hist)
                 g, states = plan.generation, before
-                record(shares, winners, states, steps + dropped)
                 for h in hist:
                     h[-1]["walker_check_wall_s"] = now - t_start
-            else:
-                states = checked if rescore is not None else states
-                record(shares, winners, states, steps)
-        elif fold:
+            elif not walker:  # walker_rescore: the failed members' candidates scored again
+                states = verdict.states
+            record(verdict, states, steps)
+        elif check.in_batch:
             walker = False  # its check runs in the next generation's batch
-        elif walker and checks:
-            # in randomised worlds a walker of K worlds must also walk fresh ones
-            shares, winners, steps, checked = engine.validate(
-                states, g, cfg.walker_worlds, most=cfg.walker_candidates,
-                rescore_below=rescore, apart=cfg.walker_apart)
-            walker = all(v >= cfg.walker_share for v in shares)
-            if not walker:  # walker_rescore: the failed members' candidates scored again
-                states = checked
-            record(shares, winners, states, steps)
         plan = None if walker else due(states, g)
         if g % every == 0 or g == total or walker:
             for d, ck, s, h in zip(dirs, ckpts, states, hist):
@@ -295,8 +298,51 @@ def prepare(cfg: Config, run_dir: Path | None, resume: bool = False):
     return cfg, ref, engine
 
 
+def orchestrate(engine: Engine, dirs, ref, restore: bool, total: int, t_start: float,
+                bar=None, log=print, writer: bool = True):
+    """The one orchestration of a run, a resume and a sweep's group of runs: lock
+    every run folder, save its inputs where it is new, open its checkpoints,
+    start (or, with ``restore``, restore each member's newest checkpoint), drive
+    the generations (:func:`drive`) and write each front; a folder this made, or
+    what this added to one, is removed again if it fails before its first
+    checkpoint. ``writer``: this process writes the folders (process 0).
+    Returns ``(generation, states, histories)``."""
+    dirs = [Path(d) for d in dirs]
+    created = [io.Created(d) for d in dirs] if writer else []
+    try:
+        with contextlib.ExitStack() as stack:
+            if writer:
+                for d in dirs:
+                    stack.enter_context(RunLock(d))
+            ckpts = []
+            for m, d in zip(engine.members, dirs):
+                if writer and (not restore or not (d / "config.yaml").exists()):
+                    io.save_run_inputs(d, m.cfg, ref)
+                ck = Checkpointer(d / "checkpoints", m.cfg.checkpoint.max_to_keep, writer)
+                stack.callback(ck.close)
+                ckpts.append(ck)
+            g, states, hist = start(engine, ckpts, restore=restore, log=log)
+            for c in created:
+                c.keep()  # a checkpoint exists: the folder is a run now
+            if bar is not None:
+                bar.set_initial(g)
+            if writer:
+                for d, h in zip(dirs, hist):
+                    io.write_metrics(d, h)
+            g, states = drive(engine, dirs, ckpts, states, g, hist, total, t_start, bar, log,
+                              writer)
+            if writer:
+                for m, d, s in zip(engine.members, dirs, states):
+                    io.write_front(d, s.algo, m.cfg.objectives)
+    except BaseException:
+        for c in created:
+            c.undo()
+        raise
+    return g, states, hist
+
+
 def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = None,
-            progress: bool = True, log=print, source: str | None = None) -> RunResult:
+            progress: bool = True, log=print, source: str | None = None) -> Outcome:
     run_dir = Path(run_dir)
     try:
         cfg, ref, engine = prepare(cfg, run_dir, resume)
@@ -308,42 +354,23 @@ def execute(cfg: Config, run_dir: Path, resume: bool, generations: int | None = 
     if not writer:  # only process 0 reports
         log, progress = _quiet, False
     bar = io.progress_bar(total, progress)
-    created = io.Created(run_dir) if writer else None
     try:
-        with RunLock(run_dir) if writer else contextlib.nullcontext():
-            if not resume and writer:
-                io.save_run_inputs(run_dir, cfg, ref)
-            ckpt = Checkpointer(run_dir / "checkpoints", cfg.checkpoint.max_to_keep, writer)
-            try:
-                g, states, hist = start(engine, [ckpt], restore=resume, log=log)
-                if created:
-                    created.keep()  # a checkpoint exists: the folder is a run now
-                bar.set_initial(g)
-                if writer:
-                    io.write_metrics(run_dir, hist[0])
-                g, states = drive(engine, [run_dir], [ckpt], states, g, hist, total, t_start,
-                                  bar, log, writer)
-                if writer:
-                    io.write_front(run_dir, states[0].algo, cfg.objectives)
-            finally:
-                ckpt.close()
-                bar.close()
-    except BaseException:
-        if created:
-            created.undo()
-        raise
+        g, states, hist = orchestrate(engine, [run_dir], ref, resume, total, t_start, bar, log,
+                                      writer)
+    finally:
+        bar.close()
     if not writer:  # the front process 0 writes, from this process's own copy
-        return RunResult(cfg, run_dir, *io.front_arrays(states[0].algo), hist[0], g)
-    if cfg.export:
-        export(run_dir, log=log)
-    return RunResult.from_run(cfg, run_dir, hist[0], g)
+        return Outcome(cfg, run_dir, *io.front_arrays(states[0].algo), hist[0], g, False)
+    with np.load(run_dir / "front.npz") as z:
+        X, F = z["X"], z["F"]
+    return Outcome(cfg, run_dir, X, F, hist[0], g)
 
 
 def _quiet(*_):
     pass
 
 
-def run(config, out=None, overrides=(), progress: bool = True) -> RunResult:
+def run(config, out=None, overrides=(), progress: bool = True) -> Outcome:
     """Run an experiment: ``config`` is a YAML path, a config name (``default``),
     a dict or a :class:`Config`; ``overrides`` are ``key=value`` strings. JAX's
     persistent compilation cache is on (:mod:`gaitevo.runner.xla_cache`) unless
@@ -383,7 +410,7 @@ def _plain(cfg: Config) -> dict:
 
 
 def resume(run_dir, generations: int | None = None, progress: bool = True,
-           overrides=()) -> RunResult:
+           overrides=()) -> Outcome:
     """Continue ``run_dir`` from its newest checkpoint; ``overrides`` (``key=value``,
     keys of :data:`RESUME_KEYS`) change its loop's settings, saved to its
     ``config.yaml`` before it goes on."""

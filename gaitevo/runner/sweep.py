@@ -22,7 +22,6 @@ distance and wall time.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import itertools
 import json
@@ -34,11 +33,9 @@ import numpy as np
 from gaitevo.errors import ConfigError
 from gaitevo.reference import load_reference
 from gaitevo.robot import load_robot
-from gaitevo.runner import files as io
-from gaitevo.runner.checkpoint import Checkpointer, RunLock
 from gaitevo.runner.config import config_from_dict, to_dict
 from gaitevo.runner.build import make_reference, resolved
-from gaitevo.runner.run import drive, make_engine, start
+from gaitevo.runner.run import make_engine, orchestrate
 from gaitevo.yamlio import read_yaml_mapping
 
 GROUP_FREE = ("seed", "name", "algorithm", "output_dir")
@@ -135,25 +132,11 @@ def _run_together(todo, log):
     ref = load_reference(have[0]) if have else make_reference(todo[0][1],
                                                              load_robot(todo[0][1].robot))
     cfg0 = todo[0][1]
-    t_start = time.perf_counter()
     engine = make_engine([c for _, c, _ in todo], ref)
-    with contextlib.ExitStack() as stack:
-        for d in dirs:
-            stack.enter_context(RunLock(d))
-        ckpts = []
-        for _, cfg, d in todo:
-            if not (d / "config.yaml").exists():
-                io.save_run_inputs(d, cfg, ref)
-            ck = Checkpointer(d / "checkpoints", cfg.checkpoint.max_to_keep)
-            stack.callback(ck.close)
-            ckpts.append(ck)
-        g, states, hist = start(engine, ckpts, restore=True, log=log)
-        g, states = drive(engine, dirs, ckpts, states, g, hist, cfg0.generations, t_start,
-                          log=log)
-        for d, s in zip(dirs, states):
-            io.write_front(d, s.algo, cfg0.objectives)
-        log(f"group of {len(todo)}: generation {g}/{cfg0.generations}, best duration "
-            + ", ".join(f"{h[-1]['best_duration_s']:.2f}" for h in hist) + " s")
+    g, states, hist = orchestrate(engine, dirs, ref, True, cfg0.generations,
+                                  time.perf_counter(), log=log)
+    log(f"group of {len(todo)}: generation {g}/{cfg0.generations}, best duration "
+        + ", ".join(f"{h[-1]['best_duration_s']:.2f}" for h in hist) + " s")
 
 
 def _summary(label: str, size: int, d: Path) -> dict:

@@ -70,7 +70,7 @@ def render_qpos(model, qpos, camera: str | int = -1, height: int = 360, width: i
     consumed (:func:`write_video` encodes one while the next renders). The
     renderer is made here, so a missing OpenGL raises at the call. ``ghost``:
     ``qpos[T, nq]`` of a second, translucent body drawn in the same frames (the
-    human's walk on the robot's body, :func:`gaitevo.runner.ghost.ghost_qpos`)."""
+    human's walk on the robot's body, :func:`gaitevo.analysis.ghost.ghost_qpos`)."""
     import mujoco
     r = renderer(model, height, width)
     data = mujoco.MjData(model)

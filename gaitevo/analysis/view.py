@@ -1,6 +1,6 @@
 """``gaitevo view RUN``: a walker in MuJoCo's interactive viewer, in real time.
 
-The controller (:mod:`gaitevo.runner.standalone`, the robot's own world)
+The controller (:mod:`gaitevo.analysis.standalone`, the robot's own world)
 runs on native MuJoCo in the main thread; MuJoCo's passive viewer draws it,
 and its own tools work as usual (pause the drawing, slow motion, show
 contacts and forces, double-click a body and Ctrl+drag to pull it). gaitevo
@@ -18,9 +18,9 @@ import time
 import numpy as np
 
 from gaitevo.errors import GaitevoError
-from gaitevo.runner import play_controller as P
+from gaitevo.analysis import play_controller as P
 from gaitevo.runner.build import chosen_walker, open_run
-from gaitevo.runner.standalone import controller_dict
+from gaitevo.analysis.standalone import controller_dict
 
 PUSH_S = 0.1
 # GLFW key codes of the arrow keys -> push direction (x, y) in the world frame
@@ -35,7 +35,7 @@ def view(run_dir, solution: int | None = None, seconds: float | None = None,
          push_n: float = 20.0, log=print, human: bool = False) -> None:
     """Run solution ``solution`` (default: the run's chosen walker) in the viewer;
     ``human``: the human's walk on the robot's body beside it, on the same clock
-    (translucent, :func:`gaitevo.runner.ghost.ghost_qpos`)."""
+    (translucent, :func:`gaitevo.analysis.ghost.ghost_qpos`)."""
     import mujoco
     if not has_display():
         raise GaitevoError("gaitevo view needs a display (DISPLAY is not set); on a headless "
@@ -48,7 +48,7 @@ def view(run_dir, solution: int | None = None, seconds: float | None = None,
     raw, res = controller_dict(files, k)
     c, model = P.arrays(raw), res.problem.model
     data = mujoco.MjData(model)
-    from gaitevo.runner.ghost import ghost_qpos
+    from gaitevo.analysis.ghost import ghost_qpos
     from gaitevo.viz.video import add_ghost
     ghost = mujoco.MjData(model) if human and res.problem.reference.human_cycle is not None \
         else None

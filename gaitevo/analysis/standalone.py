@@ -12,7 +12,7 @@
   own world gave (``expected``);
 - ``robot.mjb``: the compiled MuJoCo model it runs on (gaitevo's sensors, the
   run's solver, iterations and timestep), bit for bit (``mj_loadModel`` in C);
-- ``play_controller.py``: :mod:`gaitevo.runner.play_controller`, a player of
+- ``play_controller.py``: :mod:`gaitevo.analysis.play_controller`, a player of
   about 140 lines that needs only ``mujoco`` and ``numpy``.
 
 The player reproduces gaitevo's native re-simulation of the robot's own

@@ -29,7 +29,7 @@ from gaitevo.rollout.engine import episode_keys
 from gaitevo.rollout.perturb import draws as perturb_draws
 from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import eval_key, open_run, resimulate
-from gaitevo.runner.evaluate import check_request, parse_perturb
+from gaitevo.analysis.evaluate import check_request, parse_perturb
 
 PUSH = "push={n},push_s=0.1,push_every=2,push_jitter=1"
 

@@ -173,7 +173,7 @@ def _curves(q, spans, joints):
 def similarity(run_dir, solution: int, files=None) -> dict:
     """Solution ``solution``'s gait against the human's (module docstring), JSON-ready."""
     files = files or open_run(run_dir)
-    from gaitevo.runner.standalone import own_world
+    from gaitevo.analysis.standalone import own_world
     cfg = own_world(files.cfg)
     spec = load_robot_of(cfg)
     res = resimulate(cfg, files.ref, files.X[solution:solution + 1], "native", record=True)

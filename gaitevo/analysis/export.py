@@ -17,13 +17,13 @@ run that a live process still holds:
 * ``front.png``, ``hypervolume.png``.
 * ``robustness.json`` / ``robustness.png``: the best walker's share of
   perturbed worlds walked, per kind and all at once, and where it fell
-  (:mod:`gaitevo.runner.robustness`).
+  (:mod:`gaitevo.analysis.robustness`).
 * ``similarity.json`` / ``similarity.png``: the best walker's gait against the
-  human capture's (:mod:`gaitevo.runner.similarity`).
+  human capture's (:mod:`gaitevo.analysis.similarity`).
 * ``report.html``: all of it in one self-contained page (:mod:`gaitevo.viz.report`).
 * ``controller.json``, ``robot.mjb``, ``play_controller.py``: the best walker
   (or ``--controller K``) as a standalone controller, with a player that needs
-  only ``mujoco`` and ``numpy`` (:mod:`gaitevo.runner.standalone`).
+  only ``mujoco`` and ``numpy`` (:mod:`gaitevo.analysis.standalone`).
 """
 
 from __future__ import annotations
@@ -44,8 +44,8 @@ from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner.build import RunFiles, open_run, resimulate
 from gaitevo.runner.checkpoint import is_locked
 from gaitevo.runner.config import to_dict
-from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness, table
-from gaitevo.runner.robustness import write as write_robustness
+from gaitevo.analysis.robustness import DEFAULT_TRIALS, robustness, table
+from gaitevo.analysis.robustness import write as write_robustness
 
 UNITS = {"s": "s", "m": "m", "rad": "rad", "deg": "deg", "j": "J", "w": "W"}
 VIDEO_FPS = 25  # frames every 0.04 s at a 50 Hz control rate: written at the real rate
@@ -56,10 +56,10 @@ def render_motion(pb, qpos, fps: int = VIDEO_FPS, human: bool = True):
     (an iterator, rendered as consumed), and the simulated time between them
     (s): ``([], 0.0)`` without OpenGL. ``human``: the human's walk on the
     robot's body beside it, on the same clock (translucent;
-    :func:`gaitevo.runner.ghost.ghost_qpos`)."""
+    :func:`gaitevo.analysis.ghost.ghost_qpos`)."""
     every = max(1, int(round(1.0 / (fps * pb.dt))))
     try:
-        from gaitevo.runner.ghost import ghost_qpos
+        from gaitevo.analysis.ghost import ghost_qpos
         from gaitevo.viz.video import render_qpos
         ghost = ghost_qpos(pb, qpos) if human else None
         return render_qpos(pb.model, qpos[::every], camera="track",
@@ -166,7 +166,7 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
               shown) -> None:
     """Solution ``k``'s files from its motion: ``traj[T, nq]`` of the steps it
     ended standing, ``shown[n, nq]`` of every step simulated (the video's)."""
-    from gaitevo.runner.motion_export import write_amc, write_bvh
+    from gaitevo.analysis.motion_export import write_amc, write_bvh
     from gaitevo.viz.plots import plot_joint_curves
     T = len(traj)
     t = (np.arange(T) + 1) * pb.dt
@@ -271,9 +271,9 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
     """Write ``RUN_DIR/export/`` (module docstring); returns its path.
     ``robustness_trials``: worlds per kind of the best walker's robustness
     table (0: none). ``controller``: the solution written as a standalone
-    controller (:mod:`gaitevo.runner.standalone`; default: the best walker)."""
-    from gaitevo.runner.standalone import own_world, write_controller
-    from gaitevo.runner.motion_export import write_asf
+    controller (:mod:`gaitevo.analysis.standalone`; default: the best walker)."""
+    from gaitevo.analysis.standalone import own_world, write_controller
+    from gaitevo.analysis.motion_export import write_asf
     files = open_run(run_dir)
     pid = is_locked(files.run_dir)
     if pid is not None:
@@ -315,7 +315,7 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
             rob = robustness(files.run_dir, best, robustness_trials, files=files)
             write_robustness(tmp, rob)
             log(table(rob))
-        from gaitevo.runner.similarity import similarity, write as write_similarity
+        from gaitevo.analysis.similarity import similarity, write as write_similarity
         try:
             write_similarity(tmp, similarity(files.run_dir, best, files=files))
         except GaitevoError as e:  # a capture no longer where the run found it

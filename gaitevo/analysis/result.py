@@ -22,9 +22,9 @@ import numpy as np
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import longest_first, natural_values
 from gaitevo.runner.build import open_run, resimulate
-from gaitevo.runner.evaluate import evaluate
-from gaitevo.runner.export import export, render_motion
-from gaitevo.runner.robustness import DEFAULT_TRIALS, robustness
+from gaitevo.analysis.evaluate import evaluate
+from gaitevo.analysis.export import export, render_motion
+from gaitevo.analysis.robustness import DEFAULT_TRIALS, robustness
 from gaitevo.viz.video import write_video
 
 
@@ -53,10 +53,9 @@ class RunResult:
     generation: int
 
     @classmethod
-    def from_run(cls, cfg, run_dir: Path, history: list, generation: int) -> "RunResult":
-        with np.load(Path(run_dir) / "front.npz") as z:
-            X, F = z["X"], z["F"]
-        return cls(cfg, Path(run_dir), X, F, history, int(generation))
+    def from_outcome(cls, o) -> "RunResult":
+        """Of a run's :class:`~gaitevo.runner.run.Outcome`."""
+        return cls(o.cfg, Path(o.run_dir), o.X, o.F, o.history, int(o.generation))
 
     @property
     def values(self) -> dict[str, np.ndarray]:
@@ -94,7 +93,7 @@ class RunResult:
                  trials: int = 1, seed: int = 0, world: str = "own") -> dict:
         """Re-simulate front controller ``k`` (default: :attr:`best`) in ``world``
         (``own``: the robot's unperturbed world; ``run``: the run's randomised
-        ones) or the ``perturb`` worlds (:func:`gaitevo.runner.evaluate.evaluate`):
+        ones) or the ``perturb`` worlds (:func:`gaitevo.analysis.evaluate.evaluate`):
         walking time, distance, heading, sideways drift, mean correction, share of
         trials walked, human-likeness and the gait's features."""
         return evaluate(self.run_dir, self.best if k is None else k, native=native,
@@ -108,13 +107,13 @@ class RunResult:
 
     def robustness(self, k: int, trials: int = DEFAULT_TRIALS, seed: int = 0) -> dict:
         """Controller ``k``'s share of perturbed worlds walked, per kind and all at
-        once, and where it fell (:func:`gaitevo.runner.robustness.robustness`)."""
+        once, and where it fell (:func:`gaitevo.analysis.robustness.robustness`)."""
         return robustness(self.run_dir, k, trials, seed)
 
     def similarity(self, k: int) -> dict:
         """Controller ``k``'s gait against the human capture's
-        (:func:`gaitevo.runner.similarity.similarity`)."""
-        from gaitevo.runner.similarity import similarity
+        (:func:`gaitevo.analysis.similarity.similarity`)."""
+        from gaitevo.analysis.similarity import similarity
         return similarity(self.run_dir, k)
 
     def video(self, k: int, path, fps: int = 25) -> Path:
@@ -128,8 +127,16 @@ class RunResult:
         return write_video(path, frames, fps=1.0 / frame_dt)
 
     def export(self, solutions=None, video: bool = True) -> Path:
-        """``RUN_DIR/export/`` (:func:`gaitevo.runner.export.export`)."""
+        """``RUN_DIR/export/`` (:func:`gaitevo.analysis.export.export`)."""
         return export(self.run_dir, solutions=solutions, video=video, log=lambda *_: None)
+
+
+def finish(outcome, log=print) -> RunResult:
+    """A run's or resume's :class:`RunResult`, its front exported first where its
+    config asks (``export: true``) and this process wrote the folder."""
+    if outcome.writer and outcome.cfg.export:
+        export(outcome.run_dir, log=log)
+    return RunResult.from_outcome(outcome)
 
 
 def load_run(path) -> RunResult:
