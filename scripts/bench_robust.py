@@ -14,7 +14,7 @@ card, and a JSON file::
         --seeds 0 1 2 --budget 1200 --json bench_robust.json
 
 ``--runs DIR ...`` measures finished runs instead (made elsewhere: a GPU sitting's
-``scripts/gpu_session.sh run``), their robustness re-simulated here; ``--machine``
+``gaitevo run gpu``), their robustness re-simulated here; ``--machine``
 names what ran them.
 
 A walker counts as robust when it walks the whole episode in at least 90 % of the
@@ -89,7 +89,7 @@ def main():
     ap.add_argument("--json", default="bench_robust.json")
     ap.add_argument("--runs", nargs="+", metavar="RUN_DIR",
                     help="measure these finished runs instead (runs made elsewhere, e.g. "
-                         "by scripts/gpu_session.sh; robustness re-simulated here, natively)")
+                         "on a GPU; robustness re-simulated here, natively)")
     ap.add_argument("--machine", help="what ran --runs (default: this machine)")
     a = ap.parse_args()
     rows, where = [], a.machine or machine()

@@ -10,6 +10,7 @@ import pytest
 from conftest import ROOT
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_default_run_starts_its_curriculum_and_exports(tmp_path):
     out = tmp_path / "default"
@@ -18,6 +19,7 @@ def test_default_run_starts_its_curriculum_and_exports(tmp_path):
                        timeout=580)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "HV" in r.stderr and "steps/s" in r.stderr  # the progress bar
+    assert "human-likeness" in r.stderr
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert [row["generation"] for row in rows] == [0, 1, 2, 3]
     # The curriculum starts at 2 s; generation 0 holds the no-correction
@@ -25,5 +27,9 @@ def test_default_run_starts_its_curriculum_and_exports(tmp_path):
     assert rows[0]["horizon_s"] == pytest.approx(2.0) and rows[0]["best_duration_s"] < 3.0
     ex = out / "export"
     assert (ex / "front.png").stat().st_size > 0 and (ex / "front.csv").exists()
-    assert any(ex.glob("video_*.mp4")) or "no video" in r.stderr
+    from gaitevo.viz.video import _loads
+    if _loads("EGL") or _loads("OSMesa"):  # OpenGL here: the video is owed
+        assert any(ex.glob("video_*.mp4")), r.stderr[-2000:]
+    else:
+        assert "no video" in r.stderr
     assert f"wrote {ex}" in r.stdout

@@ -9,7 +9,7 @@ import shutil
 
 import numpy as np
 import pytest
-from conftest import AMC, ASF, BVH, CMU, ROOT
+from conftest import AMC, ASF, BVH, CMU
 
 from gaitevo.cli import main
 
@@ -198,4 +198,4 @@ def test_checkpoint_byte_flip_is_caught(tmp_path, capsys):
         for a, b_ in zip(front(run), front(full)):
             np.testing.assert_array_equal(a, b_)
         assert (run / "checkpoints.corrupt").is_dir()
-    assert ROOT.exists()
+    assert not (full / "checkpoints.corrupt").exists()  # the copies' damage stayed theirs

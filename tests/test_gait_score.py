@@ -83,17 +83,29 @@ def test_the_score_formula():
         parse_target({"cadence": {"value": 1.0, "tolerance": 0.1}})
 
 
-def test_a_walker_that_drifts_and_limps_scores_worse_than_one_that_walks_straight():
-    """Two committed robust walkers of the built-in gait, re-simulated in the robot's
-    own world: the one that turns 22 degrees, drifts 2 m and keeps one foot down
-    longer than the other scores well below the one that walks straight."""
+def test_a_walker_that_drifts_or_limps_scores_worse_than_one_that_does_not():
+    """Three committed walkers of the built-in gait, re-simulated in the robot's own world:
+    the one that turns 16 degrees and drifts 3 m (``qrio_gpu``) scores well below the one
+    that keeps its line (``qrio_nominal``), and the one that keeps one foot down longer
+    than the other (``qrio_default``) is further from the human in that feature."""
     from gaitevo.analysis.evaluate import evaluate
-    straight = evaluate(RESULTS / "ankle_robust", 0, native=True)
-    limping = evaluate(RESULTS / "twocore_share85_robust", 0, native=True)
-    assert straight["duration_s"] == pytest.approx(20.0) and not limping["fell"]
-    assert abs(limping["gait_heading"]) > 15 > 5 > abs(straight["gait_heading"])
+    from gaitevo.objectives.gait import deviations
+    from gaitevo.runner.build import open_run
+    straight, drifting, limping = (evaluate(RESULTS / n, native=True) for n in
+                                   ("qrio_nominal", "qrio_gpu", "qrio_default"))
+    for r in (straight, drifting, limping):
+        assert not r["fell"] and r["duration_s"] == pytest.approx(20.0)
+    assert abs(drifting["gait_heading"]) > 15 > 5 > abs(straight["gait_heading"])
+    assert abs(drifting["gait_lateral"]) > 2 * abs(straight["gait_lateral"])
+    assert drifting["human_likeness"] < straight["human_likeness"] - 10
+    target = open_run(RESULTS / "qrio_default").ref.meta["human_gait"]
+    tgt = tuple((k, v["value"], v["tolerance"]) for k, v in target.items())
+
+    def z(r):
+        return float(deviations(np, {k[5:]: np.float64(v) for k, v in r.items()
+                                     if k.startswith("gait_")}, tgt)["asymmetry"])
     assert limping["gait_asymmetry"] > straight["gait_asymmetry"] + 5
-    assert limping["human_likeness"] < straight["human_likeness"] - 10
+    assert z(limping) > z(straight) + 0.5
 
 
 def test_a_run_folder_written_before_the_score_gets_its_target_from_the_capture():
@@ -101,7 +113,7 @@ def test_a_run_folder_written_before_the_score_gets_its_target_from_the_capture(
     gives it, from the capture, the same as a reference built now."""
     from gaitevo.reference import load_reference
     from gaitevo.runner.build import make_reference, open_run, load_robot_of
-    run = RESULTS / "cmu35_robust"
+    run = RESULTS / "qrio_cmu35"
     assert "human_gait" not in load_reference(run / "reference.npz").meta
     files = open_run(run)
     now = make_reference(files.cfg, load_robot_of(files.cfg))

@@ -52,6 +52,7 @@ def test_islands_converge_on_zdt1():
     assert hv >= 0.98 * hv_true, (hv, hv_true)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_run_with_islands_resumes_exactly(tmp_path):
     isl = ["--set", "algorithm.islands=2", "--set", "algorithm.migrants=1",

@@ -57,6 +57,7 @@ def one_device(tmp_path_factory):
 KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "front_size")
 
 
+@pytest.mark.slow
 @pytest.mark.xdist_group("one_device")  # one worker computes the fixture once
 def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
     """`gaitevo run --coordinator ... --num-processes 2 --process-id I`, MJX backend,
@@ -91,6 +92,7 @@ def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path,
     assert len(rows2) == 7
 
 
+@pytest.mark.slow
 def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
     """Members of one group run in one batch, each in its own worlds: with sensor
     noise, initial-joint noise, pushes and randomised friction and masses on, K = 2

@@ -60,26 +60,32 @@ def test_cli_version_help_and_config_list(capsys):
         with pytest.raises(SystemExit):
             main([*cmd, "--help"])
         text = capsys.readouterr().out
-        assert "examples:" in text and "(default:" in text.replace("\n", " ") or \
-            "default" in text, cmd
+        flat = " ".join(text.split())
+        assert "examples:" in text, cmd
+        assert "(default: None)" not in flat and not re.search(
+            r"default[^()]*\) \(default:", flat), cmd  # each default said once
     assert main(["config", "list"]) == 0
     listed = capsys.readouterr().out
     assert "default" in listed and "qrio_cmu35" in listed and "smoke" in listed
+    runs, sweeps = listed.split("sweep files")
+    assert "sweep_example" in sweeps and "sweep_example" not in runs
     with pytest.raises(SystemExit) as e:
         main(["run", "default", "--bogus"])
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and len(err.splitlines()) == 1 and "--bogus" in err
 
 
-def test_wheel_installs_and_runs_by_name_outside_the_repository(tmp_path):
-    """Build the wheel, install it in a fresh venv (its dependencies from this
-    environment), and run a shipped config by name in a folder far from the repo."""
-    wheels = tmp_path / "wheels"
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """The wheel built and installed in a fresh venv (its dependencies from this
+    environment): ``(python, env, site, home)``, to run from a folder far from the repo."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    wheels = tmp / "wheels"
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
                         str(wheels), str(ROOT)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     wheel = next(wheels.glob("gaitevo-*.whl"))
-    env_dir = tmp_path / "venv"
+    env_dir = tmp / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     py = env_dir / "bin" / "python"
     site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
@@ -90,21 +96,69 @@ def test_wheel_installs_and_runs_by_name_outside_the_repository(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                         site, str(wheel)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "GAITEVO_DATA")}
+    env["HOME"] = str(tmp)
+    return py, env, site, tmp
+
+
+def test_wheel_installs_and_runs_by_name_outside_the_repository(installed, tmp_path):
+    """Build the wheel, install it in a fresh venv, and run a shipped config by name in a
+    folder far from the repo."""
+    py, env, site, _ = installed
     work = tmp_path / "elsewhere"
     work.mkdir()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "GAITEVO_DATA")}
-    env["HOME"] = str(tmp_path)
     gaitevo = [str(py), "-m", "gaitevo"]
     r = subprocess.run([*gaitevo, "run", "smoke", "--quiet"], cwd=work, capture_output=True,
                        text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-3000:]
     assert (work / "runs" / "smoke" / "front.npz").exists()  # outputs in the working folder
+    r = subprocess.run([*gaitevo, "run", "smoke", "--quiet"], cwd=work, capture_output=True,
+                       text=True, timeout=600, env=env)
+    assert r.returncode == 0 and (work / "runs" / "smoke-2" / "front.npz").exists()  # numbered
     loc = subprocess.run([str(py), "-c", "import gaitevo; print(gaitevo.__file__)"], cwd=work,
                          capture_output=True, text=True, env=env).stdout
     assert str(ROOT) not in loc and site in loc
     r = subprocess.run([*gaitevo, "config", "show", "default"], cwd=work, capture_output=True,
                        text=True, env=env)
     assert r.returncode == 0 and "name: default" in r.stdout
+
+
+@pytest.mark.slow
+def test_a_newcomers_path_from_the_wheel(installed, tmp_path):
+    """The README's path, from the installed wheel in a folder far from the repo: the quick
+    job, ``gaitevo runs``, ``gaitevo evaluate RUN`` (its chosen walker, its own world), and
+    the report page read by headless Chromium (where it is installed)."""
+    import json
+    import shutil
+    py, env, _, _ = installed
+    work = tmp_path / "newcomer"
+    work.mkdir()
+    gaitevo = [str(py), "-m", "gaitevo"]
+
+    def run(*args, timeout=800):
+        r = subprocess.run([*gaitevo, *args], cwd=work, capture_output=True, text=True,
+                           timeout=timeout, env=env)
+        assert r.returncode == 0, r.stderr[-3000:]
+        return r
+
+    r = run("run", "nominal")
+    assert "a walker of the whole episode" in r.stdout and "human-likeness" in r.stdout
+    listed = run("runs").stdout
+    assert "runs/nominal" in listed and "walker" in listed.splitlines()[1]
+    ev = json.loads(run("evaluate", "runs/nominal", "--json").stdout)
+    assert ev["world"] == "own" and not ev["fell"] and ev["human_likeness"] > 0
+    page = work / "runs" / "nominal" / "export" / "report.html"
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("no chromium for the report page (apt-get install chromium); the rest ran")
+    r = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
+                        "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and 'data-loaded="yes"' in r.stdout
+    sections = dict(re.findall(r'<section id="([^"]+)" data-rendered="(\w+)"', r.stdout))
+    for s in ("summary", "front", "video", "robustness", "similarity"):
+        assert sections.get(s) == "yes", (s, sections)
+    assert "Human-likeness" in r.stdout
 
 
 def test_export_plays_at_real_time_and_bvh_reads_back_in_bvhio(tmp_path):
@@ -151,6 +205,7 @@ def test_export_plays_at_real_time_and_bvh_reads_back_in_bvhio(tmp_path):
                                        atol=1e-4)
 
 
+@pytest.mark.slow
 def test_readme_api_example_runs(tmp_path, monkeypatch):
     text = (ROOT / "README.md").read_text()
     code = text.split("```python\n", 1)[1].split("```", 1)[0]

@@ -37,6 +37,7 @@ def _numbers(run_dir):
     return ev, rows, run.X.tolist(), run.F.tolist()
 
 
+@pytest.mark.slow
 def test_a_copied_run_folder_gives_the_same_numbers(tmp_path):
     robot = tmp_path / "my_robot"  # the OP3, but as a user's own file outside any data folder
     shutil.copytree(OP3, robot)
@@ -91,3 +92,24 @@ def test_export_marks_points_that_re_simulation_dominates(tmp_path):
     assert bool(df["on_front"][0]) and (df["mean_correction_rad"][1:] > 0).all()
     assert not df["on_front"][1:].any()
     assert "2 of 3 front solutions are dominated when re-simulated" in r.stdout
+
+
+def test_a_run_folder_written_by_an_earlier_version_evaluates_and_exports(tmp_path):
+    """``tests/data/run_0_1``: a run of gaitevo 0.1 on cmu:35_01 (its metrics without
+    physics steps, walker checks or human-likeness; its reference without the human's gait
+    cycle or gait): it lists, evaluates and exports, and gets its human-likeness from the
+    capture."""
+    run = tmp_path / "old"
+    shutil.copytree(ROOT / "tests" / "data" / "run_0_1", run)
+    ev = json.loads(cli("evaluate", str(run), "--json").stdout)
+    assert ev["world"] == "own" and not ev["fell"] and ev["human_likeness"] > 0
+    assert "old" in cli("runs", str(tmp_path)).stdout
+    cli("export", str(run), "--no-video", "--robustness-trials", "2")
+    ex = run / "export"
+    for f in ("report.html", "front.csv", "controller.json", "robustness.json",
+              "similarity.json"):
+        assert (ex / f).is_file(), f
+    sim = json.loads((ex / "similarity.json").read_text())
+    assert sim["human_likeness"] == pytest.approx(ev["human_likeness"])
+    # no human's gait cycle in that reference: the joints are not scored, the rest is
+    assert sim["gait"]["joints"]["z"] is None and sim["gait"]["stride_length"]["z"] < 0

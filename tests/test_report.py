@@ -55,7 +55,7 @@ def test_report_renders_in_a_browser(tmp_path):
     assert any(k.startswith("img-joints") for k in sections)
     n_front = len(np.load(out / "front.npz")["solution"])
     assert int(re.search(r'data-points="(\d+)"', body).group(1)) == n_front + 1  # + the best
-    assert int(re.search(r'data-curves="(\d+)"', body).group(1)) == 3
+    assert int(re.search(r'data-curves="(\d+)"', body).group(1)) == 4  # + human-likeness
     # the browser decoded the embedded video: its length is the walker's simulated time
     video_s = float(re.search(r'data-video-s="([\d.]+)"', body).group(1))
     assert 0.1 < video_s <= 2.1 and 'data-video-error' not in body
@@ -78,7 +78,7 @@ def test_view_draws_the_walker_under_xvfb(tmp_path):
 import subprocess, sys, time
 import mss, mss.tools
 p = subprocess.Popen([sys.executable, "-m", "gaitevo", "view",
-                      {str(ROOT / 'results' / 'builtin_robust')!r}, "--seconds", "12"],
+                      {str(ROOT / 'results' / 'qrio_default')!r}, "--seconds", "12"],
                      stdout=subprocess.PIPE, text=True)
 line = p.stdout.readline()
 time.sleep(5)
@@ -104,7 +104,7 @@ def test_view_without_a_display_says_so(monkeypatch):
     env = {k: v for k, v in __import__("os").environ.items()
            if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     r = subprocess.run([sys.executable, "-m", "gaitevo", "view",
-                        str(ROOT / "results" / "builtin_robust")], capture_output=True,
+                        str(ROOT / "results" / "qrio_default")], capture_output=True,
                        text=True, env=env, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "needs a display" in r.stderr

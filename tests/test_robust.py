@@ -3,10 +3,10 @@ determinism from the key, MJX and native implementing every perturbation alike, 
 curriculum that survives kill -9 and resume bit for bit."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
-import time
 
 import jax
 import numpy as np
@@ -197,6 +197,7 @@ def test_apart_scales_draw_the_tables_worlds():
         k_obs=None)), scalar._replace(k_obs=None))
 
 
+@pytest.mark.slow
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial
     joint noise, friction, link masses and centres of mass, motor strength, action
@@ -241,6 +242,7 @@ def _cli(*args, env=None):
                           capture_output=True, text=True, timeout=850, env=env)
 
 
+@pytest.mark.slow
 def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
     full = tmp_path / "full"
     r = _cli("run", "configs/smoke.yaml", "--out", str(full), *SMALL)
@@ -252,15 +254,10 @@ def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
     scales = [r["perturb_scale"] for r in rows]
     assert scales[0] == pytest.approx(0.2) and all(b >= a for a, b in zip(scales, scales[1:]))
     part = tmp_path / "part"
-    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml",
-                          "--out", str(part), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    while not (part / "front.npz").exists():
-        assert p.poll() is None and time.time() - t0 < 600
-        time.sleep(0.05)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
+    # killed (SIGKILL) after a generation between two checkpoints, its curriculum mid-way
+    r = _cli("run", "configs/smoke.yaml", "--out", str(part), *SMALL,
+             env={**os.environ, "GAITEVO_TEST_KILL_AFTER": str(len(rows) // 2 + 1)})
+    assert r.returncode == -signal.SIGKILL
     r = _cli("resume", str(part), "--quiet")
     assert r.returncode == 0, r.stderr[-3000:]
     got = [json.loads(x) for x in (part / "metrics.jsonl").read_text().splitlines()]
@@ -279,6 +276,7 @@ CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode
            "--set", "episode.perturb.push_n=[0,8]"]
 
 
+@pytest.mark.slow
 def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     """The default's stop (a walker of its K worlds that also walks a share of
     fresh worlds): the same generations, shares and chosen controller in a run
@@ -331,6 +329,7 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
         x["hypervolume"] for x in rows[first + 1:n]]
 
 
+@pytest.mark.slow
 def test_the_walker_check_in_the_next_generations_batch(tmp_path):
     """``walker_in_batch``: generation g's candidate is checked in generation g+1's
     batch, in the worlds the check of its own would have drawn (the same share, a

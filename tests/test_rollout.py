@@ -89,6 +89,7 @@ def test_zero_correction_replays_reference_exactly(robot, ref):
     assert d["distance_m"][0] == pytest.approx(r.distance_m, abs=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["native", "mjx"])
 def test_adversarial_weights_give_finite_objectives(backend, adversarial, mjx_eval, native_eval):
     ev = mjx_eval if backend == "mjx" else native_eval

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -126,19 +125,12 @@ def test_run_directory_layout(full_run):
 
 def test_resume_after_sigkill_during_chunk(tmp_path, full_run):
     out = tmp_path / "run"
-    p = subprocess.Popen([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out",
-                          str(out), *SMALL], cwd=ROOT, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    # front.npz first appears right after the checkpoint of generation 2 (the
-    # checkpoint directory appears before it is complete, so wait for the front).
-    while not (out / "front.npz").exists():
-        assert p.poll() is None and time.time() - t0 < 300
-        time.sleep(0.05)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
+    # killed (SIGKILL) right after generation 3, between the checkpoints of 2 and 4
+    r = cli("run", "configs/smoke.yaml", "--out", str(out), *SMALL,
+            env={"GAITEVO_TEST_KILL_AFTER": "3"})
+    assert r.returncode == -signal.SIGKILL
     # Killed mid-chunk: front.npz is the last checkpoint's, not the finished run's.
-    assert 2 <= int(np.load(out / "front.npz")["generation"]) < 6
+    assert int(np.load(out / "front.npz")["generation"]) == 2
     r = cli("resume", str(out), "--quiet")
     assert r.returncode == 0, r.stderr[-2000:]
     for a, b in zip(front(out), front(full_run)):
@@ -310,6 +302,7 @@ def test_export_and_evaluate(full_run):
     assert r.returncode == 2 and "the front has" in r.stderr
 
 
+@pytest.mark.slow
 def test_export_of_a_front_too_large_to_record_is_the_same(full_run, tmp_path, monkeypatch):
     """Past RECORD_LIMIT_BYTES export re-simulates only the chosen solutions:
     their tables and motions are the same bytes as when the front is recorded."""
@@ -397,6 +390,7 @@ def test_headless_gl_backend_only_if_its_library_loads(monkeypatch):
     assert os.environ["MUJOCO_GL"] == "glfw"
 
 
+@pytest.mark.slow
 def test_compiled_programs_are_kept_for_the_next_command(tmp_path):
     """Without JAX's own cache setting (here set empty), ``gaitevo run`` keeps its compiled programs in
     ``$XDG_CACHE_HOME/gaitevo/xla``; the next run loads them (JAX logs the hits) and

@@ -38,12 +38,14 @@ def test_dtw():
 
 def test_similarity_of_committed_walkers(tmp_path):
     from gaitevo.analysis.similarity import similarity, write
-    s = similarity(RESULTS / "builtin_robust", 0)
+    s = similarity(RESULTS / "qrio_default", 0)
     assert s["walked_s"] == pytest.approx(20.0)
     assert s["strides"]["robot"] >= 30
     # Froude time scaling: the reference keeps the human's dimensionless stride time
     assert s["summary"]["stride_time_ratio"] == pytest.approx(1.0, abs=0.05)
-    assert s["summary"]["heading_deg"] == pytest.approx(-6.85, abs=0.1)
+    assert s["summary"]["heading_deg"] == pytest.approx(-9.66, abs=0.1)
+    assert 0 < s["human_likeness"] < 100 and s["targets"] and s["limits"]
+    assert s["gait"]["stride_length"]["z"] < -1  # half the human's stride: far short
     # the robot follows its reference more closely than the raw human's curves
     knees = [j for n, j in s["joints"].items() if "knee" in n]
     assert knees and all(j["vs_reference_dtw_deg"] < j["vs_human_dtw_deg"] for j in knees)

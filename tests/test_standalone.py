@@ -1,6 +1,6 @@
 """The standalone controller: controller.json + robot.mjb + play_controller.py, without gaitevo.
 
-The committed robust walker (``results/builtin_robust``) is written out as a
+The committed robust walker (``results/qrio_default``) is written out as a
 standalone controller; the player runs in a fresh virtual environment that
 has mujoco and numpy (and mujoco's own dependencies) and no gaitevo, and must
 reproduce gaitevo's native re-simulation of that walker in the robot's own
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-RUN = ROOT / "results" / "builtin_robust"
+RUN = ROOT / "results" / "qrio_default"
 
 
 def _dists(*names) -> set:
@@ -77,7 +77,7 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     assert len((out / "play_controller.py").read_text().splitlines()) <= 160
     on_disk = json.loads((out / "controller.json").read_text())
     assert on_disk["corrected_joints"] and len(on_disk["q_ref"]) == 1000
-    assert on_disk["network"]["sizes"] == [12, 6]  # the velocity input: 9 + yaw + 2
+    assert on_disk["network"]["sizes"] == [12, 8]  # the velocity input; eight corrected joints
 
     py = _clean_venv(tmp_path / "venv")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
@@ -139,7 +139,8 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
     if guard == "phase_rate":  # the rate output changes the walk
-        assert c["network"]["sizes"][-1] == 7 and c["network"]["phase_rate"] == 0.3
+        assert c["network"]["sizes"][-1] == len(files.cfg.controller.joints) + 1
+        assert c["network"]["phase_rate"] == 0.3
         assert len(c["q_ref"]) > len(c["pace_x"]) == 1000
         write_controller(tmp_path / "no_rate", open_run(RUN), k)
         c0, _ = P.load(str(tmp_path / "no_rate" / "controller.json"))
@@ -160,10 +161,11 @@ def _with_phase_velocity(files):
     """``files`` with ``controller.phase_velocity`` on and every solution's input
     layer given four more rows (the phase-gated velocities; fixed random weights)."""
     import dataclasses
-    n_in = (files.X.shape[1] - 6) // 6
-    extra = 0.3 * np.random.default_rng(1).normal(size=(4, 6))
-    X = [np.concatenate([np.vstack([x[:n_in * 6].reshape(n_in, 6), extra]).ravel(),
-                         x[n_in * 6:]]) for x in np.asarray(files.X, np.float64)]
+    n_out = len(files.cfg.controller.joints)
+    n_in = (files.X.shape[1] - n_out) // n_out
+    extra = 0.3 * np.random.default_rng(1).normal(size=(4, n_out))
+    X = [np.concatenate([np.vstack([x[:n_in * n_out].reshape(n_in, n_out), extra]).ravel(),
+                         x[n_in * n_out:]]) for x in np.asarray(files.X, np.float64)]
     cfg = files.cfg
     cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,
                                                                   phase_velocity=True))
@@ -176,12 +178,13 @@ def _with_phase_rate(files, rate: float):
     longer reference such a run builds."""
     import dataclasses
     cfg = files.cfg
-    n_in = (files.X.shape[1] - 6) // 6  # the single-layer network's inputs
+    n_out = len(cfg.controller.joints)
+    n_in = (files.X.shape[1] - n_out) // n_out  # the single-layer network's inputs
     rng = np.random.default_rng(0)
     extra_w = 0.3 * rng.normal(size=(n_in, 1))
     X = []
     for x in np.asarray(files.X, np.float64):
-        W, b = x[:n_in * 6].reshape(n_in, 6), x[n_in * 6:]
+        W, b = x[:n_in * n_out].reshape(n_in, n_out), x[n_in * n_out:]
         X.append(np.concatenate([np.hstack([W, extra_w]).ravel(), b, [0.1]]))
     from gaitevo.runner.build import load_robot_of, make_reference
     cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,

@@ -11,6 +11,7 @@ from conftest import ROOT
 pytestmark = pytest.mark.timeout(900)
 
 
+@pytest.mark.slow
 def test_sweep_groups_resume_and_summary(tmp_path):
     sweep = tmp_path / "s.yaml"
     sweep.write_text(f"""

@@ -41,7 +41,7 @@ import numpy as np
 from gaitevo.errors import GaitevoError
 from gaitevo.objectives import REGISTRY, natural_values
 from gaitevo.rollout.perturb import is_neutral
-from gaitevo.runner.build import RunFiles, open_run, resimulate
+from gaitevo.runner.build import RunFiles, checked_walker, open_run, resimulate
 from gaitevo.runner.checkpoint import is_locked
 from gaitevo.runner.config import to_dict
 from gaitevo.analysis.robustness import DEFAULT_TRIALS, robustness, table
@@ -122,10 +122,10 @@ def best_walker(rows) -> int:
                                     -r["mean_correction_rad"]))["solution"]
 
 
-def choose(rows) -> list[int]:
-    """The best walker and the least-modified solution."""
+def choose(rows, best: int | None = None) -> list[int]:
+    """The best walker (``best``, or :func:`best_walker`) and the least-modified solution."""
     least = min(rows, key=lambda r: r["mean_correction_rad"])["solution"]
-    return sorted({best_walker(rows), least})
+    return sorted({best_walker(rows) if best is None else best, least})
 
 
 def _tables(out: Path, files: RunFiles, rows: list[dict], worlds: int) -> None:
@@ -163,9 +163,10 @@ def _plots(out: Path, files: RunFiles, rows: list[dict]) -> None:
 
 
 def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, traj,
-              shown) -> None:
+              shown, motions: bool = True) -> None:
     """Solution ``k``'s files from its motion: ``traj[T, nq]`` of the steps it
-    ended standing, ``shown[n, nq]`` of every step simulated (the video's)."""
+    ended standing, ``shown[n, nq]`` of every step simulated (the video's);
+    ``motions``: also the joint table and the AMC and BVH motions."""
     from gaitevo.analysis.motion_export import write_amc, write_bvh
     from gaitevo.viz.plots import plot_joint_curves
     T = len(traj)
@@ -173,15 +174,16 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
     q = traj[:, pb.layout.qpos_joint]
     qref = files.ref.arrays.q[:T]
     names = files.ref.joint_names
-    with open(out / f"joints_{k}.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time_s"] + [f"ref_{n}_rad" for n in names]
-                   + [f"achieved_{n}_rad" for n in names])
-        for i in range(T):
-            w.writerow([f"{t[i]:.4f}"] + [f"{v:.6f}" for v in qref[i]]
-                       + [f"{v:.6f}" for v in q[i]])
-    write_amc(out / f"solution_{k}.amc", pb.model, traj, pb.dt)
-    write_bvh(out / f"solution_{k}.bvh", pb.model, traj, pb.dt)
+    if motions:
+        with open(out / f"joints_{k}.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["time_s"] + [f"ref_{n}_rad" for n in names]
+                       + [f"achieved_{n}_rad" for n in names])
+            for i in range(T):
+                w.writerow([f"{t[i]:.4f}"] + [f"{v:.6f}" for v in qref[i]]
+                           + [f"{v:.6f}" for v in q[i]])
+        write_amc(out / f"solution_{k}.amc", pb.model, traj, pb.dt)
+        write_bvh(out / f"solution_{k}.bvh", pb.model, traj, pb.dt)
     plot_joint_curves(out / f"joints_{k}.png", t, names, {"reference": qref, "achieved": q},
                       title=f"solution {k}: walked {row['duration_s']:.2f} s, "
                             f"{row['distance_m']:.2f} m", max_seconds=3.0)
@@ -192,8 +194,11 @@ def _solution(out: Path, files: RunFiles, k: int, row: dict, video: bool, pb, tr
 
 
 def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
-                 rob: dict | None, own: dict | None = None, n_worlds: int = 1) -> Path:
-    """``report.html``: the export in one self-contained page (:mod:`gaitevo.viz.report`)."""
+                 rob: dict | None, own: dict | None = None, n_worlds: int = 1,
+                 embed: bool = True) -> Path:
+    """``report.html``: the export in one self-contained page (:mod:`gaitevo.viz.report`);
+    ``embed``: its video and pictures inside the page (else links to the files beside
+    it: one copy of each, in a folder that is kept together)."""
     import yaml
     from gaitevo.viz.report import run_page
     cfg, run = files.cfg, files.run_dir
@@ -252,7 +257,8 @@ def write_report(out: Path, files: RunFiles, rows: list[dict], best: int,
                                                                        sort_keys=False),
                      "rows": rows, "best": best, "metrics": metrics, "robustness": rob,
                      "similarity": sim, "images": images,
-                     "video": video if video.exists() else None, "commands": commands})
+                     "video": video if video.exists() else None, "commands": commands,
+                     "embed": embed})
     path = out / "report.html"
     path.write_text(page)
     return path
@@ -267,11 +273,16 @@ def _ids(ids, most: int = 8) -> str:
 
 
 def export(run_dir, solutions=None, video: bool = True, log=print,
-           robustness_trials: int = DEFAULT_TRIALS, controller: int | None = None) -> Path:
+           robustness_trials: int = DEFAULT_TRIALS, controller: int | None = None,
+           embed: bool = True, compact: bool = False) -> Path:
     """Write ``RUN_DIR/export/`` (module docstring); returns its path.
     ``robustness_trials``: worlds per kind of the best walker's robustness
     table (0: none). ``controller``: the solution written as a standalone
-    controller (:mod:`gaitevo.analysis.standalone`; default: the best walker)."""
+    controller (:mod:`gaitevo.analysis.standalone`; default: the best walker).
+    ``embed``: the report holds its video and pictures (else links to the files
+    beside it). ``compact``: a folder to commit or share: the best walker's files
+    only (no least-modified solution), no joint tables or AMC/BVH motions, the
+    report linking its video and pictures."""
     from gaitevo.analysis.standalone import own_world, write_controller
     from gaitevo.analysis.motion_export import write_asf
     files = open_run(run_dir)
@@ -297,15 +308,17 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
         pb = res.problem
         _tables(tmp, files, rows, pb.episode.trials)
         _plots(tmp, files, rows)
-        chosen = choose(rows) if chosen is None else chosen
+        passed = checked_walker(files, passed=True)  # the walker the run's check passed
+        best = best_walker(rows) if passed is None else passed
+        chosen = ([best] if compact else choose(rows, best)) if chosen is None else chosen
         if chosen:
             rec = resimulate(own_world(files.cfg), files.ref, files.X[chosen], "native",
                              record=True).recorder
             motions = {k: rec.motion(i) for i, k in enumerate(chosen)}
             for k in chosen:
-                _solution(tmp, files, k, rows[k], video, pb, *motions[k])
-            write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
-        best = best_walker(rows)
+                _solution(tmp, files, k, rows[k], video, pb, *motions[k], motions=not compact)
+            if not compact:
+                write_asf(tmp / "robot.asf", pb.model, files.cfg.robot)
         k_ctrl = best if controller is None else controller
         c = write_controller(tmp, files, k_ctrl)
         log(f"controller {k_ctrl}: controller.json + play_controller.py (mujoco and numpy "
@@ -321,7 +334,7 @@ def export(run_dir, solutions=None, video: bool = True, log=print,
         except GaitevoError as e:  # a capture no longer where the run found it
             log(f"gaitevo: no similarity report: {e}")
         write_report(tmp, files, rows, best, rob, {**c["expected"], "solution": k_ctrl},
-                     n_worlds=pb.episode.trials)
+                     n_worlds=pb.episode.trials, embed=embed and not compact)
         old = files.run_dir / f"export.old-{os.getpid()}"
         if out.exists():
             os.replace(out, old)

@@ -30,12 +30,12 @@ def load(path):
 
 
 def arrays(c):
-    """``c`` (controller.json's content) with its tables and weights as float64 arrays."""
-    c = dict(c)
-    for k in ("q_ref", "phase", "pace_x", "qpos0", "ctrl_lo", "ctrl_hi"):
-        c[k] = np.asarray(c[k], dtype=np.float64)
-    c["layers"] = [(np.asarray(L["W"], float), np.asarray(L["b"], float))
-                   for L in c["network"]["layers"]]
+    """``c`` (controller.json's content) with its tables and weights as float64 arrays
+    (the reference's targets and phase, and the weights, are float32 values, as in gaitevo)."""
+    c, f32 = dict(c), lambda v: np.asarray(v, dtype=np.float32).astype(np.float64)
+    for k in ("pace_x", "qpos0", "ctrl_lo", "ctrl_hi", "q_ref", "phase"):
+        c[k] = f32(c[k]) if k in ("q_ref", "phase") else np.asarray(c[k], dtype=np.float64)
+    c["layers"] = [(f32(L["W"]), f32(L["b"])) for L in c["network"]["layers"]]
     return c
 
 

@@ -25,10 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from gaitevo.rollout import PerturbConfig
-from gaitevo.rollout.engine import episode_keys
 from gaitevo.rollout.perturb import draws as perturb_draws
 from gaitevo.runner.files import atomic_text
-from gaitevo.runner.build import eval_key, open_run, resimulate
+from gaitevo.runner.build import open_run, resimulate, world_keys
 from gaitevo.analysis.evaluate import check_request, parse_perturb
 
 PUSH = "push={n},push_s=0.1,push_every=2,push_jitter=1"
@@ -61,13 +60,15 @@ def is_robust(shares: dict, need: float = 0.9, need_all: float = 0.8) -> bool:
         shares.get("all at once", 1.0) >= need_all
 
 
-def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
-    """Every fall of a one-controller re-simulation: time, phase, last push."""
+def _falls(res, pb, cfg, trials: int, seed: int, worlds=None) -> list[dict]:
+    """Every fall of a one-controller re-simulation: the world (its index among the
+    ``trials``), time, phase, last push; ``worlds``: the worlds simulated, if not all."""
     d = {k: np.asarray(v)[0] for k, v in res.diag.items()}
     p = cfg.episode.perturb
     draws = None
+    ids = np.arange(trials) if worlds is None else np.asarray(worlds, int)
     if p.pushes:
-        keys = episode_keys(eval_key(cfg, seed), 1, trials)
+        keys = world_keys(cfg, seed, None if worlds is None else ids)
         draws = perturb_draws(keys, p, pb.draw_sizes)
         t0, f = np.asarray(draws.push_t0), np.asarray(draws.push_f)
     phase = pb.reference.arrays.phase
@@ -75,7 +76,7 @@ def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
     for w in np.flatnonzero(d["fell"] > 0):
         t = float(d["duration_s"][w])
         step = min(int(round(t / pb.dt)), pb.n_steps - 1)
-        fall = {"world": int(w), "time_s": t, "phase": float(phase[step])}
+        fall = {"world": int(ids[w]), "time_s": t, "phase": float(phase[step])}
         if draws is not None:
             before = np.flatnonzero(t0[w] <= t + pb.dt)
             if len(before):
@@ -88,9 +89,11 @@ def _falls(res, pb, cfg, trials: int, seed: int) -> list[dict]:
 
 
 def robustness(run_dir, solution: int, trials: int = DEFAULT_TRIALS, seed: int = 0,
-               kinds: dict | None = None, files=None) -> dict:
+               kinds: dict | None = None, files=None, worlds=None) -> dict:
     """Solution ``solution`` of the run in ``trials`` worlds of each kind
-    (module docstring); a JSON-ready dict."""
+    (module docstring); a JSON-ready dict. ``worlds``: only these of the ``trials``
+    worlds (indices; each the same world as in the whole table: a sample of a table
+    re-simulated at a fraction of its cost)."""
     files = files or open_run(run_dir)
     check_request(files, solution, trials, seed)
     rows = {}
@@ -98,13 +101,14 @@ def robustness(run_dir, solution: int, trials: int = DEFAULT_TRIALS, seed: int =
         e = dataclasses.replace(files.cfg.episode, perturb=PerturbConfig(**parse_perturb(text)),
                                 trials=trials)
         cfg = dataclasses.replace(files.cfg, episode=e)
-        res = resimulate(cfg, files.ref, files.X[solution:solution + 1], "native", seed)
+        res = resimulate(cfg, files.ref, files.X[solution:solution + 1], "native", seed,
+                         worlds=worlds)
         row = res.row(0)
         walked = (np.asarray(res.diag["fell"])[0] == 0)
         rows[name] = {"perturb": text, "walk_share": float(walked.mean()),
                       "duration_s": row["duration_s"], "distance_m": row["distance_m"],
                       "heading_deg": row["heading_deg"],
-                      "falls": _falls(res, res.problem, cfg, trials, seed)}
+                      "falls": _falls(res, res.problem, cfg, trials, seed, worlds)}
     return {"solution": solution, "trials": trials, "seed": seed,
             "episode_s": float(files.cfg.episode.duration_s), "kinds": rows,
             "combined_walk_share": rows.get("all at once", {}).get("walk_share")}

@@ -54,16 +54,21 @@ def run_row(d: Path) -> dict:
         cfg = yaml.safe_load((d / "config.yaml").read_text()) or {}
     except (OSError, yaml.YAMLError):
         cfg = {}
-    total = cfg.get("generations") if isinstance(cfg, dict) else None
+    cfg = cfg if isinstance(cfg, dict) else {}
+    total = cfg.get("generations")
     g = last.get("generation")
     check = last.get("walker_check_share")
-    share = cfg.get("walker_share", 0.85) if isinstance(cfg, dict) else 0.85
+    share = cfg.get("walker_share", 0.85)
+    episode_s = (cfg.get("episode") or {}).get("duration_s", 20.0)
+    walked = last.get("best_duration_s", 0.0) >= episode_s - 1e-6 and \
+        last.get("best_walk_share", 0.0) >= 1.0
     if is_locked(d) is not None:
         status = "running"
     elif not hist:
         status = "started"
-    elif check is not None and check >= share:
-        status = "walker"
+    elif (check is not None and check >= share) or (check is None and walked and
+                                                     cfg.get("stop_at_walker", True)):
+        status = "walker"  # the check passed, or a run without one stopped at its walker
     elif total is not None and g is not None and g >= total:
         status = "finished"
     else:
@@ -84,9 +89,11 @@ def run_row(d: Path) -> dict:
     if hl is None:
         hl = last.get("human_likeness")
         hl = hl if hl is not None and hl == hl else None
-    return {"run": str(d), "status": status, "generation": g,
-            "best_s": last.get("best_duration_s"), "distance_m": last.get("best_distance_m"),
-            "heading_deg": last.get("best_heading_deg"),
+    own = sim is not None  # the walker in the robot's own world, else the run's worlds
+    return {"run": str(d) + ("" if own or not hist else " *"), "status": status, "generation": g,
+            "best_s": sim["walked_s"] if own else last.get("best_duration_s"),
+            "distance_m": sim["distance_m"] if own else last.get("best_distance_m"),
+            "heading_deg": sim["summary"]["heading_deg"] if own else last.get("best_heading_deg"),
             "robust": None if not shares else ("yes" if is_robust(shares) else "no"),
             "all_at_once": shares.get("all at once"), "human_likeness": hl,
             "wall_s": last.get("wall_s"), "robustness": shares or None,
@@ -122,11 +129,15 @@ def format_table(rows: list[dict]) -> str:
                                for i, (c, w) in enumerate(zip(row, widths))) for row in cells)
 
 
+NOTE = ("walked, distance and heading: the chosen walker in the robot's own world, or "
+        "(* a run not exported) the best of the run's worlds")
+
+
 def runs_table(root="runs") -> str:
     rows = [run_row(d) for d in find_runs(root)]
     if not rows:
         return f"no runs in {root}"
-    return format_table(rows)
+    return format_table(rows) + "\n" + NOTE
 
 
 def compare(run_dirs, out) -> tuple[str, Path]:
@@ -156,4 +167,4 @@ def compare(run_dirs, out) -> tuple[str, Path]:
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(sweep_page("", members, title=f"gaitevo compare: {len(rows)} runs"))
     tmp.replace(out)
-    return format_table(rows), out
+    return format_table(rows) + "\n" + NOTE, out

@@ -165,6 +165,11 @@ def _curve_joints(spec) -> list[tuple[int, str]]:
     return out
 
 
+def _deg(curve) -> list:
+    """A curve in degrees for the report, to a thousandth of a degree."""
+    return np.round(np.asarray(curve, float), 3).tolist()
+
+
 def _curves(q, spans, joints):
     c = GM.cycle_curves(np.asarray(q)[:, [j for j, _ in joints]], spans)
     return np.degrees(c)
@@ -227,9 +232,9 @@ def similarity(run_dir, solution: int, files=None) -> dict:
                 j["vs_reference_rmse_deg"] = float(np.sqrt(np.mean((r_mean - f_mean) ** 2)))
                 j["vs_reference_dtw_deg"] = GM.dtw(r_mean, f_mean)
             out_joints[name] = j
-            fig[name] = {"robot": r_mean.tolist(), "human_mean": h_mean.tolist(),
-                         "human_std": ch[:, :, i].std(0).tolist(),
-                         "reference": None if cf is None else cf[:, :, i].mean(0).tolist()}
+            fig[name] = {"robot": _deg(r_mean), "human_mean": _deg(h_mean),
+                         "human_std": _deg(ch[:, :, i].std(0)),
+                         "reference": None if cf is None else _deg(cf[:, :, i].mean(0))}
     turn_h, drift_h = GM.heading_and_drift(human.root)
     meta = files.ref.meta
     ref_stride = meta.get("stride_length_m")

@@ -45,12 +45,22 @@ def own_world(cfg):
         cfg.episode, perturb=PerturbConfig(), trials=1))
 
 
+def float32_list(a):
+    """Nested lists of float32 array ``a``'s values, each in its shortest decimal that
+    reads back as the same float32 (the player reads these tables as float32): about
+    half the characters of their float64 digits."""
+    a = np.asarray(a, np.float32)
+    if a.ndim == 0:
+        return float(str(a))
+    return [float32_list(v) for v in a]
+
+
 def _layers(policy, n_obs: int, x: np.ndarray) -> list[dict]:
     sizes, k, out = layer_sizes(policy, n_obs), 0, []
     for a, b in zip(sizes[:-1], sizes[1:]):
         W = x[k:k + a * b].reshape(a, b)
         k += a * b
-        out.append({"W": W.astype(float).tolist(), "b": x[k:k + b].astype(float).tolist()})
+        out.append({"W": float32_list(W), "b": float32_list(x[k:k + b])})
         k += b
     return out
 
@@ -103,8 +113,8 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
         "qpos0": np.asarray(pb.qpos0, float).tolist(),
         "ctrl_lo": np.asarray(pb.ctrl_lo, float).tolist(),
         "ctrl_hi": np.asarray(pb.ctrl_hi, float).tolist(),
-        "q_ref": np.asarray(pb.reference.arrays.q[:pb.ref_steps], float).tolist(),
-        "phase": np.asarray(pb.reference.arrays.phase[:pb.ref_steps], float).tolist(),
+        "q_ref": float32_list(pb.reference.arrays.q[:pb.ref_steps]),
+        "phase": float32_list(pb.reference.arrays.phase[:pb.ref_steps]),
         "pace_x": np.asarray(pb.pace_x, float).tolist(),
         "expected": {"walked_s": row["duration_s"], "distance_m": row["distance_m"],
                      "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"],
@@ -113,11 +123,25 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
     return c, res
 
 
+def shipped_model(cfg, model):
+    """``model`` (the run's) as ``robot.mjb`` ships it: its built-in textures at most
+    64 px a side (the physics, and every option gaitevo set, the same)."""
+    from gaitevo.robot import load_model
+    from gaitevo.runner.build import load_robot_of
+    small = load_model(load_robot_of(cfg), cfg.physics, texture_px=64)
+    for name in ("timestep", "iterations", "ls_iterations", "solver", "disableflags"):
+        setattr(small.opt, name, getattr(model.opt, name))
+    same = small.nq == model.nq and small.nu == model.nu and small.nsensordata == \
+        model.nsensordata and small.ngeom == model.ngeom
+    return small if same else model
+
+
 def write_controller(out_dir, files: RunFiles, k: int) -> dict:
     """``controller.json``, ``robot.mjb`` and ``play_controller.py`` in ``out_dir`` (module docstring); returns the dict."""
     out = Path(out_dir)
     c, res = controller_dict(files, k)
-    mujoco.mj_saveModel(res.problem.model, str(out / c["model_file"]), None)
+    mujoco.mj_saveModel(shipped_model(files.cfg, res.problem.model), str(out / c["model_file"]),
+                        None)
     (out / "controller.json").write_text(json.dumps(c))
     shutil.copyfile(PLAYER, out / "play_controller.py")
     return c

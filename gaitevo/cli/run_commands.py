@@ -54,7 +54,8 @@ def cmd_export(a) -> int:
     if not 0 <= a.robustness_trials <= 10_000:
         raise GaitevoError(f"--robustness-trials {a.robustness_trials}: must be in [0, 10000]")
     export(a.run_dir, solutions=a.solution, video=not a.no_video,
-           robustness_trials=a.robustness_trials, controller=a.controller)
+           robustness_trials=a.robustness_trials, controller=a.controller,
+           embed=not a.linked, compact=a.compact)
     return 0
 
 
@@ -219,6 +220,11 @@ def add_run_commands(sub) -> None:
     e.add_argument("--solution", type=int, action="append",
                    help="front index to export (repeatable; default: best and least-modified)")
     e.add_argument("--no-video", action="store_true", help="skip the mp4 videos")
+    e.add_argument("--linked", action="store_true", help="report.html links to its video "
+                   "and pictures beside it instead of holding them (one copy of each, for a "
+                   "folder kept whole)")
+    e.add_argument("--compact", action="store_true", help="a folder to commit or share: the "
+                   "best walker only, no joint tables or AMC/BVH, the report linked")
     e.add_argument("--robustness-trials", type=int, default=50, metavar="N",
                    help="worlds per kind of the best walker's robustness table (0: none)")
     e.add_argument("--controller", type=int, default=None, metavar="K",

@@ -5,11 +5,11 @@
 # full strength from the start, in the robustness table's own worlds (pushes of 10 N,
 # noise 0.10, start pose 0.02 rad, friction x0.7-1.3, masses x0.9-1.1, motors x0.9-1.1),
 # until a walker of its sixteen worlds also walks 90 % of each half of 128 fresh ones.
-# On one H100 (2026-12-23) it took the OP3's walkers of CMU 35_01 from a run of these
-# worlds on one CPU core (generation 60, 1,742 s) to a robust walker in 1,214 s plus
-# 91 s resumed: 100 % of the push worlds, 90 % all at once (results/gpu_op3_cmu35_robust/;
-# one seed, docs/RESULTS.md). About 80 s a generation on 2 CPU cores.
-# Needs warp-lang (pip install 'gaitevo[warp]') and a run to start from:
+# On one H100 it took the OP3's walkers of CMU 35_01 from a run of these worlds on one
+# CPU core (generation 60, 1,742 s) to a robust walker in 1,214 s plus 91 s resumed:
+# 100 % of the push worlds, 90 % all at once (results/op3_cmu35/, docs/RESULTS.md).
+# About 80 s a generation on 2 CPU cores.
+# Needs pip install 'gaitevo[gpu]' and a run to start from:
 #   gaitevo run gpu_refine --set init_from=RUN --set robot=... --set 'reference.files=[...]'
 name: gpu_refine
 backend: mjx

@@ -110,11 +110,18 @@ def _add_proxies(mspec):
 
 
 def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
-               auto_solver: str | None = None):
+               auto_solver: str | None = None, texture_px: int | None = None):
     """The robot's ``mujoco.MjModel`` with gaitevo's edits (module docstring);
-    ``auto_solver``: what ``solver: auto`` means (:func:`resolve_solver`)."""
+    ``auto_solver``: what ``solver: auto`` means (:func:`resolve_solver`);
+    ``texture_px``: built-in textures (a skybox, a checker floor) made at most this
+    many pixels a side (a compiled model to ship: an 800 px skybox alone is 11 MB;
+    the physics is the same)."""
     import mujoco
     mspec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
+    if texture_px:
+        for tex in mspec.textures:
+            if tex.builtin != mujoco.mjtBuiltin.mjBUILTIN_NONE:
+                tex.width, tex.height = min(tex.width, texture_px), min(tex.height, texture_px)
     if spec.foot_touch is None:
         _add_touch(mspec, spec)
     _add_velocimeter(mspec, spec)

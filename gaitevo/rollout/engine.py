@@ -114,12 +114,12 @@ class Evaluator:
         return jax.tree_util.tree_map(lambda a: a.reshape(N, K), st)
 
     # ------------------------------------------------------------------ host
-    def __call__(self, params, key, horizon=None, scale=1.0, on_step=None):
+    def __call__(self, params, key, horizon=None, scale=1.0, on_step=None, keys=None):
         """``F[N, k]`` (minimisation form, finite, aggregated over the trials)
         and diagnostics ``[N, K]`` (numpy; native statistics in float64);
-        ``on_step``: as in :meth:`host_stats`."""
+        ``on_step``, ``keys``: as in :meth:`host_stats`."""
         X = np.asarray(params, np.float32)
-        st = self.host_stats(X, key, horizon, scale, on_step=on_step)
+        st = self.host_stats(X, key, horizon, scale, on_step=on_step, keys=keys)
         e = self.problem.episode
         ctx = self.problem.context
         F = objective_matrix(np, st, ctx, self.objectives, e.aggregate, e.aggregate_q)

@@ -138,22 +138,31 @@ def with_human_gait(cfg: Config, ref):
     return ref._replace(meta={**ref.meta, **extra})
 
 
+def checked_walker(files: RunFiles, passed: bool = False) -> int | None:
+    """The front solution the run's last walker check tried (with ``passed``: only
+    if it walked ``walker_share`` of the check's worlds), or None."""
+    import json
+    m = files.run_dir / "metrics.jsonl"
+    lines = [ln for ln in m.read_text().splitlines() if ln.strip()] if m.exists() else []
+    try:
+        last = json.loads(lines[-1]) if lines else {}
+    except json.JSONDecodeError:
+        return None
+    k, share = last.get("walker_check_solution"), last.get("walker_check_share")
+    if not (isinstance(k, int) and 0 <= k < len(files.X)):
+        return None
+    if passed and not (share is not None and share >= files.cfg.walker_share):
+        return None
+    return k
+
+
 def chosen_walker(files: RunFiles) -> int:
     """The run's chosen walker, the one ``evaluate``, ``view`` and the API name when
     no solution is given: the controller the walker check passed (or last
     checked), else the front's longest walk (least modification among equals)."""
-    import json
     from gaitevo.objectives import longest_first
-    m = files.run_dir / "metrics.jsonl"
-    if m.exists():
-        lines = [ln for ln in m.read_text().splitlines() if ln.strip()]
-        try:
-            k = json.loads(lines[-1]).get("walker_check_solution") if lines else None
-        except json.JSONDecodeError:
-            k = None
-        if isinstance(k, int) and 0 <= k < len(files.X):
-            return k
-    return int(longest_first(files.F, files.cfg.objectives)[0])
+    k = checked_walker(files)
+    return k if k is not None else int(longest_first(files.F, files.cfg.objectives)[0])
 
 
 # ----------------------------------------------------------- re-simulation
@@ -240,14 +249,31 @@ def _finite(v) -> float | None:
     return v if np.isfinite(v) else None
 
 
+def world_keys(cfg: Config, seed: int = 0, worlds=None):
+    """The evaluation worlds' keys of ``cfg``'s ``episode.trials`` (module docstring),
+    or of only the worlds ``worlds`` (indices into them: each world the same as in
+    the whole set)."""
+    from gaitevo.rollout.engine import trial_keys
+    keys = trial_keys(eval_key(cfg, seed), cfg.episode.trials)
+    return keys if worlds is None else keys[np.asarray(worlds, int)]
+
+
 def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,
-               record: bool = False, record_limit_bytes: int | None = None) -> Resim:
+               record: bool = False, record_limit_bytes: int | None = None,
+               worlds=None) -> Resim:
     """Controllers ``X[N, P]`` in ``cfg``'s episode, each in the ``K =
-    episode.trials`` evaluation worlds of ``seed`` (the same K for all);
-    ``record``: keep each controller's motion in its first world (native
-    backend; ``T * nq`` float64 a controller), unless they would take more than
-    ``record_limit_bytes`` (then ``recorder`` is ``None``)."""
+    episode.trials`` evaluation worlds of ``seed`` (the same K for all), or with
+    ``worlds`` in only those of them (indices; ``K = len(worlds)``, each world as
+    in the whole set); ``record``: keep each controller's motion in its first
+    world (native backend; ``T * nq`` float64 a controller), unless they would
+    take more than ``record_limit_bytes`` (then ``recorder`` is ``None``)."""
     X = np.asarray(X, np.float32)
+    keys = None
+    if worlds is not None:
+        w = world_keys(cfg, seed, worlds)
+        cfg = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode,
+                                                                   trials=len(worlds)))
+        keys = w[np.arange(len(X) * len(worlds)) % len(worlds)]
     pb = make_problem_from(cfg, ref, backend)
     ev = make_evaluator(pb, cfg.objectives, backend, cfg.microbatch)
     N, K = len(X), cfg.episode.trials
@@ -255,6 +281,6 @@ def resimulate(cfg: Config, ref, X, backend: str = "native", seed: int = 0,
     size = N * pb.n_steps * pb.model.nq * 8
     if record and (record_limit_bytes is None or size <= record_limit_bytes):
         rec = Recorder(np.arange(N) * K, pb.n_steps, pb.model.nq)
-    F, d = ev(X, eval_key(cfg, seed), on_step=rec)
+    F, d = ev(X, eval_key(cfg, seed), on_step=rec, keys=keys)
     return Resim(pb, ev.backend, F, d, rec)
 

@@ -208,10 +208,13 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
 
     plan = due(states, g)
     last = time.perf_counter()
+    kill_after = int(os.environ.get("GAITEVO_TEST_KILL_AFTER", "-1"))  # a test hook (below)
     while g < total:
         g += 1
         before = states
         states, rows, xst = engine.step_with(states, g, plan)
+        if g == kill_after:  # test hook: die between checkpoints, as a killed run does
+            os.kill(os.getpid(), 9)
         rows = jax.device_get(rows)
         now = time.perf_counter()
         new = [rows_to_host(r, [g], [now - t_start])[0] for r in rows]

@@ -8,6 +8,19 @@ from pathlib import Path
 import numpy as np
 
 
+def _save(fig, path, dpi: int) -> None:
+    """``fig`` to the PNG ``path``, its colours reduced to a palette of 128 (a plot has
+    few: about a third of the bytes, no visible change)."""
+    fig.savefig(path, dpi=dpi)
+    try:
+        from PIL import Image
+        with Image.open(path) as im:
+            small = im.convert("RGB").quantize(colors=128)
+        small.save(path, optimize=True)
+    except (ImportError, OSError):  # pragma: no cover - matplotlib's PNG stays
+        pass
+
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -46,7 +59,7 @@ def plot_joint_curves(path: str | os.PathLike, t_s: np.ndarray, joint_names, cur
                         top=1 - 0.8 / fig.get_figheight(), wspace=0.22, hspace=0.45)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    _save(fig, path, 90)
     plt.close(fig)
     return path
 
@@ -55,7 +68,7 @@ def _finish(plt, fig, ax, path, title):
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    _save(fig, path, 100)
     plt.close(fig)
     return Path(path)
 
@@ -129,7 +142,7 @@ def plot_robustness(path: str | os.PathLike, rob: dict) -> Path:
     fig.suptitle(f"solution {rob['solution']}: robustness", fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=90)
+    _save(fig, path, 90)
     plt.close(fig)
     return path
 
@@ -169,6 +182,6 @@ def plot_gait_cycle(path, curves: dict, title: str = "") -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    _save(fig, path, 90)
     plt.close(fig)
     return Path(path)

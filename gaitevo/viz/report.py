@@ -159,12 +159,19 @@ FRONT_COLS = [("solution", "solution"), ("duration_s", "walked (s)"),
               ("run_walking_time_s", "run's score (s)"), ("on_front", "on front")]
 
 
+def _src(d: dict, path) -> str:
+    """A picture's or video's ``src``: its bytes in the page, or with ``d["embed"]``
+    false the file's name, for a page kept beside its files."""
+    return data_uri(path) if d.get("embed", True) else esc(Path(path).name)
+
+
 def run_page(d: dict) -> str:
     """The run report. ``d``: ``name``, ``lead`` (HTML), ``summary`` (key-value
     pairs), ``config_yaml``, ``rows`` (front rows), ``best`` (solution),
     ``metrics`` (per generation), ``robustness`` (dict or None), ``similarity``
     (dict or None), ``images`` {caption: path}, ``video`` (path or None),
-    ``commands`` (list of str)."""
+    ``commands`` (list of str), ``embed`` (the pictures and video in the page, the
+    default, or linked to their files beside it)."""
     rows, best = d["rows"], d["best"]
     rob = d.get("robustness")
     tips = []
@@ -205,10 +212,10 @@ def run_page(d: dict) -> str:
     if d.get("video"):
         secs.append(section("video", f"The walker (solution {best}), real time",
                             f"<video controls muted loop preload='auto' "
-                            f"src='{data_uri(d['video'])}'></video>"))
+                            f"src='{_src(d, d['video'])}'></video>"))
     for cap, p in d.get("images", {}).items():
         secs.append(section("img-" + Path(p).stem.replace("_", "-"), cap,
-                            f"<img alt='{esc(cap)}' src='{data_uri(p)}'>"))
+                            f"<img alt='{esc(cap)}' src='{_src(d, p)}'>"))
     if rob:
         rr = [{"kind": k, "walked": f"{100 * v['walk_share']:.0f} %",
                "mean time (s)": v["duration_s"], "distance (m)": v["distance_m"],

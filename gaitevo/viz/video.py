@@ -102,8 +102,10 @@ def write_video(path: str | os.PathLike, frames, fps: int = 30) -> Path:
     # JAX's warning that fork is unsafe in a threaded process does not apply.
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*os.fork.*", category=RuntimeWarning)
-        with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8,
-                                ffmpeg_params=["-preset", "veryfast"]) as w:
+        # constant quality 30: a 20 s walk at 480x360 in about 0.5 MB (its frames' edges
+        # and the checker floor stay sharp; quality 7 of imageio's scale made 3 MB)
+        with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=None, macro_block_size=8,
+                                ffmpeg_params=["-preset", "veryfast", "-crf", "30"]) as w:
             for f in frames:
                 w.append_data(f)
     os.replace(tmp, path)

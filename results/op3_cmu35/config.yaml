@@ -1,4 +1,4 @@
-name: op3_cmu35
+name: gpu
 robot: data:robots/robotis_op3/scene.xml
 reference:
   files:
@@ -17,62 +17,73 @@ reference:
   trim_s: null
   skeleton_map: null
   bvh_unit: auto
+  frame_time_s: null
 controller:
-  hidden:
-  - 16
+  hidden: []
   activation: tanh
   max_delta_rad: 0.5
   joints:
   - l_hip_roll
   - l_hip_pitch
   - l_ankle_pitch
+  - l_ankle_roll
   - r_hip_roll
   - r_hip_pitch
   - r_ankle_pitch
+  - r_ankle_roll
   joint_errors: false
-  heading: false
+  heading: true
+  velocity: true
+  phase_velocity: false
+  phase_rate: 0.0
 episode:
   duration_s: 20.0
   fall:
     height_frac: 0.7
     tilt_rad: 0.8
-    max_lag_m: 0.3
-    max_lag_frac: 0.3
+    max_lag_m: 0.2
+    max_lag_frac: 0.25
+    max_drift_m: .inf
+    max_heading_rad: .inf
   perturb:
     push_n:
-    - 0.0
-    - 0.0
+    - 10.0
+    - 10.0
     push_s: 0.1
     push_every_s: 2.0
-    push_jitter_s: 0.0
-    sensor_noise: 0.0
-    init_noise_rad: 0.0
+    push_jitter_s: 1.0
+    sensor_noise: 0.1
+    init_noise_rad: 0.02
     friction:
-    - 1.0
-    - 1.0
+    - 0.7
+    - 1.3
     mass:
-    - 1.0
-    - 1.0
+    - 0.9
+    - 1.1
     com_m: 0.0
     motor_strength:
-    - 1.0
-    - 1.0
+    - 0.9
+    - 1.1
     delay_p: 0.0
-  trials: 1
+    noise_drawn: false
+    apart_share: 0.0
+  trials: 16
   aggregate: mean
   aggregate_q: 0.25
+  nominal_trial: true
 curriculum:
-  start_s: 2.0
+  start_s: null
   grow: 1.5
   share: 0.0
-  perturb_start: 1.0
+  perturb_start: 0.3
+  perturb_max: 1.0
 objectives:
 - duration
 - modification
 algorithm:
   name: nsga2
   weight_bound: 3.0
-  init_sigma: 0.3
+  init_sigma: 0.02
   eta_c: 15.0
   p_crossover: 0.9
   mutation: gaussian
@@ -87,21 +98,30 @@ algorithm:
   es_share: 0.5
   es_sigma: 0.1
   es_weights: []
-population: 128
-generations: 100000
-time_limit_s: 300.0
+  reevaluate: true
+  reevaluate_top: 32
+population: 256
+init_from: .gpu_data/src
+generations: 400
+time_limit_s: 1200.0
 seed: 0
-backend: auto
+backend: mjx
 microbatch: null
 physics:
   solver: newton
   iterations: 4
   ls_iterations: 8
   timestep_s: null
-  impl: jax
+  impl: warp
 checkpoint:
-  every: 2
-  max_to_keep: 2
+  every: 5
+  max_to_keep: 100
 output_dir: runs
 stop_at_walker: true
+walker_worlds: 128
+walker_share: 0.9
+walker_candidates: 2
+walker_apart: true
+walker_rescore: true
+walker_in_batch: true
 export: false

@@ -1,54 +1,80 @@
-name: qrio_cmu35
+name: default
 robot: qrio
 reference:
   files:
-  - /work/shared/mocap/cmu/35.asf
-  - /work/shared/mocap/cmu/35_01.amc
+  - cmu:35_01
   control_hz: 50.0
   duration_s: 20.0
   time_scale: froude
   speed: 1.0
   ramp_in_s: 1.0
-  sole_tilt: 0.0
-  amplitude: 0.5
-  symmetric: true
   limit_margin_rad: 0.02
   contact_height_m: 0.025
+  sole_tilt: 0.0
+  symmetric: true
+  amplitude: auto
+  stride_legs: 0.8
   trim_s: null
   skeleton_map: null
   bvh_unit: auto
+  frame_time_s: null
 controller:
-  hidden:
-  - 16
+  hidden: []
   activation: tanh
   max_delta_rad: 0.5
   joints:
   - l_hip_roll
   - l_hip_pitch
   - l_ankle_pitch
+  - l_ankle_roll
   - r_hip_roll
   - r_hip_pitch
   - r_ankle_pitch
+  - r_ankle_roll
   joint_errors: false
+  heading: true
+  velocity: true
+  phase_velocity: false
+  phase_rate: 0.0
 episode:
   duration_s: 20.0
   fall:
     height_frac: 0.7
     tilt_rad: 0.8
-    max_lag_m: 0.3
-    max_lag_frac: 0.2
+    max_lag_m: 0.2
+    max_lag_frac: 0.25
+    max_drift_m: .inf
+    max_heading_rad: .inf
   perturb:
     push_n:
     - 0.0
-    - 0.0
-    sensor_noise: 0.0
-    init_noise_rad: 0.0
+    - 15.0
+    push_s: 0.1
+    push_every_s: 2.0
+    push_jitter_s: 1.0
+    sensor_noise: 0.12
+    init_noise_rad: 0.025
     friction:
-    - 1.0
-    - 1.0
+    - 0.6
+    - 1.4
     mass:
-    - 1.0
-    - 1.0
+    - 0.85
+    - 1.15
+    com_m: 0.005
+    motor_strength:
+    - 0.9
+    - 1.1
+    delay_p: 0.0
+  trials: 4
+  aggregate: quantile
+  aggregate_q: 0.25
+  nominal_trial: true
+curriculum:
+  start_s: 2.0
+  grow: 1.5
+  share: 0.0
+  perturb_start: 0.3
+  perturb_max: 1.0
 objectives:
 - duration
 - modification
@@ -62,13 +88,19 @@ algorithm:
   sigma: 0.02
   p_mutation: 0.1
   eta_m: 20.0
-  islands: 16
+  islands: 1
   migrate_every: 10
   migrants: 2
   ranking: xla
-population: 2048
-generations: 1000
-time_limit_s: 420.0
+  es: snes
+  es_share: 0.5
+  es_sigma: 0.1
+  es_weights: []
+  reevaluate: false
+  reevaluate_top: 0
+population: 128
+generations: 400
+time_limit_s: 1200.0
 seed: 0
 backend: auto
 microbatch: null
@@ -77,7 +109,12 @@ physics:
   iterations: 4
   ls_iterations: 8
   timestep_s: null
+  impl: jax
 checkpoint:
   every: 5
   max_to_keep: 2
 output_dir: runs
+stop_at_walker: true
+walker_worlds: 16
+walker_share: 0.75
+export: false

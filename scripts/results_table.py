@@ -1,0 +1,84 @@
+"""The flagship runs' tables for docs/RESULTS.md, from their exports (no simulation).
+
+    python scripts/results_table.py [RESULTS_DIR] [--json out.json]
+
+One Markdown table of the walkers (own world, robustness per kind, run time) and one of how
+human they walk (human-likeness and the walker targets), from each ``RUN/export/``'s
+``robustness.json`` and ``similarity.json`` and the run's ``metrics.jsonl`` and ``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def rows(root: Path) -> list[dict]:
+    out = []
+    for d in sorted(p for p in root.iterdir() if (p / "export" / "similarity.json").exists()):
+        ex = d / "export"
+        sim = json.loads((ex / "similarity.json").read_text())
+        rob = json.loads((ex / "robustness.json").read_text())
+        cfg = yaml.safe_load((d / "config.yaml").read_text())
+        hist = [json.loads(ln) for ln in (d / "metrics.jsonl").read_text().splitlines() if ln]
+        last = hist[-1]
+        t = {x["feature"]: x for x in sim.get("targets", [])}
+        out.append({
+            "run": d.name, "robot": Path(str(cfg["robot"])).stem.replace("scene", "op3"),
+            "capture": ", ".join(cfg["reference"]["files"]) or "built-in",
+            "solution": sim["solution"], "generation": last["generation"],
+            "wall_s": last.get("walker_check_wall_s", last["wall_s"]),
+            "checked": last.get("walker_check_share"),
+            "walked_s": sim["walked_s"], "distance_m": sim["distance_m"],
+            "heading_deg": sim["summary"]["heading_deg"], "lateral_m": sim["summary"]["lateral_m"],
+            "shares": {k: v["walk_share"] for k, v in rob["kinds"].items()},
+            "human_likeness": sim.get("human_likeness"),
+            "targets": {k: (v["ratio"] if v["ratio"] is not None else v["robot"], v["met"])
+                        for k, v in t.items()}})
+    return out
+
+
+def fmt(x, f="{:.2f}"):
+    return "-" if x is None else f.format(x)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("root", nargs="?", default="results")
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    rs = rows(Path(a.root))
+    if not rs:
+        print(f"results_table: no exported runs in {a.root}", file=sys.stderr)
+        return 2
+    kinds = list(rs[0]["shares"])
+    print("| run | robot, capture | generation, run time | own world: distance, heading, "
+          "sideways | " + " / ".join(kinds) + " (%) |")
+    print("|---|---|---|---|---|")
+    for r in rs:
+        print(f"| `{r['run']}` | {r['robot']}, {r['capture']} | {r['generation']}, "
+              f"{r['wall_s']:.0f} s | {r['distance_m']:.2f} m, {r['heading_deg']:+.1f} deg, "
+              f"{r['lateral_m']:+.2f} m | "
+              + "/".join(f"{100 * v:.0f}" for v in r["shares"].values()) + " |")
+    print()
+    names = list(rs[0]["targets"])
+    print("| run | human-likeness | " + " | ".join(names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for r in rs:
+        cells = []
+        for n in names:
+            v, met = r["targets"].get(n, (None, None))
+            cells.append(fmt(v) + ("" if met is None else (" ✓" if met else " ✗")))
+        print(f"| `{r['run']}` | {fmt(r['human_likeness'], '{:.0f}')} | " + " | ".join(cells)
+              + " |")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rs, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
