@@ -12,7 +12,7 @@ re-simulates each natively in ``--trials`` worlds of each robustness kind
 "all at once" that decide most runs), drawn apart from evolution's. One table
 and a JSON file::
 
-    python scripts/robust_history.py RUN_DIR --every 2 --kinds "push 10 N" "all at once" \\
+    python scripts/robust_history.py RUN_DIR --every 2 --kinds "push 0.14 m/s" "all at once" \\
         --json history.json
 
 (``--every 2``: every second kept checkpoint, counted back from the last.)

@@ -50,8 +50,8 @@ from gaitevo.analysis.robustness import robustness
 out = {}
 for name in sys.argv[1:]:
     t = json.load(open(f"results/{name}/export/robustness.json"))
-    out[name] = robustness(f"results/{name}", t["solution"], t["trials"],
-                           worlds=%r)["kinds"]
+    out[name] = robustness(f"results/{name}", t["solution"], t["trials"], worlds=%r,
+                           kinds={k: r["perturb"] for k, r in t["kinds"].items()})["kinds"]
 print(json.dumps(out))
 """ % SAMPLE
 
@@ -87,13 +87,13 @@ def test_flagship_robustness_table_re_simulates_row_by_row(name, again):
 
 
 def _close(a, b, key: str = "") -> bool:
-    """``a`` equals ``b`` in every key, list length, string and integer, and to within
+    """``a`` equals ``b`` in every key of ``b``, list length, string and integer, and to within
     ``TOL`` in every float (the worlds' means of distance and heading, the falls' times
     and push directions: a processor without AVX-512 computes the pushes' float32 draws
     in other last bits, and a walk of 20 s carries them on)."""
     if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(
-            _close(a[k], b[k], k) for k in a)
+        return isinstance(b, dict) and b.keys() <= a.keys() and all(
+            _close(a[k], b[k], k) for k in b)  # a table of gaitevo 0.3 has fewer keys
     if isinstance(a, list):
         return isinstance(b, list) and len(a) == len(b) and all(
             _close(x, y, key) for x, y in zip(a, b))

@@ -204,7 +204,7 @@ def test_robust_history_re_simulates_each_kept_checkpoints_front(full_run, tmp_p
     robustness table's worlds; the last one's are front.npz's, scored as
     ``robustness`` scores them."""
     from gaitevo.analysis.robustness import KINDS, robustness
-    kinds = ["push 10 N", "all at once"]
+    kinds = ["push 0.14 m/s", "all at once"]
     out = tmp_path / "h.json"
     r = subprocess.run([sys.executable, "scripts/robust_history.py", str(full_run), "--top",
                         "2", "--trials", "3", "--kinds", *kinds, "--json", str(out)],

@@ -20,7 +20,7 @@ from gaitevo.schema import validate
 
 #: ``--perturb`` keys -> (PerturbConfig field, kind); ranges take ``lo:hi`` or one value.
 PERTURB_KEYS = {
-    "push": ("push_n", "range"), "push_s": ("push_s", "value"),
+    "push": ("push_n", "range"), "push_dv": ("push_dv_mps", "range"), "push_s": ("push_s", "value"),
     "push_every": ("push_every_s", "value"), "push_jitter": ("push_jitter_s", "value"),
     "noise": ("sensor_noise", "value"), "init": ("init_noise_rad", "value"),
     "friction": ("friction", "range"), "mass": ("mass", "range"), "com": ("com_m", "value"),

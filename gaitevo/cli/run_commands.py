@@ -242,7 +242,8 @@ def add_run_commands(sub) -> None:
                    "unperturbed world (the default); run: the run's randomised worlds "
                    "(its episode.perturb)")
     v.add_argument("--native", action="store_true", help="native MuJoCo instead of MJX")
-    v.add_argument("--perturb", help="exactly these perturbations: push=N or LO:HI, push_s, "
+    v.add_argument("--perturb", help="exactly these perturbations: push=N or LO:HI (newtons), "
+                   "push_dv=M/S or LO:HI (the velocity change of the robot's mass), push_s, "
                    "push_every, noise, init (rad), friction, mass, motor (scales or LO:HI), "
                    "com (m), delay (p); instead of --world")
     v.add_argument("--trials", type=int, help="independent worlds (default: 1; 50 a kind "

@@ -110,8 +110,9 @@ def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec, contact_height_m: f
 
 
 def mirror_map(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Left-right mirror of the robot's joints: ``partner[J]`` (the ``l_``/``r_``
-    twin, or the joint itself) and ``sign[J]``.
+    """Left-right mirror of the robot's joints: ``partner[J]`` (the joint its
+    mirrored channel drives, else the ``l_``/``r_`` or ``left_``/``right_`` twin,
+    or the joint itself) and ``sign[J]``.
 
     Reflecting a pose through the sagittal plane :math:`P = \\mathrm{diag}(1, -1, 1)`
     turns a rotation :math:`\\theta` about axis :math:`a` into :math:`-\\theta`
@@ -122,10 +123,17 @@ def mirror_map(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
     model = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
     names = list(robot.joint_names)
 
+    by_channel = {e.channel: j for j, e in robot.joint_map.items() if e.channel}
+
     def twin(n):
-        for a, b in (("l_", "r_"), ("r_", "l_")):
-            if n.startswith(a) and b + n[2:] in names:
-                return names.index(b + n[2:])
+        ch = robot.joint_map[n].channel if n in robot.joint_map else None
+        if ch and ch[:2] in ("l_", "r_"):  # the joint the mirrored channel drives
+            other = by_channel.get({"l_": "r_", "r_": "l_"}[ch[:2]] + ch[2:])
+            if other in names:
+                return names.index(other)
+        for a, b in (("l_", "r_"), ("r_", "l_"), ("left_", "right_"), ("right_", "left_")):
+            if n.startswith(a) and b + n[len(a):] in names:
+                return names.index(b + n[len(a):])
         return names.index(n)
 
     P = np.array([1.0, -1.0, 1.0])

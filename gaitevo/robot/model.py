@@ -58,8 +58,10 @@ def touch_sensors(spec: RobotSpec) -> tuple[str, str]:
 
 
 def _contact_geoms(mspec, body):
-    """Geoms of ``body`` and its descendants that can touch the floor."""
-    out = [g for g in body.geoms if g.contype or g.conaffinity]
+    """Geoms of ``body`` and its descendants that can touch the floor (by their
+    contact bits or an explicit contact pair)."""
+    paired = {n for p in mspec.pairs for n in (p.geomname1, p.geomname2)}
+    out = [g for g in body.geoms if g.contype or g.conaffinity or g.name in paired]
     for child in body.bodies:
         out += _contact_geoms(mspec, child)
     return out
@@ -67,19 +69,41 @@ def _contact_geoms(mspec, body):
 
 def _add_touch(mspec, spec: RobotSpec):
     import mujoco
+    box, ball = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_SPHERE
     for side, body_name, sensor in zip("lr", spec.feet, AUTO_TOUCH):
         body = mspec.body(body_name)
-        geoms = [g for g in _contact_geoms(mspec, body) if g.type == mujoco.mjtGeom.mjGEOM_BOX]
+        geoms = [g for g in _contact_geoms(mspec, body) if g.type in (box, ball)]
         if not geoms:
-            raise ValueError(f"foot {body_name!r} has no box contact geoms for foot_touch: auto")
-        lo = np.min([np.asarray(g.pos) - np.asarray(g.size) for g in geoms], axis=0)
-        hi = np.max([np.asarray(g.pos) + np.asarray(g.size) for g in geoms], axis=0)
+            raise ValueError(f"foot {body_name!r} has no box or sphere contact geoms for "
+                             "foot_touch: auto")
+        half = [np.asarray(g.size) if g.type == box else np.full(3, g.size[0]) for g in geoms]
+        lo = np.min([np.asarray(g.pos) - h for g, h in zip(geoms, half)], axis=0)
+        hi = np.max([np.asarray(g.pos) + h for g, h in zip(geoms, half)], axis=0)
         lo -= 0.003  # margin: contacts on the boxes' faces lie inside
         hi += 0.003
         body.add_site(name=f"gaitevo_{side}_sole", type=mujoco.mjtGeom.mjGEOM_BOX,
                       pos=(lo + hi) / 2, size=(hi - lo) / 2, group=5)
         mspec.add_sensor(type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
                          objname=f"gaitevo_{side}_sole", name=sensor)
+
+
+def _add_imu(mspec, spec: RobotSpec):
+    """``imu: {site: NAME}``: a frame quaternion, gyro and accelerometer at that site."""
+    import mujoco
+    S = mujoco.mjtSensor
+    for kind, typ in (("quat", S.mjSENS_FRAMEQUAT), ("gyro", S.mjSENS_GYRO),
+                      ("accelerometer", S.mjSENS_ACCELEROMETER)):
+        mspec.add_sensor(type=typ, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=spec.imu["site"],
+                         name=spec.imu[kind])
+
+
+def _set_gains(mspec, spec: RobotSpec):
+    """The robot YAML's ``gains``: each listed position actuator's kp and kv."""
+    acts = list(mspec.actuators)
+    for a, kp, kv in spec.gains:
+        act = acts[a]
+        act.gainprm[0] = kp
+        act.biasprm[1], act.biasprm[2] = -kp, -kv
 
 
 def _add_velocimeter(mspec, spec: RobotSpec):
@@ -124,6 +148,9 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
                 tex.width, tex.height = min(tex.width, texture_px), min(tex.height, texture_px)
     if spec.foot_touch is None:
         _add_touch(mspec, spec)
+    if "site" in spec.imu:
+        _add_imu(mspec, spec)
+    _set_gains(mspec, spec)
     _add_velocimeter(mspec, spec)
     if spec.visual_proxies:
         _add_proxies(mspec)
@@ -134,6 +161,8 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
         model.opt.iterations = physics.iterations
     if physics.ls_iterations is not None:
         model.opt.ls_iterations = physics.ls_iterations
+    if spec.timestep_s is not None:
+        model.opt.timestep = spec.timestep_s
     if physics.timestep_s is not None:
         model.opt.timestep = physics.timestep_s
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET

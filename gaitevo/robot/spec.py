@@ -15,12 +15,16 @@
 
 Adding a robot is one folder with a ``robot.yaml``. Its keys: ``name``,
 ``mjcf``, ``model_names``, ``root_body``, ``torso_body``, ``imu`` (sensor names
-of ``quat``, ``gyro``, ``accelerometer``), ``feet`` and ``foot_touch``
+of ``quat``, ``gyro``, ``accelerometer``), ``imu: {site: NAME}``: gaitevo adds the three at that site), ``feet`` and ``foot_touch``
 (``left``/``right`` bodies and touch sensors; ``foot_touch: auto`` adds touch
 sensors fitted to each foot's contact geoms), ``leg_length_m`` (hip to ankle,
 for Froude scaling), ``joint_range_deg`` (where the MJCF has no ranges; with
 its source), ``visual_proxies`` (capsules drawn between bodies where the MJCF
-has no visual geometry) and ``joint_map`` (:mod:`gaitevo.robot.joint_map`).
+has no visual geometry), ``gains`` (position-actuator gains in place of the
+MJCF's: ``{joint glob: {kp: N m/rad, kv: N m s/rad}}``, with ``gains_source``
+saying how they were chosen), ``timestep_s`` (the physics step, in place of the
+MJCF's; the config's ``physics.timestep_s`` wins) and ``joint_map``
+(:mod:`gaitevo.robot.joint_map`).
 """
 
 from __future__ import annotations
@@ -40,7 +44,11 @@ HERE = Path(__file__).parent
 NEED = ("name", "root_body", "torso_body", "imu", "feet", "foot_touch", "leg_length_m",
         "joint_map")
 OPTIONAL = ("mjcf", "model_names", "joint_range_deg", "visual_proxies", "joint_range_source",
-            "description", "stance_knee_rad")
+            "description", "stance_knee_rad", "gains", "gains_source", "timestep_s")
+
+#: The sensors gaitevo adds at ``imu: {site: NAME}`` (a model without IMU sensors).
+IMU_SENSORS = {"quat": "gaitevo_imu_quat", "gyro": "gaitevo_imu_gyro",
+               "accelerometer": "gaitevo_imu_acc"}
 
 
 def builtin() -> dict[str, Path]:
@@ -68,6 +76,8 @@ class RobotSpec:
     visual_proxies: bool = False
     range_from_yaml: bool = False  # joint ranges came from the YAML (the MJCF has none)
     stance_knee_rad: float = 0.0  # references bend the stance knee at least this much
+    gains: tuple = ()  # ((actuator index, kp, kv), ...) in place of the MJCF's
+    timestep_s: float | None = None  # the physics step in place of the MJCF's
 
     @property
     def n_joints(self) -> int:
@@ -225,6 +235,31 @@ def _ranges(model, raw: dict, names: list[str], path: Path):
     return np.array(lo), np.array(hi)
 
 
+def _gains(raw: dict, names: list[str], path: Path) -> tuple:
+    """``gains: {joint glob: {kp, kv}}`` -> ``((actuator, kp, kv), ...)``; the first
+    glob a joint matches wins; every glob matches a joint."""
+    import fnmatch
+    table = raw.get("gains") or {}
+    if not isinstance(table, dict):
+        raise InputFormatError("gains: expected {joint glob: {kp: .., kv: ..}}", path)
+    out, taken = [], set()
+    for glob, g in table.items():
+        if not isinstance(g, dict) or not set(g) <= {"kp", "kv"} or "kp" not in g:
+            raise InputFormatError(f"gains.{glob}: expected {{kp: N m/rad, kv: N m s/rad}}",
+                                   path)
+        kp, kv = g["kp"], g.get("kv", 0.0)
+        for k, v in (("kp", kp), ("kv", kv)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1e5:
+                raise InputFormatError(f"gains.{glob}.{k}: expected a number in [0, 1e5]",
+                                       path)
+        hit = [a for a, n in enumerate(names) if fnmatch.fnmatchcase(n, str(glob))]
+        if not hit:
+            raise InputFormatError(f"gains.{glob}: matches no actuated joint", path)
+        out += [(a, float(kp), float(kv)) for a in hit if a not in taken]
+        taken.update(hit)
+    return tuple(sorted(out))
+
+
 @functools.lru_cache(maxsize=16)
 def _load_spec(path: Path, mjcf_override: Path | None) -> RobotSpec:
     import mujoco
@@ -260,8 +295,17 @@ def _load_spec(path: Path, mjcf_override: Path | None) -> RobotSpec:
         raise InputFormatError("leg_length_m: expected a number in [0.05, 2] m", path)
     touch = raw["foot_touch"]
     touch = None if touch == "auto" else (touch["left"], touch["right"])
+    imu = dict(raw["imu"])
+    if "site" in imu:
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, str(imu["site"])) < 0:
+            raise InputFormatError(f"imu.site: the MJCF has no site {imu['site']!r}", path)
+        imu = {"site": str(imu["site"]), **IMU_SENSORS}
+    gains = _gains(raw, names, path)
+    ts = raw.get("timestep_s")
+    if ts is not None:
+        ts = _number(raw, "timestep_s", 0.0, 1e-4, 0.05, path)
     return RobotSpec(name=str(raw["name"]), mjcf_path=Path(mjcf), root_body=raw["root_body"],
-                     torso_body=raw["torso_body"], imu=dict(raw["imu"]),
+                     torso_body=raw["torso_body"], imu=imu, gains=gains, timestep_s=ts,
                      feet=(raw["feet"]["left"], raw["feet"]["right"]), foot_touch=touch,
                      leg_length_m=float(leg), joint_names=tuple(names), joint_lower=lo,
                      joint_upper=hi, joint_map=_joint_map(raw, names, path), source=path,

@@ -9,6 +9,11 @@ arrays, the MJX backend samples them inside its jitted episode):
   :math:`k\,T_{every} + u_k J` (``J`` = ``push_jitter_s``, :math:`u_k \sim U(0,1)`)
   and lasts ``push_s``; its force is horizontal, of magnitude
   :math:`U(F_{lo}, F_{hi})` in a direction :math:`U(0, 2\pi)`, on the torso.
+  Given as ``push_dv_mps`` (the same strength on every robot), a push is the
+  velocity change :math:`\Delta v` its impulse gives the robot's whole mass
+  :math:`M` (the model's, unperturbed): :math:`F = M\,\Delta v / T_{push}`,
+  converted once per robot by :meth:`PerturbConfig.in_newtons` (10 N for 0.1 s
+  is 0.137 m/s on the 7.3 kg QRIO, 0.318 m/s on the 3.15 kg OP3).
 * sensor noise: :math:`o_t \leftarrow o_t + \sigma_o\,\epsilon_t` on the
   normalised observation, :math:`\epsilon_t = N(0, I)` from ``fold_in(k_obs, t)``.
   With ``noise_drawn`` each world's :math:`\sigma_o` is :math:`U(0, \sigma)` (from
@@ -55,7 +60,12 @@ from gaitevo.schema import finite, param, require
 class PerturbConfig:
     """What each episode's world may do to the walker (config ``episode.perturb``)."""
 
-    push_n: tuple[float, float] = param((0.0, 0.0), "N", "range of each push's force")
+    push_n: tuple[float, float] = param((0.0, 0.0), "N", "range of each push's force (or "
+                                        "push_dv_mps)")
+    push_dv_mps: tuple[float, float] = param((0.0, 0.0), "m/s", "range of each push as the "
+                                             "velocity change its impulse gives the robot's "
+                                             "whole mass: the same on every robot (instead "
+                                             "of push_n)")
     push_s: float = param(0.1, "s", "length of a push")
     push_every_s: float = param(2.0, "s", "interval between pushes (the first at this time)")
     push_jitter_s: float = param(0.0, "s", "each push starts up to this much late (uniform)")
@@ -75,6 +85,11 @@ class PerturbConfig:
     def check(self):
         lo, hi = self.push_n
         require(finite(lo, hi) and 0 <= lo <= hi <= 1e4, "push_n", "must be 0 <= lo <= hi <= 1e4")
+        lo, hi = self.push_dv_mps
+        require(finite(lo, hi) and 0 <= lo <= hi <= 100, "push_dv_mps",
+                "must be 0 <= lo <= hi <= 100")
+        require(self.push_n[1] == 0 or hi == 0, "push_dv_mps",
+                "give pushes in newtons (push_n) or as a velocity change (push_dv_mps), not both")
         require(finite(self.push_s) and 0 < self.push_s <= 10, "push_s", "must be in (0, 10]")
         require(finite(self.push_every_s) and self.push_s < self.push_every_s <= 1e3,
                 "push_every_s", "must be longer than push_s (and at most 1000)")
@@ -95,7 +110,17 @@ class PerturbConfig:
 
     @property
     def pushes(self) -> bool:
-        return self.push_n[1] > 0
+        return self.push_n[1] > 0 or self.push_dv_mps[1] > 0
+
+    def in_newtons(self, mass_kg: float) -> "PerturbConfig":
+        """This config with ``push_dv_mps`` turned into ``push_n`` for a robot of
+        ``mass_kg``: :math:`F = M \\Delta v / T_{push}` (float64, so that a push of
+        ``k / M`` m/s is ``k`` N to the last bit); itself if it has none."""
+        if self.push_dv_mps[1] <= 0:
+            return self
+        return dataclasses.replace(
+            self, push_dv_mps=(0.0, 0.0),
+            push_n=tuple(float(v) * float(mass_kg) / float(self.push_s) for v in self.push_dv_mps))
 
     @property
     def model_varies(self) -> bool:
@@ -161,7 +186,11 @@ MIX_KINDS = ("push", "noise", "init", "friction", "mass", "motor", "delay")
 
 def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episode_s: float,
          scale=1.0) -> Draw:
-    """The perturbations of one episode from its ``key`` (jit- and vmap-able)."""
+    """The perturbations of one episode from its ``key`` (jit- and vmap-able); pushes
+    in newtons (:meth:`PerturbConfig.in_newtons` first)."""
+    if cfg.push_dv_mps[1] > 0:
+        raise ValueError("push_dv_mps: turn it into newtons for the robot first "
+                         "(PerturbConfig.in_newtons; make_problem does)")
     k = jax.random.split(key, 10)
     P = n_pushes(cfg, episode_s)
     scale = jnp.asarray(scale, jnp.float32)

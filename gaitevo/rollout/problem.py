@@ -90,11 +90,19 @@ class Problem:
         return self.episode.fall.pace_x(self.ref_x)
 
 
+def robot_mass(model) -> float:
+    """The robot's whole mass, kg (every body of the model, unperturbed): what a push
+    given as a velocity change (``push_dv_mps``) is scaled by."""
+    return float(np.sum(model.body_mass))
+
+
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
                  policy: PolicyConfig = PolicyConfig(), physics: PhysicsConfig = PhysicsConfig(),
                  backend: str | None = None, human_targets: bool = False) -> Problem:
     """Resolve everything an episode needs; ``backend`` decides ``solver: auto``;
-    ``human_targets``: keep the human's angles per step (the ``human`` objective)."""
+    ``human_targets``: keep the human's angles per step (the ``human`` objective).
+    The problem's ``episode.perturb`` has its pushes in newtons for this robot
+    (:meth:`PerturbConfig.in_newtons` of :func:`robot_mass`)."""
     from gaitevo.errors import ConfigError
     if human_targets and reference.human_cycle is None:
         raise ConfigError("objectives: 'human' needs the human's gait cycle, which this "
@@ -104,6 +112,8 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
         raise ConfigError(f"reference was made for joints of {reference.meta.get('robot')!r}, "
                           f"not robot {spec.name!r}")
     model = load_model(spec, physics, auto_solver(backend))
+    mass_kg = robot_mass(model)
+    episode = dataclasses.replace(episode, perturb=episode.perturb.in_newtons(mass_kg))
     layout = ModelLayout.build(spec, model)
     dt = reference.control_dt
     substeps = int(round(dt / model.opt.timestep))

@@ -45,12 +45,14 @@ from gaitevo.yamlio import read_yaml_mapping
 from gaitevo.schema import Invalid, finite, param, require, validate
 
 
-#: The worlds a default run evolves in (``episode.perturb``): pushes of up to 15 N
-#: for 0.1 s every 2 s (up to 1 s late, in random directions), sensor noise 0.12,
+#: The worlds a default run evolves in (``episode.perturb``): pushes of up to 0.2 m/s
+#: (the velocity change of the robot's whole mass: 14.6 N for 0.1 s on the 7.3 kg
+#: QRIO; gaitevo 0.3 pushed up to 15 N on every robot) every 2 s (up to 1 s late, in
+#: random directions), sensor noise 0.12,
 #: start pose 0.025 rad, friction x0.6-1.4, link masses x0.85-1.15 and centres of
 #: mass 5 mm, motor strength x0.9-1.1: a little past what a walker is tested
 #: with (:mod:`gaitevo.analysis.robustness`). docs/RESULTS.md has the A/B.
-ROBUST_WORLDS = PerturbConfig(push_n=(0.0, 15.0), push_s=0.1, push_every_s=2.0,
+ROBUST_WORLDS = PerturbConfig(push_dv_mps=(0.0, 0.2), push_s=0.1, push_every_s=2.0,
                               push_jitter_s=1.0, sensor_noise=0.12, init_noise_rad=0.025,
                               friction=(0.6, 1.4), mass=(0.85, 1.15), com_m=0.005,
                               motor_strength=(0.9, 1.1))

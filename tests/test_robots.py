@@ -1,0 +1,113 @@
+"""The OP3 and the Unitree G1 (../shared/robots): each loads by its built-in joint map,
+builds references, and its episodes agree between MJX and native MuJoCo, pushes
+included, within the agreement tolerance of tests/test_rollout.py."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+from conftest import AMC, ASF, SHARED
+
+from gaitevo.errors import ConfigError
+from gaitevo.policy import PolicyConfig, init_params
+from gaitevo.reference import ReferenceOptions, build_reference
+from gaitevo.reference.normative import normative_reference
+from gaitevo.robot import PhysicsConfig, load_model, load_robot
+from gaitevo.rollout import EpisodeConfig, FallConfig, PerturbConfig, make_evaluator, make_problem
+
+pytestmark = pytest.mark.timeout(900)
+
+MODELS = {"op3": SHARED / "robots" / "robotis_op3" / "scene.xml",
+          "g1": SHARED / "robots" / "unitree_g1" / "scene.xml"}
+AGREEING = PhysicsConfig(solver="cg", iterations=20, ls_iterations=10)
+
+
+def test_the_g1_loads_with_its_settings():
+    """The G1's robot YAML: 29 joints, its own gains and 4 ms step (not the MJCF's kp
+    75 / 20 / 2 and 2 ms), an IMU gaitevo adds at the pelvis site, touch sensors fitted
+    to its foot boxes; the human channels reach the legs, waist and arms."""
+    spec = load_robot(MODELS["g1"])
+    assert spec.name == "g1" and spec.n_joints == 29
+    m = load_model(spec)
+    assert m.opt.timestep == pytest.approx(0.004)
+    kp = dict(zip(spec.joint_names, m.actuator_gainprm[:, 0]))
+    assert kp["left_ankle_roll_joint"] == 150 and kp["left_wrist_yaw_joint"] == 10
+    np.testing.assert_array_equal(m.actuator_biasprm[:, 1], -m.actuator_gainprm[:, 0])
+    for name in spec.imu.values():
+        assert name == spec.imu.get("site") or m.sensor(name).id >= 0
+    assert {"l_knee", "r_hip_roll", "waist_pitch", "l_elbow"} <= {
+        e.channel for e in spec.joint_map.values()}
+    assert len(spec.gait_joints()) == 10
+
+
+def test_a_robot_yaml_names_what_is_wrong_with_its_gains(tmp_path):
+    src = (load_robot(MODELS["g1"]).source).read_text()
+    bad = tmp_path / "g1.gaitevo.yaml"
+    bad.write_text(src.replace('"*_wrist_*":   {kp: 10, kv: 0.1}', '"*_wrist_*":   {kp: -1}')
+                   .replace("mjcf: menagerie:unitree_g1", f"mjcf: {MODELS['g1']}"))
+    with pytest.raises(Exception, match=r"gains\.\*_wrist_\*\.kp"):
+        load_robot(bad)
+    bad.write_text(src.replace('"*_wrist_*"', '"*_thumb_*"')
+                   .replace("mjcf: menagerie:unitree_g1", f"mjcf: {MODELS['g1']}"))
+    with pytest.raises(Exception, match="matches no actuated joint"):
+        load_robot(bad)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_a_capture_retargets_to_the_robot(name):
+    """CMU 35_01 on the robot: every leg joint moves, none is pinned at its range."""
+    spec = load_robot(MODELS[name])
+    ref = build_reference([ASF, AMC], spec, ReferenceOptions())
+    q = ref.arrays.q
+    legs = spec.gait_joints()
+    assert np.all(np.ptp(q[:, legs], axis=0) > np.deg2rad(2))
+    assert max(ref.meta["clipped_fraction"][spec.joint_names[j]] for j in legs) < 0.2
+    assert ref.distance_m(q.shape[0]) > 0.5 * spec.leg_length_m * 20 / ref.stride_s * 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_mjx_and_native_agree_on_the_robot(name):
+    """Eight controllers near the no-correction one, 1.2 s, a push of 0.3 m/s at
+    0.5 s: MJX (float32) and native MuJoCo (float64) fall within one control step of
+    each other (the G1: two; of its eight, seven agree to 1e-7 s and one falls at
+    1.16 s in MJX, 1.18 s natively) and travel within 2 cm."""
+    spec = load_robot(MODELS[name])
+    ref = normative_reference(spec)
+    ep = EpisodeConfig(duration_s=1.2, fall=FallConfig(max_lag_m=float("inf")),
+                       perturb=PerturbConfig(push_dv_mps=(0.3, 0.3), push_every_s=0.5))
+    pol = PolicyConfig(velocity=True)
+    rng = np.random.default_rng(0)
+    pb = make_problem(spec, ref, ep, policy=pol, physics=AGREEING, backend="native")
+    base = init_params(pol, pb.n_obs, rng)
+    P = (base + 0.02 * rng.normal(size=(8, pb.n_params))).astype(np.float32)
+    P[0] = base
+    out = {}
+    for backend in ("native", "mjx"):
+        pb = make_problem(spec, ref, ep, policy=pol, physics=AGREEING, backend=backend)
+        F, d = make_evaluator(pb, backend=backend)(P, jax.random.key(2))
+        out[backend] = (np.asarray(F), {k: np.asarray(v) for k, v in d.items()})
+    (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
+    steps = 2 if name == "g1" else 1
+    assert np.max(np.abs(dm["duration_s"] - dn["duration_s"])) <= steps * pb.dt + 1e-6
+    assert np.sum(np.abs(dm["duration_s"] - dn["duration_s"]) > 1e-5) <= 2
+    assert np.max(np.abs(dm["distance_m"] - dn["distance_m"])) < 0.02
+    np.testing.assert_allclose(Fm[:, :2], Fn[:, :2], atol=0.02)
+
+
+def test_the_built_in_g1_without_menagerie_says_how_to_get_it(monkeypatch):
+    import builtins
+    real = builtins.__import__
+
+    def no_menagerie(name, *a, **k):
+        if name == "mujoco_menagerie":
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_menagerie)
+    from gaitevo.robot import spec as S
+    S._load_spec.cache_clear()
+    with pytest.raises(ConfigError, match="mujoco-menagerie"):
+        load_robot("g1")
+    assert dataclasses.is_dataclass(S.RobotSpec)
