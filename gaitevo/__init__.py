@@ -17,7 +17,7 @@ from importlib import metadata as _metadata
 try:
     __version__ = _metadata.version("gaitevo")
 except _metadata.PackageNotFoundError:  # pragma: no cover - a source tree not installed
-    __version__ = "0.3.0"
+    __version__ = "0.4.0"
 
 
 def run(config, out=None, overrides=(), progress: bool = True):

@@ -55,14 +55,15 @@ def main(argv=None) -> int:
     if not rs:
         print(f"results_table: no exported runs in {a.root}", file=sys.stderr)
         return 2
-    kinds = list(rs[0]["shares"])
+    kinds = ["push"] + [k for k in rs[0]["shares"] if not k.startswith("push")] + ["strong push"]
     print("| run | robot, capture | generation, run time | own world: distance, heading, "
-          "sideways | " + " / ".join(kinds) + " (%) |")
-    print("|---|---|---|---|---|")
+          "sideways | pushes | " + " / ".join(kinds) + " (%) |")
+    print("|---|---|---|---|---|---|")
     for r in rs:
+        push = [k for k in r["shares"] if k.startswith("push")]
         print(f"| `{r['run']}` | {r['robot']}, {r['capture']} | {r['generation']}, "
               f"{r['wall_s']:.0f} s | {r['distance_m']:.2f} m, {r['heading_deg']:+.1f} deg, "
-              f"{r['lateral_m']:+.2f} m | "
+              f"{r['lateral_m']:+.2f} m | {' and '.join(k[5:] for k in push)} | "
               + "/".join(f"{100 * v:.0f}" for v in r["shares"].values()) + " |")
     print()
     names = list(rs[0]["targets"])

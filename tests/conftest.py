@@ -6,6 +6,15 @@ from pathlib import Path
 
 import pytest
 
+# numpy picks its SIMD kernels at import by the processor: with AVX-512 its tanh
+# and exp give other last bits than with AVX2, and a 20 s walk carries them on
+# (measured: the committed qrio_nominal walker 0.09 m further, its human-likeness
+# 2.8 points lower). The committed runs (results/) were made with the AVX2 kernels,
+# so the suite uses them on every processor: re-simulation is bit for bit on one
+# kernel set (docs/RESULTS.md). Set before numpy loads; the processes the tests
+# start inherit it.
+os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", "X86_V4 AVX512_ICL AVX512_SPR")
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 CMU = SHARED / "mocap" / "cmu"

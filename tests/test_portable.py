@@ -57,6 +57,21 @@ def test_a_copied_run_folder_gives_the_same_numbers(tmp_path):
         assert int(z["generation"]) == 4
 
 
+def test_a_run_inside_its_robots_folder_copies_the_robot_not_itself(tmp_path):
+    """Runs kept in the robot's own folder (its runs/ beside scene.xml): the run folder
+    copies the robot once, without itself or the earlier runs there."""
+    robot = tmp_path / "my_robot"
+    shutil.copytree(OP3, robot)
+    for name in ("a", "b"):
+        cli("run", "configs/smoke.yaml", "--out", str(robot / "runs" / name), "--set",
+            f"robot={robot}/scene.xml", *TINY)
+    copy = robot / "runs" / "b" / "robot"
+    assert (copy / "scene.xml").is_file()
+    assert not [p for p in (copy / "runs").rglob("*") if p.is_file()]
+    assert sorted(p.name for p in copy.iterdir() if p.is_file()) == sorted(
+        p.name for p in OP3.iterdir() if p.is_file())
+
+
 def test_the_committed_op3_run_names_its_robot_by_data_name(tmp_path):
     """results/op3_cmu35 names the workspace's OP3 as data:robots/...: copied outside the
     repository (from another working folder), it re-simulates as in place."""

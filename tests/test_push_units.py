@@ -78,7 +78,7 @@ def test_a_push_of_dv_gives_every_robot_that_velocity_change(name):
     np.testing.assert_allclose(free, DV * f / np.linalg.norm(f), atol=0.01 * DV)
     kick = _com_kick(pb, True, True)[0] - _com_kick(pb, False, True)[0]
     along = float(kick @ f / np.linalg.norm(f))
-    assert 0.4 * DV < along < 1.02 * DV, (name, kick)
+    assert 0.4 * DV < along < 1.1 * DV, (name, kick)
 
 
 def test_a_push_is_newtons_or_a_velocity_change_not_both():

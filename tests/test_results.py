@@ -89,8 +89,8 @@ def test_flagship_robustness_table_re_simulates_row_by_row(name, again):
 def _close(a, b, key: str = "") -> bool:
     """``a`` equals ``b`` in every key of ``b``, list length, string and integer, and to within
     ``TOL`` in every float (the worlds' means of distance and heading, the falls' times
-    and push directions: a processor without AVX-512 computes the pushes' float32 draws
-    in other last bits, and a walk of 20 s carries them on)."""
+    and push directions: the float32 draws of another processor or kernel set differ in
+    the last bits, which a walk of 20 s carries on; conftest.py fixes numpy's)."""
     if isinstance(a, dict):
         return isinstance(b, dict) and b.keys() <= a.keys() and all(
             _close(a[k], b[k], k) for k in b)  # a table of gaitevo 0.3 has fewer keys

@@ -119,10 +119,12 @@ def robustness(run_dir, solution: int, trials: int = DEFAULT_TRIALS, seed: int =
                       "duration_s": row["duration_s"], "distance_m": row["distance_m"],
                       "heading_deg": row["heading_deg"],
                       "falls": _falls(res, res.problem, cfg, trials, seed, worlds)}
-    return {"solution": solution, "trials": trials, "seed": seed,
-            "episode_s": float(files.cfg.episode.duration_s), "robot_mass_kg": mass,
-            "kinds": rows,
-            "combined_walk_share": rows.get("all at once", {}).get("walk_share")}
+    out = {"solution": solution, "trials": trials, "seed": seed,
+           "episode_s": float(files.cfg.episode.duration_s), "robot_mass_kg": mass,
+           "kinds": rows,
+           "combined_walk_share": rows.get("all at once", {}).get("walk_share")}
+    note = units_note(out)
+    return {**out, **({"push_note": note} if note else {})}
 
 
 def table(rob: dict) -> str:
@@ -135,7 +137,7 @@ def table(rob: dict) -> str:
         ph = f"{np.mean([f['phase'] for f in falls]):.2f}" if falls else "-"
         lines.append(f"{name:22s} {100 * r['walk_share']:6.0f}% {r['duration_s']:9.2f}s "
                      f"{ph:>18s}")
-    note = units_note(rob)
+    note = rob.get("push_note")
     return "\n".join(lines + ([note] if note else []))
 
 

@@ -7,8 +7,8 @@
 # until a walker of its sixteen worlds also walks 90 % of each half of 128 fresh ones.
 # On one H100 it took the OP3's walkers of CMU 35_01 from a run of these worlds on one
 # CPU core (generation 60, 1,742 s) to a robust walker in 1,214 s plus 91 s resumed:
-# 100 % of the push worlds, 90 % all at once (results/op3_cmu35/, docs/RESULTS.md;
-# made with pushes of 10 N, 0.32 m/s on the 3.15 kg OP3).
+# 100 % of the push worlds, 90 % all at once (gaitevo 0.3, pushes of 10 N: 0.32 m/s on
+# the 3.15 kg OP3; with robot-fair pushes the default alone makes the OP3 robust).
 # About 80 s a generation on 2 CPU cores.
 # Needs pip install 'gaitevo[gpu]' and a run to start from:
 #   gaitevo run gpu_refine --set init_from=RUN --set robot=... --set 'reference.files=[...]'

@@ -82,6 +82,10 @@ class PerturbConfig:
                                "(pushes, noise, start pose, friction, masses, motors, latency) "
                                "is present apart, with probability 1/2 (the others: all of them)")
 
+    #: keys of which a config gives one: a mapping (a YAML file, ``--set``, a run
+    #: folder of gaitevo 0.3) that sets one turns the others off
+    ALTERNATIVES = (("push_n", "push_dv_mps"),)
+
     def check(self):
         lo, hi = self.push_n
         require(finite(lo, hi) and 0 <= lo <= hi <= 1e4, "push_n", "must be 0 <= lo <= hi <= 1e4")

@@ -258,6 +258,10 @@ def _build(cls, raw: dict, prefix: str = "", base=None):
         default = getattr(base, k) if base is not None else (
             f.default if f.default is not dataclasses.MISSING else None)
         kwargs[k] = _convert(v, tp, full, f.metadata, default)
+    for group in getattr(cls, "ALTERNATIVES", ()):  # one of them given: the others off
+        given = [k for k in group if k in raw]
+        if len(given) == 1:
+            kwargs.update({k: fields[k][1].default for k in group if k != given[0]})
     return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
 
 

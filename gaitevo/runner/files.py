@@ -65,7 +65,8 @@ def portable_robot(robot: str, run_dir: Path) -> str:
     moved: a built-in name, ``menagerie:NAME`` or ``data:PATH`` as it is; a file
     below a data folder as ``data:PATH``; any other file as a copy of its
     folder (the MJCF with its includes, meshes and robot YAML) in
-    ``RUN_DIR/robot/``, named relative to the run folder."""
+    ``RUN_DIR/robot/``, named relative to the run folder (run folders below the
+    robot's, this one included, are not part of it)."""
     from gaitevo.mocap.data import data_name
     from gaitevo.robot.spec import builtin
     if robot in builtin() or robot.split(":", 1)[0] in ("menagerie", "data"):
@@ -74,15 +75,27 @@ def portable_robot(robot: str, run_dir: Path) -> str:
     name = data_name(src)
     if name is not None:
         return name
-    files = [f for f in src.parent.rglob("*") if f.is_file()]
-    size = sum(f.stat().st_size for f in files)
+    dest = run_dir / "robot"
+
+    def skip(d: Path) -> bool:  # this run's folder, or another run's, below the robot's
+        return d.resolve() == Path(run_dir).resolve() or (
+            (d / "config.yaml").is_file() and (d / "reference.npz").is_file())
+
+    def ignore(folder, names):
+        return [n for n in names if n in ("__pycache__", ".git")
+                or ((Path(folder) / n).is_dir() and skip(Path(folder) / n))]
+
+    files = []
+    for folder, dirs, names in os.walk(src.parent):
+        dirs[:] = [d for d in dirs if d not in ignore(folder, [d])]
+        files += [Path(folder) / n for n in names]
+    size = sum(f.stat().st_size for f in files if f.is_file())
     if size > ROBOT_COPY_LIMIT_BYTES:
         raise GaitevoError(f"robot folder {src.parent} holds {size / 2**20:.0f} MiB, more than "
                            f"the {ROBOT_COPY_LIMIT_BYTES / 2**20:.0f} MiB a run folder copies; "
                            "put it below a data folder (GAITEVO_DATA) to name it as data:PATH")
-    dest = run_dir / "robot"
     shutil.rmtree(dest, ignore_errors=True)
-    shutil.copytree(src.parent, dest, ignore=shutil.ignore_patterns("__pycache__", ".git"))
+    shutil.copytree(src.parent, dest, ignore=ignore)
     return f"robot/{src.name}"
 
 

@@ -220,8 +220,7 @@ def run_page(d: dict) -> str:
         rr = [{"kind": k, "walked": f"{100 * v['walk_share']:.0f} %",
                "mean time (s)": v["duration_s"], "distance (m)": v["distance_m"],
                "falls": len(v["falls"])} for k, v in rob["kinds"].items()]
-        from gaitevo.analysis.robustness import units_note
-        note = units_note(rob)
+        note = rob.get("push_note")
         secs.append(section("robustness", f"Robustness of solution {rob['solution']} "
                             f"({rob['trials']} worlds a kind)",
                             table(rr, [(k, k) for k in rr[0]])

@@ -1,4 +1,4 @@
-name: gpu
+name: default
 robot: data:robots/robotis_op3/scene.xml
 reference:
   files:
@@ -47,32 +47,35 @@ episode:
     max_heading_rad: .inf
   perturb:
     push_n:
-    - 10.0
-    - 10.0
+    - 0.0
+    - 0.0
+    push_dv_mps:
+    - 0.0
+    - 0.2
     push_s: 0.1
     push_every_s: 2.0
     push_jitter_s: 1.0
-    sensor_noise: 0.1
-    init_noise_rad: 0.02
+    sensor_noise: 0.12
+    init_noise_rad: 0.025
     friction:
-    - 0.7
-    - 1.3
+    - 0.6
+    - 1.4
     mass:
-    - 0.9
-    - 1.1
-    com_m: 0.0
+    - 0.85
+    - 1.15
+    com_m: 0.005
     motor_strength:
     - 0.9
     - 1.1
     delay_p: 0.0
     noise_drawn: false
     apart_share: 0.0
-  trials: 16
-  aggregate: mean
+  trials: 4
+  aggregate: quantile
   aggregate_q: 0.25
   nominal_trial: true
 curriculum:
-  start_s: null
+  start_s: 2.0
   grow: 1.5
   share: 0.0
   perturb_start: 0.3
@@ -83,7 +86,7 @@ objectives:
 algorithm:
   name: nsga2
   weight_bound: 3.0
-  init_sigma: 0.02
+  init_sigma: 0.3
   eta_c: 15.0
   p_crossover: 0.9
   mutation: gaussian
@@ -100,28 +103,28 @@ algorithm:
   es_weights: []
   reevaluate: true
   reevaluate_top: 32
-population: 256
-init_from: .gpu_data/src
+population: 128
+init_from: null
 generations: 400
-time_limit_s: 1200.0
+time_limit_s: 1500.0
 seed: 0
-backend: mjx
+backend: auto
 microbatch: null
 physics:
   solver: newton
   iterations: 4
   ls_iterations: 8
   timestep_s: null
-  impl: warp
+  impl: jax
 checkpoint:
   every: 5
-  max_to_keep: 100
+  max_to_keep: 2
 output_dir: runs
 stop_at_walker: true
-walker_worlds: 128
-walker_share: 0.9
-walker_candidates: 2
+walker_worlds: 64
+walker_share: 0.85
+walker_candidates: 1
 walker_apart: true
 walker_rescore: true
-walker_in_batch: true
-export: false
+walker_in_batch: false
+export: true

@@ -12,7 +12,8 @@ imu: {site: imu_in_pelvis}  # gaitevo adds the quaternion, gyro and acceleromete
 feet: {left: left_ankle_roll_link, right: right_ankle_roll_link}
 foot_touch: auto           # touch sensors fitted to each foot's contact geoms
 leg_length_m: 0.639        # hip pitch to ankle pitch, straight leg (the MJCF's links)
-stance_knee_rad: 0.3       # the G1 stands on slightly bent knees (its keyframe home: 0.3)
+stance_knee_rad: 0.6       # the stance knee bent at least this much: with 0.3 (its keyframe home) the
+                           # quick search walked 3.96 s after 232 generations, with 0.6 10.1 s
 visual_proxies: true       # the feet-only model has no visual geometry
 timestep_s: 0.004          # 5 physics steps a 20 ms control step (the MJCF: 2 ms)
 # Position gains for tracking a reference at 50 Hz. The published ones (kp 75, ankle

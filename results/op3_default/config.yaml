@@ -1,4 +1,4 @@
-name: gpu
+name: default
 robot: data:robots/robotis_op3/scene.xml
 reference:
   files: []
@@ -46,8 +46,11 @@ episode:
     max_heading_rad: .inf
   perturb:
     push_n:
-    - 10.0
-    - 10.0
+    - 0.0
+    - 0.0
+    push_dv_mps:
+    - 0.0
+    - 0.2
     push_s: 0.1
     push_every_s: 2.0
     push_jitter_s: 1.0
@@ -66,7 +69,7 @@ episode:
     delay_p: 0.0
     noise_drawn: false
     apart_share: 0.0
-  trials: 8
+  trials: 4
   aggregate: quantile
   aggregate_q: 0.25
   nominal_trial: true
@@ -99,18 +102,19 @@ algorithm:
   es_weights: []
   reevaluate: true
   reevaluate_top: 32
-population: 512
+population: 128
+init_from: null
 generations: 400
-time_limit_s: 950.0
+time_limit_s: 1500.0
 seed: 0
-backend: mjx
+backend: auto
 microbatch: null
 physics:
   solver: newton
   iterations: 4
   ls_iterations: 8
   timestep_s: null
-  impl: warp
+  impl: jax
 checkpoint:
   every: 5
   max_to_keep: 2
@@ -121,5 +125,5 @@ walker_share: 0.85
 walker_candidates: 1
 walker_apart: true
 walker_rescore: true
-walker_in_batch: true
-export: false
+walker_in_batch: false
+export: true
