@@ -17,6 +17,16 @@ from pathlib import Path
 import yaml
 
 
+def _robot_name(robot: str) -> str:
+    """The robot's own name (its robot YAML's), else the file's."""
+    from gaitevo.errors import GaitevoError
+    from gaitevo.robot import load_robot
+    try:
+        return load_robot(robot).name
+    except GaitevoError:
+        return Path(robot).stem
+
+
 def rows(root: Path) -> list[dict]:
     out = []
     for d in sorted(p for p in root.iterdir() if (p / "export" / "similarity.json").exists()):
@@ -28,7 +38,7 @@ def rows(root: Path) -> list[dict]:
         last = hist[-1]
         t = {x["feature"]: x for x in sim.get("targets", [])}
         out.append({
-            "run": d.name, "robot": Path(str(cfg["robot"])).stem.replace("scene", "op3"),
+            "run": d.name, "robot": _robot_name(str(cfg["robot"])),
             "capture": ", ".join(cfg["reference"]["files"]) or "built-in",
             "solution": sim["solution"], "generation": last["generation"],
             "wall_s": last.get("walker_check_wall_s", last["wall_s"]),

@@ -1,8 +1,7 @@
-name: default
-robot: qrio
+name: nominal
+robot: data:robots/unitree_g1/scene.xml
 reference:
-  files:
-  - data:more/0007_Walking001.bvh
+  files: []
   control_hz: 50.0
   duration_s: 20.0
   time_scale: froude
@@ -26,14 +25,12 @@ controller:
   - l_hip_roll
   - l_hip_pitch
   - l_ankle_pitch
-  - l_ankle_roll
   - r_hip_roll
   - r_hip_pitch
   - r_ankle_pitch
-  - r_ankle_roll
   joint_errors: false
   heading: true
-  velocity: true
+  velocity: false
   phase_velocity: false
   phase_rate: 0.0
 episode:
@@ -48,32 +45,37 @@ episode:
   perturb:
     push_n:
     - 0.0
-    - 15.0
+    - 0.0
+    push_dv_mps:
+    - 0.0
+    - 0.0
     push_s: 0.1
     push_every_s: 2.0
     push_jitter_s: 1.0
-    sensor_noise: 0.12
-    init_noise_rad: 0.025
+    sensor_noise: 0.0
+    init_noise_rad: 0.0
     friction:
-    - 0.6
-    - 1.4
+    - 1.0
+    - 1.0
     mass:
-    - 0.85
-    - 1.15
-    com_m: 0.005
+    - 1.0
+    - 1.0
+    com_m: 0.0
     motor_strength:
-    - 0.9
-    - 1.1
+    - 1.0
+    - 1.0
     delay_p: 0.0
-  trials: 4
-  aggregate: quantile
+    noise_drawn: false
+    apart_share: 0.0
+  trials: 1
+  aggregate: mean
   aggregate_q: 0.25
   nominal_trial: true
 curriculum:
   start_s: 2.0
   grow: 1.5
   share: 0.0
-  perturb_start: 0.3
+  perturb_start: 1.0
   perturb_max: 1.0
 objectives:
 - duration
@@ -97,10 +99,11 @@ algorithm:
   es_sigma: 0.1
   es_weights: []
   reevaluate: false
-  reevaluate_top: 0
+  reevaluate_top: 32
 population: 128
-generations: 400
-time_limit_s: 1200.0
+init_from: null
+generations: 3000
+time_limit_s: 2400.0
 seed: 0
 backend: auto
 microbatch: null
@@ -115,7 +118,10 @@ checkpoint:
   max_to_keep: 2
 output_dir: runs
 stop_at_walker: true
-walker_worlds: 16
-walker_share: 0.75
+walker_worlds: 64
+walker_share: 0.85
+walker_candidates: 1
+walker_apart: true
 walker_rescore: true
+walker_in_batch: false
 export: false
