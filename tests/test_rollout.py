@@ -197,3 +197,31 @@ def test_phase_rate_reads_the_reference_ahead_and_counts_as_modification(problem
     F, d = native_eval(P, jax.random.key(0))
     assert F[0, 1] == 0.0 and F[1, 1] == pytest.approx(0.15 / 7, abs=1e-6)
     assert d["distance_m"][1] != d["distance_m"][0]
+
+
+@pytest.mark.slow
+def test_warp_and_mjx_jax_agree_on_a_short_episode(robot, ref):
+    """MuJoCo Warp (``physics.impl: warp``; warp-lang also runs on a CPU) and MJX-JAX step
+    the same episodes alike: four controllers near the no-correction one, 0.6 s with a
+    push of 0.3 m/s every 0.2 s, the same falls to the control step and distances within
+    1 mm (measured on the dev box's CPU: 3e-6 m apart without the pushes)."""
+    import importlib.util
+    if importlib.util.find_spec("warp") is None:
+        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
+    ep = EpisodeConfig(duration_s=0.6, fall=FallConfig(max_lag_m=float("inf")),
+                       perturb=PerturbConfig(push_dv_mps=(0.3, 0.3), push_every_s=0.2))
+    pol = PolicyConfig()
+    rng = np.random.default_rng(0)
+    out = {}
+    for impl in ("jax", "warp"):
+        pb = make_problem(robot, ref, ep, policy=pol, backend="mjx",
+                          physics=dataclasses.replace(AGREEING, impl=impl))
+        if impl == "jax":
+            P = (init_params(pol, pb.n_obs, rng)
+                 + 0.02 * rng.normal(size=(4, pb.n_params))).astype(np.float32)
+        F, d = make_evaluator(pb, backend="mjx")(P, jax.random.key(1))
+        out[impl] = {k: np.asarray(v) for k, v in d.items()}
+    j, w = out["jax"], out["warp"]
+    assert np.all(np.abs(j["duration_s"] - w["duration_s"]) <= pb.dt + 1e-6)
+    assert np.max(np.abs(j["distance_m"] - w["distance_m"])) < 1e-3, (j["distance_m"],
+                                                                       w["distance_m"])

@@ -88,6 +88,7 @@ def test_warp_without_warp_lang_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1, err
     assert "physics.impl: warp needs warp-lang" in err and "Traceback" not in err
+    assert "gaitevo[gpu]" in err  # the extra that installs it
     assert not out.exists()
 
 

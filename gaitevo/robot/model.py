@@ -41,7 +41,7 @@ class PhysicsConfig:
                                      "multiple of it)")
     impl: str = param("jax", "", "MJX implementation: jax (MJX-JAX, any device) or warp "
                       "(MuJoCo Warp, NVIDIA GPUs, about 2x faster a step there; needs warp-lang: "
-                      "pip install 'gaitevo[warp]')")
+                      "pip install 'gaitevo[gpu]')")
 
     def check(self):
         require(self.solver in SOLVERS, "solver", "auto, newton or cg")

@@ -71,7 +71,7 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
         mx = mjx.put_model(m, impl="jax", device=device)
         return mx, mjx.make_data(mx, impl="jax", device=device)
     if importlib.util.find_spec("warp") is None:  # MJX would raise a RuntimeError
-        raise ConfigError("physics.impl: warp needs warp-lang (pip install 'gaitevo[warp]')")
+        raise ConfigError("physics.impl: warp needs warp-lang (pip install 'gaitevo[gpu]')")
     m = copy.copy(m)
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     mx = mjx.put_model(m, impl="warp", device=device)
