@@ -15,7 +15,8 @@
 
 Adding a robot is one folder with a ``robot.yaml``. Its keys: ``name``,
 ``mjcf``, ``model_names``, ``root_body``, ``torso_body``, ``imu`` (sensor names
-of ``quat``, ``gyro``, ``accelerometer``), ``imu: {site: NAME}``: gaitevo adds the three at that site), ``feet`` and ``foot_touch``
+of ``quat``, ``gyro``, ``accelerometer``, or ``{site: NAME}``: gaitevo adds the three
+at that site), ``feet`` and ``foot_touch``
 (``left``/``right`` bodies and touch sensors; ``foot_touch: auto`` adds touch
 sensors fitted to each foot's contact geoms), ``leg_length_m`` (hip to ankle,
 for Froude scaling), ``joint_range_deg`` (where the MJCF has no ranges; with

@@ -87,7 +87,8 @@ def portable_robot(robot: str, run_dir: Path) -> str:
 
     files = []
     for folder, dirs, names in os.walk(src.parent):
-        dirs[:] = [d for d in dirs if d not in ignore(folder, [d])]
+        left_out = set(ignore(folder, dirs))
+        dirs[:] = [d for d in dirs if d not in left_out]
         files += [Path(folder) / n for n in names]
     size = sum(f.stat().st_size for f in files if f.is_file())
     if size > ROBOT_COPY_LIMIT_BYTES:
