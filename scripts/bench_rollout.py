@@ -26,9 +26,66 @@ from gaitevo.robot import PhysicsConfig, load_robot
 from gaitevo.rollout import EpisodeConfig, make_evaluator, make_problem
 
 
+def profile(call, physics_steps: int) -> dict:
+    """One ``call()`` under JAX's profiler: the device's kernels (on a GPU, every
+    stream's, MuJoCo Warp's through its FFI calls too) summed by name, their time and
+    launches per batched physics step and their mean length. (The profiler slows the
+    launches themselves, so the traced wall time is no measure of idle time: compare the
+    kernels' time a step with the unprofiled ms a step.) On a CPU, XLA's ops stand in."""
+    import glob
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        with jax.profiler.trace(d):
+            call()
+        wall = time.perf_counter() - t
+        (path,) = glob.glob(f"{d}/**/*.xplane.pb", recursive=True)
+        data = jax.profiler.ProfileData.from_file(path)
+    planes = [p for p in data.planes if p.name.startswith("/device:GPU")]
+    if planes:
+        lines = [ln for p in planes for ln in p.lines if ln.name.startswith("Stream")]
+    else:  # a CPU: the XLA client's threads
+        lines = [ln for p in data.planes if p.name == "/host:CPU" for ln in p.lines
+                 if "PjRt" in ln.name]
+    by, spans = {}, []
+    for ln in lines:
+        for e in ln.events:
+            if e.duration_ns <= 0 or e.name.startswith("ThreadpoolListener"):
+                continue
+            n, t_ns = by.get(e.name, (0, 0.0))
+            by[e.name] = (n + 1, t_ns + e.duration_ns)
+            spans.append((e.start_ns, e.start_ns + e.duration_ns))
+    spans.sort()
+    busy, end = 0.0, -1.0
+    for s0, s1 in spans:  # the union of the kernels' intervals
+        if s1 > end:
+            busy += s1 - max(s0, end)
+            end = s1
+    total = sum(t for _, t in by.values()) or 1.0
+    kernels = sorted(({"name": k, "launches": n, "ms": t / 1e6, "share": t / total}
+                      for k, (n, t) in by.items()), key=lambda r: -r["ms"])
+    launches = sum(n for n, _ in by.values())
+    return {"traced_wall_s": wall, "device_busy_s": busy / 1e9, "kernel_s": total / 1e9,
+            "launches": launches, "physics_steps": physics_steps,
+            "launches_per_physics_step": launches / physics_steps,
+            "kernel_ms_per_physics_step": total / 1e6 / physics_steps,
+            "mean_kernel_us": total / 1e3 / max(launches, 1),
+            "kernels": kernels[:40]}
+
+
+def print_profile(p: dict, pop: int, ms_per_step: float) -> None:
+    print(f"profile at {pop}: kernels {p['kernel_ms_per_physics_step']:.3f} ms of each batched "
+          f"physics step's {ms_per_step:.3f} ms, {p['launches_per_physics_step']:.1f} launches "
+          f"a step, {p['mean_kernel_us']:.1f} us a launch on average")
+    print(f"{'kernel':60s} {'launches':>9s} {'ms':>9s} {'share':>6s}")
+    for k in p["kernels"][:20]:
+        print(f"{k['name'][:60]:60s} {k['launches']:9d} {k['ms']:9.1f} {100 * k['share']:5.1f}%")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--backend", default="native", choices=["native", "mjx"])
+    ap.add_argument("--robot", default="qrio", help="a robot name or MJCF (default: qrio)")
     ap.add_argument("--pops", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--seconds", type=float, default=2.0, help="episode length (s)")
     ap.add_argument("--threads", type=int, default=0)
@@ -41,9 +98,13 @@ def main():
     ap.add_argument("--no-bare", action="store_true", help="skip the bare-stepping baseline")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="disable joint-limit constraints (targets stay clipped to the range)")
+    ap.add_argument("--profile", action="store_true",
+                    help="trace one evaluation at the first population (JAX's profiler; on a GPU "
+                         "its kernels through CUPTI): time per kernel, launches per physics step, "
+                         "how busy the device was")
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
-    robot = load_robot()
+    robot = load_robot(a.robot)
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
     ref = normative_reference(robot, ReferenceOptions(ramp_in_s=1e9, duration_s=a.seconds))
@@ -83,6 +144,8 @@ def main():
             t = time.perf_counter()
             jax.block_until_ready(fn(q))
             bare = steps / (time.perf_counter() - t)
+        if a.profile and not rows:
+            prof = profile(lambda: ev(P, jax.random.key(2)), pb.n_steps * pb.substeps)
         rows.append({"backend": a.backend, "pop": pop, "engine_steps_per_s": engine,
                      "bare_steps_per_s": bare, "ratio": engine / bare, "first_call_s": first,
                      "ms_per_batched_step": 1e3 * pop / engine,
@@ -94,7 +157,7 @@ def main():
             "iterations": int(pb.model.opt.iterations), "timestep_s": float(pb.model.opt.timestep),
             "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""),
             "ls_iterations": int(pb.model.opt.ls_iterations),
-            "joint_limits": not a.no_joint_limits, "impl": a.impl}
+            "joint_limits": not a.no_joint_limits, "impl": a.impl, "robot": robot.name}
     print(f"solver {meta['solver']} iterations {meta['iterations']} "
           f"ls_iterations {meta['ls_iterations']} on {meta['device']}")
     print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s} "
@@ -103,8 +166,12 @@ def main():
         print(f"{r['backend']:8s} {r['pop']:7d} {r['engine_steps_per_s']:15,.0f} "
               f"{r['bare_steps_per_s']:13,.0f} {r['ratio']:6.2f} {r['ms_per_batched_step']:8.3f} "
               f"{r['ms_per_control_step']:16.3f}")
+    out = {"meta": meta, "rows": rows}
+    if a.profile:
+        print_profile(prof, a.pops[0], rows[0]["ms_per_batched_step"])
+        out["profile"] = prof
     with open(a.json, "w") as f:
-        json.dump({"meta": meta, "rows": rows}, f, indent=1)
+        json.dump(out, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -74,6 +74,30 @@ def test_mjx_and_native_agree_on_the_robot(name):
     each other (the G1: two; of its eight, seven agree to 1e-7 s and one falls at
     1.16 s in MJX, 1.18 s natively) and travel within 2 cm (the G1, twice the size and
     falling in other steps: 4 cm; measured 2.2 cm)."""
+    _agree(name, "jax")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_mujoco_warp_and_native_agree_on_the_robot(name):
+    """The same on MuJoCo Warp (``physics.impl: warp``; warp-lang runs on a CPU too),
+    whose constraint rows a world are sized by :func:`constraint_rows` (on its own
+    default, 64, the standing OP3's 84 rows do not fit)."""
+    import importlib.util
+    if importlib.util.find_spec("warp") is None:
+        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
+    from mujoco import mjx
+    from gaitevo.rollout.mjx_backend import put_model
+    spec = load_robot(MODELS[name])
+    pb = make_problem(spec, normative_reference(spec), EpisodeConfig(duration_s=1.0),
+                      backend="mjx", physics=PhysicsConfig(impl="warp"))
+    mx, d = put_model(pb)
+    d = jax.jit(mjx.forward)(mx, d.replace(qpos=jax.numpy.asarray(pb.qpos0, "float32")))
+    assert 0 < int(d._impl.nefc) <= d._impl.njmax  # the standing OP3: 84 rows of 224
+    _agree(name, "warp")
+
+
+def _agree(name, impl):
     spec = load_robot(MODELS[name])
     ref = normative_reference(spec)
     ep = EpisodeConfig(duration_s=1.2, fall=FallConfig(max_lag_m=float("inf")),
@@ -86,7 +110,8 @@ def test_mjx_and_native_agree_on_the_robot(name):
     P[0] = base
     out = {}
     for backend in ("native", "mjx"):
-        pb = make_problem(spec, ref, ep, policy=pol, physics=AGREEING, backend=backend)
+        pb = make_problem(spec, ref, ep, policy=pol, backend=backend,
+                          physics=dataclasses.replace(AGREEING, impl=impl))
         F, d = make_evaluator(pb, backend=backend)(P, jax.random.key(2))
         out[backend] = (np.asarray(F), {k: np.asarray(v) for k, v in d.items()})
     (Fn, dn), (Fm, dm) = out["native"], out["mjx"]
@@ -95,6 +120,36 @@ def test_mjx_and_native_agree_on_the_robot(name):
     assert np.sum(np.abs(dm["duration_s"] - dn["duration_s"]) > 1e-5) <= 2
     assert np.max(np.abs(dm["distance_m"] - dn["distance_m"])) < (0.04 if name == "g1" else 0.02)
     np.testing.assert_allclose(Fm[:, :2], Fn[:, :2], atol=0.02)
+
+
+@pytest.mark.parametrize("name", ["qrio", *MODELS])
+def test_the_constraint_rows_bound_holds_while_the_robot_steps(name):
+    """:func:`constraint_rows`, MuJoCo Warp's rows a world, is at least what native
+    MuJoCo uses while the robot plays its reference (pushed, falling, feet touching);
+    the OP3 needs more than MuJoCo Warp's own default of 64."""
+    import mujoco
+    from gaitevo.rollout.mjx_backend import constraint_rows
+    spec = load_robot(MODELS.get(name, name))
+    ref = normative_reference(spec)
+    pb = make_problem(spec, ref, EpisodeConfig(duration_s=4.0), backend="native")
+    m = pb.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = pb.qpos0
+    rows = 0
+    for t in range(pb.n_steps):
+        d.ctrl[:] = ref.arrays.q[t]
+        d.xfrc_applied[spec_torso(m, spec), 1] = 40.0 * m.body_subtreemass[0] if t % 50 < 3 else 0
+        for _ in range(pb.substeps):
+            mujoco.mj_step(m, d)
+            rows = max(rows, d.nefc)
+    assert rows <= constraint_rows(m)  # measured: QRIO 32 of 54, OP3 84 of 212, G1 61 of 114
+    if name == "op3":
+        assert rows > 64
+
+
+def spec_torso(m, spec):
+    import mujoco
+    return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.torso_body)
 
 
 def test_the_built_in_g1_without_menagerie_says_how_to_get_it(monkeypatch):

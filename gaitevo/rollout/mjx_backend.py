@@ -56,6 +56,59 @@ def _state(d) -> dict:
     return {k: getattr(d, k) for k in STATE_FIELDS}
 
 
+# Most contact points one geom pair makes (MuJoCo's and MuJoCo Warp's colliders:
+# sphere and ellipsoid against a plane 1, capsule 2, box and cylinder 4; 8 for the
+# rest, meshes among them).
+_POINTS = {mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 1,
+           mujoco.mjtGeom.mjGEOM_CAPSULE: 2, mujoco.mjtGeom.mjGEOM_BOX: 4,
+           mujoco.mjtGeom.mjGEOM_CYLINDER: 4}
+
+
+def constraint_rows(m: mujoco.MjModel) -> int:
+    """An upper bound on the constraint rows one world of ``m`` can have at once:
+    every geom pair that may collide with all its contact points active (each
+    ``2 (condim - 1)`` rows with MuJoCo's pyramidal cone, ``condim`` elliptic), one
+    row a limited joint or tendon, every dof with friction loss, every equality's
+    rows. MuJoCo Warp allocates ``njmax`` rows a world (its default a guess from
+    ``nv``, 64 for these robots) and drops the rest with only a printed warning:
+    the OP3's feet alone make 64 contact rows and its 20 servos' friction loss 20
+    more, so on its default a walking OP3 lost constraints."""
+    plane = mujoco.mjtGeom.mjGEOM_PLANE
+    body, parent = m.geom_bodyid, m.body_parentid
+    weld = m.body_weldid
+    filter_parent = not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+
+    def rows(condim):
+        return 1 if condim == 1 else (2 * (condim - 1) if m.opt.cone == 0 else condim)
+
+    def points(a, b):
+        other = b if m.geom_type[a] == plane else a
+        if plane in (m.geom_type[a], m.geom_type[b]):
+            return _POINTS.get(int(m.geom_type[other]), 8)
+        return 8
+
+    total = 0
+    for a in range(m.ngeom):
+        for b in range(a + 1, m.ngeom):
+            ba, bb = weld[body[a]], weld[body[b]]
+            if ba == bb:
+                continue
+            if filter_parent and ba and bb and (weld[parent[ba]] == bb or weld[parent[bb]] == ba):
+                continue
+            if not (m.geom_contype[a] & m.geom_conaffinity[b]
+                    or m.geom_contype[b] & m.geom_conaffinity[a]):
+                continue
+            total += points(a, b) * rows(max(m.geom_condim[a], m.geom_condim[b]))
+    for i in range(m.npair):
+        a, b = m.pair_geom1[i], m.pair_geom2[i]
+        total += points(a, b) * rows(int(m.pair_dim[i]))
+    eq_rows = {int(mujoco.mjtEq.mjEQ_CONNECT): 3, int(mujoco.mjtEq.mjEQ_WELD): 6}
+    total += sum(eq_rows.get(int(t), 1) for t in m.eq_type)
+    total += int(np.sum(m.jnt_limited)) + int(np.sum(m.tendon_limited))
+    total += int(np.sum(m.dof_frictionloss > 0)) + int(np.sum(m.tendon_frictionloss > 0))
+    return total
+
+
 def put_model(pb: Problem, device=None, worlds: int = 1):
     """``(mx, d0)``: ``pb.model`` on ``device`` in ``pb.mjx_impl``, and a data
     template of its sizes (every value an episode reads is set from the reference).
@@ -65,7 +118,8 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
     for all the ``worlds`` a vmapped call steps at once (``naconmax``, MJX's own
     default being one world's): sized here at MuJoCo Warp's per-world default times
     ``worlds``, since a world past the buffer's end gets no contacts at all (its
-    robot falls through the floor)."""
+    robot falls through the floor); its constraint rows a world, ``njmax``, are
+    :func:`constraint_rows`, since MuJoCo Warp drops the rows past its own default."""
     m = pb.model
     if pb.mjx_impl != "warp":
         mx = mjx.put_model(m, impl="jax", device=device)
@@ -76,7 +130,9 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     mx = mjx.put_model(m, impl="warp", device=device)
     per_world = mjx.make_data(m, impl="warp", device=device)._impl.naconmax
-    return mx, mjx.make_data(m, impl="warp", device=device, naconmax=per_world * worlds)
+    njmax = -(-constraint_rows(m) // 16) * 16  # rows a world, a multiple of 16
+    return mx, mjx.make_data(m, impl="warp", device=device, naconmax=per_world * worlds,
+                             njmax=njmax)
 
 
 def perturbed_model(mx, dr: P.Draw):

@@ -148,4 +148,5 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    ref_x=reference.travel_m(n_steps),
                    mjx_impl=physics.impl, human_targets=human_targets,
                    gait_joints=np.array(spec.gait_joints(), int),
-                   ramp_steps=int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)))
+                   ramp_steps=min(int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)),
+                                  reference.n_steps))  # an int32 on a device
