@@ -30,6 +30,9 @@ zip:
     rows = list(csv.DictReader(open(out / "summary.csv")))
     assert len(rows) == 4 and {int(x["group_size"]) for x in rows} == {2}
     assert all(int(x["generations"]) == 4 for x in rows)
+    # every generation run and no walker (1 s episodes of a 4-generation search), not exported
+    assert {x["status"] for x in rows} == {"finished"}
+    assert {x["walker_s"] for x in rows} == {"nan"} and {x["robust"] for x in rows} == {""}
     # A member of a shared program gives what a run of its own gives.
     member = out / "population=8,seed=1"
     solo = tmp_path / "solo"
@@ -49,3 +52,44 @@ zip:
     assert r3.returncode == 0
     assert (member / "front.npz").read_bytes() == before
     assert list(csv.DictReader(open(out / "summary.csv"))) == rows
+
+
+def test_a_sweep_row_reads_the_members_walker_and_export(tmp_path):
+    """A member that found a walker and was exported (a committed run, as a sweep's
+    member folder): its row says when the check passed and the exported walker's
+    robustness and own-world walk, and the sweep's page shows them."""
+    import json
+    import shutil
+
+    from gaitevo.analysis.sweep import member_row, write_report
+    d = tmp_path / "seed=1"
+    shutil.copytree(ROOT / "results" / "qrio_default", d)
+    row = member_row("seed=1", 1, d)
+    last = json.loads((d / "metrics.jsonl").read_text().splitlines()[-1])
+    rob = json.loads((d / "export" / "robustness.json").read_text())
+    sim = json.loads((d / "export" / "similarity.json").read_text())
+    assert row["status"] == "walker" and row["walker_s"] == last["wall_s"]
+    assert row["robust"] == "yes"
+    assert row["all_at_once"] == rob["kinds"]["all at once"]["walk_share"]
+    assert row["own_distance_m"] == sim["distance_m"] != row["best_distance_m"]
+    page = write_report(tmp_path, "s", [row]).read_text()
+    assert "walker_s" in page and "seed=1/export/report.html" in page
+
+
+@pytest.mark.slow
+def test_a_sweep_exports_its_members_as_a_run_would(tmp_path):
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(f"""
+base: {ROOT / 'configs' / 'smoke.yaml'}
+set: {{generations: 2, episode.duration_s: 1.0, backend: native, export: true}}
+zip:
+  seed: [0]
+""")
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (out / "seed=0" / "export" / "report.html").is_file()
+    (row,) = list(csv.DictReader(open(out / "summary.csv")))
+    assert row["robust"] in ("yes", "no") and 0 <= float(row["all_at_once"]) <= 1
+    assert "seed=0/export/report.html" in (out / "report.html").read_text()

@@ -43,8 +43,9 @@ def cmd_resume(a) -> int:
 
 
 def cmd_sweep(a) -> int:
+    from gaitevo.analysis.sweep import summarise
     from gaitevo.runner.sweep import sweep
-    sweep(a.sweep, out=a.out)
+    summarise(*sweep(a.sweep, out=a.out))
     return 0
 
 

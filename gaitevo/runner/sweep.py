@@ -16,13 +16,14 @@ seed, name and algorithm) are one group: each generation evaluates all their
 controllers in **one batched rollout** through the same loop as ``gaitevo
 run`` (:mod:`gaitevo.runner.loop`), each with its own keys, so every member
 equals its solo run. A sweep run again skips finished runs and resumes
-unfinished ones; ``summary.csv`` compares final hypervolume, best duration,
-distance and wall time.
+unfinished ones; each member whose config says ``export: true`` is exported as
+``gaitevo run`` would; ``summary.csv`` compares final hypervolume, best duration,
+distance, wall time, the time to a walker and, where exported, the walker's
+robustness and its walk in its own world (:mod:`gaitevo.analysis.sweep`).
 """
 
 from __future__ import annotations
 
-import csv
 import itertools
 import json
 import time
@@ -117,13 +118,14 @@ def _finished(run_dir: Path, cfg) -> bool:
         return int(z["generation"]) >= cfg.generations
 
 
-def run_group(members, root: Path, log=print) -> list[dict]:
-    """Run members (same shapes) together; one summary row per member."""
+def run_group(members, root: Path, log=print) -> list[tuple[str, object, Path]]:
+    """Run members (same shapes) together (those not yet finished); ``[(label,
+    config, run folder)]`` of every member."""
     todo = [(lab, resolved(cfg), root / cfg.name) for lab, cfg in members
             if not _finished(root / cfg.name, cfg)]
     if todo:
         _run_together(todo, log)
-    return [_summary(lab, len(members), root / cfg.name) for lab, cfg in members]
+    return [(lab, cfg, root / cfg.name) for lab, cfg in members]
 
 
 def _run_together(todo, log):
@@ -139,57 +141,14 @@ def _run_together(todo, log):
         + ", ".join(f"{h[-1]['best_duration_s']:.2f}" for h in hist) + " s")
 
 
-def _summary(label: str, size: int, d: Path) -> dict:
-    h = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
-    best = max(h, key=lambda r: (r["best_duration_s"], r.get("best_distance_m", 0.0)))
-    return {"run": label, "group_size": size, "generations": h[-1]["generation"],
-            "final_hypervolume": h[-1]["hypervolume"], "best_duration_s": best["best_duration_s"],
-            "best_distance_m": best.get("best_distance_m", float("nan")),
-            "best_heading_deg": best.get("best_heading_deg", float("nan")),
-            "human_likeness": h[-1].get("human_likeness", float("nan")),
-            "wall_s": h[-1]["wall_s"]}
-
-
-HEADER = (f"{'run':36s} {'group':>5s} {'gens':>5s} {'final HV':>9s} {'best (s)':>9s} "
-          f"{'dist (m)':>9s} {'head (deg)':>10s} {'human':>6s} {'wall (s)':>9s}")
-
-
-def sweep(path, out=None, log=print) -> list[dict]:
+def sweep(path, out=None, log=print):
+    """Run every member of sweep file ``path``, a group at a time: ``(name, root,
+    [(label, config, run folder, group size)])``; :func:`gaitevo.analysis.sweep.summarise`
+    exports and compares them (what ``gaitevo sweep`` does next)."""
     name, members = expand(path)
     root = Path(out) if out else Path(members[0][1].output_dir) / name
-    rows = []
+    done = []
     for grp in groups(members):
         log(f"group of {len(grp)} run(s): {', '.join(lab for lab, _ in grp)}")
-        rows += run_group(grp, root, log=log)
-    with open(root / "summary.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    log(HEADER)
-    for r in rows:
-        log(f"{r['run']:36s} {r['group_size']:5d} {r['generations']:5d} "
-            f"{r['final_hypervolume']:9.4f} {r['best_duration_s']:9.2f} "
-            f"{r['best_distance_m']:9.2f} {r['best_heading_deg']:+10.1f} "
-            f"{r['human_likeness']:6.0f} {r['wall_s']:9.1f}")
-    write_sweep_report(root, name, rows)
-    log(f"wrote {root / 'summary.csv'} and {root / 'report.html'}")
-    return rows
-
-
-def write_sweep_report(root: Path, name: str, rows: list[dict]) -> Path:
-    """``report.html`` comparing the members: the summary table, each member's
-    best walking time over generations, and links to members' own reports
-    (``RUN/export/report.html``, where they were exported)."""
-    from gaitevo.viz.report import sweep_page
-    members = []
-    for r in rows:
-        d = root / r["run"]
-        h = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
-        rep = d / "export" / "report.html"
-        members.append({"label": r["run"], **{k: v for k, v in r.items() if k != "run"},
-                        "curve": ([m["generation"] for m in h],
-                                  [m["best_duration_s"] for m in h]),
-                        "report": f"{r['run']}/export/report.html" if rep.exists() else None})
-    path = root / "report.html"
-    path.write_text(sweep_page(name, members))
-    return path
+        done += [(*m, len(grp)) for m in run_group(grp, root, log=log)]
+    return name, root, done
