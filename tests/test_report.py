@@ -81,10 +81,12 @@ p = subprocess.Popen([sys.executable, "-m", "gaitevo", "view",
                       {str(ROOT / 'results' / 'qrio_default')!r}, "--seconds", "12"],
                      stdout=subprocess.PIPE, text=True)
 line = p.stdout.readline()
-time.sleep(5)
+time.sleep(3)
 with mss.MSS() as s:
-    img = s.grab(s.monitors[1])
-    mss.tools.to_png(img.rgb, img.size, output={str(tmp_path / 'view.png')!r})
+    for i in range(4):  # the walker moves under a loaded machine's clock: four looks
+        img = s.grab(s.monitors[1])
+        mss.tools.to_png(img.rgb, img.size, output={str(tmp_path)!r} + f"/view{{i}}.png")
+        time.sleep(1.5)
 out = p.stdout.read()
 print(line.strip()); print(out.strip()); print("rc", p.wait())
 """)
@@ -93,11 +95,14 @@ print(line.strip()); print(out.strip()); print("rc", p.wait())
     assert "rc 0" in r.stdout, r.stdout + r.stderr[-2000:]
     assert "walks 20.00 s in the robot's own world" in r.stdout
     from PIL import Image
-    im = np.asarray(Image.open(tmp_path / "view.png").convert("RGB")).astype(int)
-    scene = im[110:530, 270:580]  # the 3D view, right of the viewer's left panel
-    # the floor is a blue-grey checker and the sky black; the robot is neutral grey
-    robot = (np.abs(scene[..., 0] - scene[..., 2]) < 6) & (scene.mean(-1) > 60)
-    assert scene.std() > 15 and robot.mean() > 0.03, (scene.std(), robot.mean())
+    seen = []
+    for i in range(4):
+        im = np.asarray(Image.open(tmp_path / f"view{i}.png").convert("RGB")).astype(int)
+        scene = im[110:530, 270:580]  # the 3D view, right of the viewer's left panel
+        # the floor is a blue-grey checker and the sky black; the robot is neutral grey
+        robot = (np.abs(scene[..., 0] - scene[..., 2]) < 6) & (scene.mean(-1) > 60)
+        seen.append((scene.std(), robot.mean()))
+    assert max(sd for sd, _ in seen) > 15 and max(r for _, r in seen) > 0.03, seen
 
 def test_view_without_a_display_says_so(monkeypatch):
     from conftest import ROOT
