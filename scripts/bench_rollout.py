@@ -47,25 +47,18 @@ def profile(call, physics_steps: int) -> dict:
     else:  # a CPU: the XLA client's threads
         lines = [ln for p in data.planes if p.name == "/host:CPU" for ln in p.lines
                  if "PjRt" in ln.name]
-    by, spans = {}, []
+    by = {}
     for ln in lines:
         for e in ln.events:
             if e.duration_ns <= 0 or e.name.startswith("ThreadpoolListener"):
                 continue
             n, t_ns = by.get(e.name, (0, 0.0))
             by[e.name] = (n + 1, t_ns + e.duration_ns)
-            spans.append((e.start_ns, e.start_ns + e.duration_ns))
-    spans.sort()
-    busy, end = 0.0, -1.0
-    for s0, s1 in spans:  # the union of the kernels' intervals
-        if s1 > end:
-            busy += s1 - max(s0, end)
-            end = s1
     total = sum(t for _, t in by.values()) or 1.0
     kernels = sorted(({"name": k, "launches": n, "ms": t / 1e6, "share": t / total}
                       for k, (n, t) in by.items()), key=lambda r: -r["ms"])
     launches = sum(n for n, _ in by.values())
-    return {"traced_wall_s": wall, "device_busy_s": busy / 1e9, "kernel_s": total / 1e9,
+    return {"traced_wall_s": wall, "kernel_s": total / 1e9,
             "launches": launches, "physics_steps": physics_steps,
             "launches_per_physics_step": launches / physics_steps,
             "kernel_ms_per_physics_step": total / 1e6 / physics_steps,
@@ -100,8 +93,8 @@ def main():
                     help="disable joint-limit constraints (targets stay clipped to the range)")
     ap.add_argument("--profile", action="store_true",
                     help="trace one evaluation at the first population (JAX's profiler; on a GPU "
-                         "its kernels through CUPTI): time per kernel, launches per physics step, "
-                         "how busy the device was")
+                         "its kernels through CUPTI): time per kernel, kernel time and launches "
+                         "per physics step")
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
     robot = load_robot(a.robot)

@@ -138,18 +138,14 @@ def test_the_constraint_rows_bound_holds_while_the_robot_steps(name):
     rows = 0
     for t in range(pb.n_steps):
         d.ctrl[:] = ref.arrays.q[t]
-        d.xfrc_applied[spec_torso(m, spec), 1] = 40.0 * m.body_subtreemass[0] if t % 50 < 3 else 0
+        d.xfrc_applied[m.body(spec.torso_body).id, 1] = \
+            40.0 * m.body_subtreemass[0] if t % 50 < 3 else 0
         for _ in range(pb.substeps):
             mujoco.mj_step(m, d)
             rows = max(rows, d.nefc)
     assert rows <= constraint_rows(m)  # measured: QRIO 32 of 54, OP3 84 of 212, G1 61 of 114
     if name == "op3":
         assert rows > 64
-
-
-def spec_torso(m, spec):
-    import mujoco
-    return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.torso_body)
 
 
 def test_the_built_in_g1_without_menagerie_says_how_to_get_it(monkeypatch):

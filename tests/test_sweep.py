@@ -61,10 +61,12 @@ def test_a_sweep_row_reads_the_members_walker_and_export(tmp_path):
     import json
     import shutil
 
+    from gaitevo.analysis.runs import run_row
     from gaitevo.analysis.sweep import member_row, write_report
     d = tmp_path / "seed=1"
     shutil.copytree(ROOT / "results" / "qrio_default", d)
-    row = member_row("seed=1", 1, d)
+    run = run_row(d)
+    row = member_row("seed=1", 1, d, run)
     last = json.loads((d / "metrics.jsonl").read_text().splitlines()[-1])
     rob = json.loads((d / "export" / "robustness.json").read_text())
     sim = json.loads((d / "export" / "similarity.json").read_text())
@@ -72,7 +74,7 @@ def test_a_sweep_row_reads_the_members_walker_and_export(tmp_path):
     assert row["robust"] == "yes"
     assert row["all_at_once"] == rob["kinds"]["all at once"]["walk_share"]
     assert row["own_distance_m"] == sim["distance_m"] != row["best_distance_m"]
-    page = write_report(tmp_path, "s", [row]).read_text()
+    page = write_report(tmp_path, "s", [row], [run]).read_text()
     assert "walker_s" in page and "seed=1/export/report.html" in page
 
 

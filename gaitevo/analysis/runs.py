@@ -96,7 +96,7 @@ def run_row(d: Path) -> dict:
             "heading_deg": sim["summary"]["heading_deg"] if own else last.get("best_heading_deg"),
             "robust": None if not shares else ("yes" if is_robust(shares) else "no"),
             "all_at_once": shares.get("all at once"), "human_likeness": hl,
-            "wall_s": last.get("wall_s"), "robustness": shares or None,
+            "wall_s": last.get("wall_s"), "robustness": shares or None, "own_world": own,
             "report": str(d / "export" / "report.html")
             if (d / "export" / "report.html").exists() else None,
             "curve": ([r["generation"] for r in hist], [r["best_duration_s"] for r in hist])}

@@ -81,11 +81,9 @@ def constraint_rows(m: mujoco.MjModel) -> int:
     def rows(condim):
         return 1 if condim == 1 else (2 * (condim - 1) if m.opt.cone == 0 else condim)
 
-    def points(a, b):
-        other = b if m.geom_type[a] == plane else a
-        if plane in (m.geom_type[a], m.geom_type[b]):
-            return _POINTS.get(int(m.geom_type[other]), 8)
-        return 8
+    def points(a, b):  # against a plane by the other geom's type, else 8
+        ta, tb = int(m.geom_type[a]), int(m.geom_type[b])
+        return _POINTS.get(tb if ta == plane else ta, 8) if plane in (ta, tb) else 8
 
     total = 0
     for a in range(m.ngeom):
