@@ -89,6 +89,8 @@ def main():
     ap.add_argument("--timestep", type=float, default=None, help="physics step, s (default: MJCF)")
     ap.add_argument("--impl", default="jax", choices=["jax", "warp"], help="MJX implementation")
     ap.add_argument("--no-bare", action="store_true", help="skip the bare-stepping baseline")
+    ap.add_argument("--unfused", action="store_true",
+                    help="MuJoCo Warp: one call a physics step (the default: one a control step)")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="disable joint-limit constraints (targets stay clipped to the range)")
     ap.add_argument("--profile", action="store_true",
@@ -97,6 +99,9 @@ def main():
                          "per physics step")
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
+    if a.unfused:
+        from gaitevo.rollout import mjx_backend
+        mjx_backend.FUSE_STEPS = False
     robot = load_robot(a.robot)
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
@@ -150,7 +155,8 @@ def main():
             "iterations": int(pb.model.opt.iterations), "timestep_s": float(pb.model.opt.timestep),
             "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""),
             "ls_iterations": int(pb.model.opt.ls_iterations),
-            "joint_limits": not a.no_joint_limits, "impl": a.impl, "robot": robot.name}
+            "joint_limits": not a.no_joint_limits, "impl": a.impl, "robot": robot.name,
+            "fused": a.impl == "warp" and not a.unfused}
     print(f"solver {meta['solver']} iterations {meta['iterations']} "
           f"ls_iterations {meta['ls_iterations']} on {meta['device']}")
     print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s} "

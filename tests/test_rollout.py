@@ -225,3 +225,34 @@ def test_warp_and_mjx_jax_agree_on_a_short_episode(robot, ref):
     assert np.all(np.abs(j["duration_s"] - w["duration_s"]) <= pb.dt + 1e-6)
     assert np.max(np.abs(j["distance_m"] - w["distance_m"])) < 1e-3, (j["distance_m"],
                                                                        w["distance_m"])
+
+
+@pytest.mark.slow
+def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
+    """A control step's physics steps as one MuJoCo Warp call (the default) give what one
+    call a physics step gives: the same episodes to the last bit (measured on the dev
+    box's CPU), and not what twice the steps give (the fused call does step)."""
+    import importlib.util
+    if importlib.util.find_spec("warp") is None:
+        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
+    from gaitevo.rollout import mjx_backend as MB
+    ep = EpisodeConfig(duration_s=0.4, fall=FallConfig(max_lag_m=float("inf")),
+                       perturb=PerturbConfig(push_dv_mps=(0.3, 0.3), push_every_s=0.2))
+    pb = make_problem(robot, ref, ep, policy=PolicyConfig(), backend="mjx",
+                      physics=PhysicsConfig(impl="warp"))
+    assert pb.substeps > 1 and MB._warp_steps(pb.substeps) is not None
+    rng = np.random.default_rng(0)
+    P = (init_params(pb.policy, pb.n_obs, rng)
+         + 0.02 * rng.normal(size=(4, pb.n_params))).astype(np.float32)
+    out = {}
+    for fused in (True, False):
+        MB.FUSE_STEPS = fused
+        try:
+            _, d = make_evaluator(pb, backend="mjx")(P, jax.random.key(1))
+        finally:
+            MB.FUSE_STEPS = True
+        out[fused] = np.asarray(d["distance_m"])
+    np.testing.assert_array_equal(out[True], out[False])
+    double = dataclasses.replace(pb, substeps=2 * pb.substeps)  # twice the steps, one call
+    _, d = make_evaluator(double, backend="mjx")(P, jax.random.key(1))
+    assert np.max(np.abs(np.asarray(d["distance_m"]) - out[True])) > 1e-3

@@ -29,7 +29,9 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import copy
+import functools
 import importlib.util
+import inspect
 import io
 
 import jax
@@ -133,6 +135,60 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
                              njmax=njmax)
 
 
+#: MuJoCo Warp: a control step's physics steps as one call (:func:`run_substeps`);
+#: ``scripts/bench_rollout.py --unfused`` turns it off to time the difference.
+FUSE_STEPS = True
+
+
+@functools.cache
+def _warp_steps(n: int):
+    """``step(m, d)``: ``n`` MuJoCo Warp steps in one call of MJX's own step, whose
+    body (the generated ``_step_shim``: point MuJoCo Warp's model and data at the
+    call's buffers, then ``mujoco_warp.step``) runs ``n`` times over the same
+    buffers, so the ``n`` steps are one CUDA graph: one launch, one set of the
+    call's buffer copies, instead of ``n``. The steps are MuJoCo Warp's own; only
+    the constraint solver's warm start differs (it is the previous step's here,
+    while MJX's step passes none in), which moves a state by less than the solver's
+    tolerance. ``None`` where this MJX has no such step (then ``fori_loop``)."""
+    try:
+        from mujoco.mjx.warp import ffi, forward as wf
+        shim, impl = wf._step_shim, wf._step_jax_impl
+    except (ImportError, AttributeError):
+        return None
+
+    def shim_n(*args):
+        for _ in range(n):
+            shim(*args)
+
+    shim_n.__signature__ = inspect.signature(shim)
+    shim_n.__annotations__ = dict(shim.__annotations__)
+
+    def impl_n(m, d):  # MJX's step traced with the n-step body in place of its own
+        wf._step_shim = shim_n
+        try:
+            return impl(m, d)
+        finally:
+            wf._step_shim = shim
+
+    step = jax.custom_batching.custom_vmap(ffi.marshal_jax_warp_callable(impl_n))
+
+    @step.def_vmap
+    @ffi.marshal_custom_vmap
+    def _(axis_size, is_batched, m, d):
+        return step(m, d), is_batched[1]
+
+    return step
+
+
+def run_substeps(pb: Problem, m, d):
+    """``pb.substeps`` physics steps of ``d`` under model ``m``: one MuJoCo Warp call
+    (:func:`_warp_steps`) where it can, else a ``fori_loop`` of ``mjx.step``."""
+    fused = _warp_steps(pb.substeps) if pb.mjx_impl == "warp" and FUSE_STEPS else None
+    if fused is not None and pb.substeps > 1:
+        return fused(m, d)
+    return jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(m, dd), d)
+
+
 def perturbed_model(mx, dr: P.Draw):
     """``mx`` with one episode's friction, masses, centres of mass and motor gains."""
     fields = {k: getattr(mx, k) for k in S.MODEL_FIELDS}
@@ -176,7 +232,7 @@ def make_episode(problem: Problem, worlds: int = 1):
             d1 = d.replace(ctrl=ctrl, **state)
             if push is not None:
                 d1 = d1.replace(xfrc_applied=d1.xfrc_applied.at[torso, :2].set(push))
-            d1 = jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(model, dd), d1)
+            d1 = run_substeps(pb, model, d1)
             return _state(d1), read(d1)
 
         def step(c):
@@ -204,7 +260,7 @@ def bare_step_batch(problem: Problem, worlds: int = 1):
 
         def step(d, t):
             d = d.replace(ctrl=q_ref[t])
-            return jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(mx, dd), d), None
+            return run_substeps(pb, mx, d), None
 
         d, _ = jax.lax.scan(step, d, jnp.arange(pb.n_steps))
         return d.qpos
