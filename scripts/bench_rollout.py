@@ -89,6 +89,8 @@ def main():
     ap.add_argument("--timestep", type=float, default=None, help="physics step, s (default: MJCF)")
     ap.add_argument("--impl", default="jax", choices=["jax", "warp"], help="MJX implementation")
     ap.add_argument("--no-bare", action="store_true", help="skip the bare-stepping baseline")
+    ap.add_argument("--no-preload", action="store_true",
+                    help="MuJoCo Warp: compile its modules as the first step reaches each")
     ap.add_argument("--unfused", action="store_true",
                     help="MuJoCo Warp: one call a physics step (the default: one a control step)")
     ap.add_argument("--no-joint-limits", action="store_true",
@@ -99,9 +101,9 @@ def main():
                          "per physics step")
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
-    if a.unfused:
-        from gaitevo.rollout import mjx_backend
-        mjx_backend.FUSE_STEPS = False
+    from gaitevo.rollout import mjx_backend
+    mjx_backend.FUSE_STEPS = not a.unfused
+    mjx_backend.PRELOAD_WARP = not a.no_preload
     robot = load_robot(a.robot)
     # A very long ramp-in holds the stance pose: nobody falls, so every
     # individual is simulated for the whole episode in both backends.
@@ -156,7 +158,8 @@ def main():
             "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""),
             "ls_iterations": int(pb.model.opt.ls_iterations),
             "joint_limits": not a.no_joint_limits, "impl": a.impl, "robot": robot.name,
-            "fused": a.impl == "warp" and not a.unfused}
+            "fused": a.impl == "warp" and not a.unfused,
+            "preload": a.impl == "warp" and not a.no_preload}
     print(f"solver {meta['solver']} iterations {meta['iterations']} "
           f"ls_iterations {meta['ls_iterations']} on {meta['device']}")
     print(f"{'backend':8s} {'pop':>7s} {'engine steps/s':>15s} {'bare steps/s':>13s} {'ratio':>6s} "

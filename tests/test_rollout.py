@@ -256,3 +256,17 @@ def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
     double = dataclasses.replace(pb, substeps=2 * pb.substeps)  # twice the steps, one call
     _, d = make_evaluator(double, backend="mjx")(P, jax.random.key(1))
     assert np.max(np.abs(np.asarray(d["distance_m"]) - out[True])) > 1e-3
+
+
+def test_warp_step_modules_are_mujoco_warps():
+    """The modules put_model compiles at once exist in this MJX (a renamed one would
+    silently compile as the first step reaches it again)."""
+    import importlib
+    import importlib.util
+    if importlib.util.find_spec("warp") is None:
+        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
+    import warp as wp
+    from gaitevo.rollout.mjx_backend import WARP_STEP_MODULES
+    for name in WARP_STEP_MODULES:
+        importlib.import_module(name)  # MJX's FFI module is loaded by each call, kernels or not
+        assert name.endswith(".ffi") or wp.get_module(name).kernels, name

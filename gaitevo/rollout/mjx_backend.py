@@ -33,6 +33,8 @@ import functools
 import importlib.util
 import inspect
 import io
+import os
+import threading
 
 import jax
 from jax.experimental import multihost_utils
@@ -109,6 +111,36 @@ def constraint_rows(m: mujoco.MjModel) -> int:
     return total
 
 
+#: The modules of MuJoCo Warp a step loads whatever the model (the rest of its
+#: kernels are made per model as the first step runs): 29 s of compilation on a
+#: CPU one after another, the longest 9 s (smooth).
+WARP_STEP_MODULES = ("mujoco.mjx.warp.ffi",) + tuple(
+    "mujoco.mjx.third_party.mujoco_warp._src." + n
+    for n in ("smooth", "passive", "sensor", "forward", "solver", "support", "constraint"))
+
+
+#: :func:`put_model` compiles :data:`WARP_STEP_MODULES` at once
+#: (``scripts/bench_rollout.py --no-preload`` turns it off to time the difference).
+PRELOAD_WARP = True
+
+
+def preload_warp(device) -> None:
+    """Compile (or load from Warp's kernel cache) :data:`WARP_STEP_MODULES` for the JAX
+    ``device`` at once, one thread a module, instead of one after another as the
+    first step reaches each: on a machine whose kernel cache is empty the first
+    step then waits about as long as the longest module takes."""
+    import warp as wp
+    mods = []
+    for name in WARP_STEP_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            continue
+        mods.append(wp.get_module(name))
+    wp.force_load(device=wp.device_from_jax(device), modules=mods,
+                  max_workers=max(1, min(len(mods), os.cpu_count() or 1)))
+
+
 def put_model(pb: Problem, device=None, worlds: int = 1):
     """``(mx, d0)``: ``pb.model`` on ``device`` in ``pb.mjx_impl``, and a data
     template of its sizes (every value an episode reads is set from the reference).
@@ -128,6 +160,8 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
         raise ConfigError("physics.impl: warp needs warp-lang (pip install 'gaitevo[gpu]')")
     m = copy.copy(m)
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    if PRELOAD_WARP:
+        preload_warp(device or jax.devices()[0])
     mx = mjx.put_model(m, impl="warp", device=device)
     per_world = mjx.make_data(m, impl="warp", device=device)._impl.naconmax
     njmax = -(-constraint_rows(m) // 16) * 16  # rows a world, a multiple of 16
@@ -138,6 +172,7 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
 #: MuJoCo Warp: a control step's physics steps as one call (:func:`run_substeps`);
 #: ``scripts/bench_rollout.py --unfused`` turns it off to time the difference.
 FUSE_STEPS = True
+_SHIM_LOCK = threading.Lock()  # devices' threads may trace at once (MjxBackend.episodes)
 
 
 @functools.cache
@@ -146,10 +181,9 @@ def _warp_steps(n: int):
     body (the generated ``_step_shim``: point MuJoCo Warp's model and data at the
     call's buffers, then ``mujoco_warp.step``) runs ``n`` times over the same
     buffers, so the ``n`` steps are one CUDA graph: one launch, one set of the
-    call's buffer copies, instead of ``n``. The steps are MuJoCo Warp's own; only
-    the constraint solver's warm start differs (it is the previous step's here,
-    while MJX's step passes none in), which moves a state by less than the solver's
-    tolerance. ``None`` where this MJX has no such step (then ``fori_loop``)."""
+    call's buffer copies, instead of ``n``. The steps are MuJoCo Warp's own: the
+    episodes are those of ``n`` calls to the last bit (tests/test_rollout.py).
+    ``None`` where this MJX has no such step (then ``fori_loop``)."""
     try:
         from mujoco.mjx.warp import ffi, forward as wf
         shim, impl = wf._step_shim, wf._step_jax_impl
@@ -164,11 +198,12 @@ def _warp_steps(n: int):
     shim_n.__annotations__ = dict(shim.__annotations__)
 
     def impl_n(m, d):  # MJX's step traced with the n-step body in place of its own
-        wf._step_shim = shim_n
-        try:
-            return impl(m, d)
-        finally:
-            wf._step_shim = shim
+        with _SHIM_LOCK:
+            wf._step_shim = shim_n
+            try:
+                return impl(m, d)
+            finally:
+                wf._step_shim = shim
 
     step = jax.custom_batching.custom_vmap(ffi.marshal_jax_warp_callable(impl_n))
 
