@@ -270,3 +270,32 @@ def test_warp_step_modules_are_mujoco_warps():
     for name in WARP_STEP_MODULES:
         importlib.import_module(name)  # MJX's FFI module is loaded by each call, kernels or not
         assert name.endswith(".ffi") or wp.get_module(name).kernels, name
+
+
+def test_the_curriculums_stride_scales_the_references_excursions(robot):
+    """``curriculum.stride_start`` (Problem.stride_ramp): an episode of the first
+    horizon sends the robot the stance plus that share of the reference's excursions,
+    one of the full episode the reference itself, and so does one without a ramp."""
+    from gaitevo.rollout.curriculum import CurriculumConfig, stride_ramp
+    from gaitevo.rollout.step import stride_share
+    ref = normative_reference(robot)
+    ep = EpisodeConfig(duration_s=2.0, fall=FallConfig(max_lag_m=float("inf")))
+    ramp = stride_ramp(CurriculumConfig(start_s=1.2, stride_start=0.5), 100, 0.02)
+    assert ramp == (0.5, 60)
+    assert stride_ramp(CurriculumConfig(start_s=None, stride_start=0.5), 100, 0.02) == ()
+    pb = make_problem(robot, ref, ep, backend="native", stride_ramp=ramp)
+    assert stride_share(np, pb, np.array([60, 80, 100, 130])).tolist() == [0.5, 0.75, 1, 1]
+    P = init_params(pb.policy, pb.n_obs, np.random.default_rng(0))[None]  # no corrections
+    q = ref.arrays.q
+    lo, hi = pb.ctrl_lo, pb.ctrl_hi
+    for p, h, share in ((pb, 60, 0.5), (pb, 100, 1.0), (dataclasses.replace(pb, stride_ramp=()),
+                                                       60, 1.0)):
+        sent = []
+        make_evaluator(p, backend="native")(P, jax.random.key(0), horizon=h,
+                                            on_step=lambda t, run, alive:
+                                            sent.append(run.ctrl[0].copy()))
+        sent = np.array(sent)
+        want = np.clip(q[0] + share * (q[: len(sent)] - q[0]), lo, hi)
+        assert len(sent) >= 55  # it stood up and walked out of the stance
+        np.testing.assert_allclose(sent, want, atol=1e-5)
+    assert np.ptp(want, axis=0).max() > 0.2  # the reference does move its joints

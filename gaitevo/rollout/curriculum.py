@@ -12,6 +12,13 @@ at horizon :math:`h` of :math:`H` steps, by
 :math:`s = p_0 + (1 - p_0)\,(h - h_0)/(H - h_0)` (``p_0 = perturb_start``), so
 they reach full strength with the full episode.
 
+The reference's stride can grow with the horizon too (``stride_start`` below
+1): at horizon :math:`h` the episodes walk the share
+:math:`p = p_s + (1 - p_s)\,(h - h_0)/(H - h_0)` of it (``p_s = stride_start``;
+:func:`gaitevo.rollout.step.stride_share`), every joint's excursion from the
+stance scaled by :math:`p`, so a search for a long human stride starts from a
+short one that is easy to balance and ends at the stride asked for.
+
 Past the full episode the curriculum can go on to harder worlds than the
 walker check's (``perturb_max`` above 1): once a controller walks the full
 episode at full strength and the run goes on (a walker check failed), the
@@ -51,6 +58,9 @@ class CurriculumConfig:
                          "before it grows (at least one)")
     perturb_start: float = param(1.0, "", "perturbation strength at the first horizon "
                                  "(grows to 1 with the horizon)")
+    stride_start: float = param(1.0, "", "share of the reference's stride walked at the first "
+                                "horizon (grows to 1 with the horizon, as the perturbations "
+                                "do; 1: the whole stride from the start)")
     perturb_max: float = param(1.0, "", "strength the curriculum goes on to after the full "
                                "episode at full strength, two growth steps later (above 1: "
                                "harder worlds than the walker check's; 1: none)")
@@ -64,6 +74,8 @@ class CurriculumConfig:
                 "must be in [0, 1]")
         require(finite(self.perturb_max) and 1 <= self.perturb_max <= 2, "perturb_max",
                 "must be in [1, 2]")
+        require(finite(self.stride_start) and 0.2 <= self.stride_start <= 1, "stride_start",
+                "must be in [0.2, 1]")
 
 
 def initial_horizon(cfg: CurriculumConfig, n_steps: int, dt: float) -> int:
@@ -71,6 +83,14 @@ def initial_horizon(cfg: CurriculumConfig, n_steps: int, dt: float) -> int:
     if cfg.start_s is None:
         return n_steps
     return int(min(n_steps, max(1, round(cfg.start_s / dt))))
+
+
+def stride_ramp(cfg: CurriculumConfig, n_steps: int, dt: float) -> tuple:
+    """:attr:`gaitevo.rollout.Problem.stride_ramp` of ``cfg``: ``()`` where the stride
+    does not grow (``stride_start`` 1, or no curriculum)."""
+    if cfg.start_s is None or cfg.stride_start >= 1:
+        return ()
+    return (float(cfg.stride_start), initial_horizon(cfg, n_steps, dt))
 
 
 def last_horizon(cfg: CurriculumConfig, n_steps: int) -> int:

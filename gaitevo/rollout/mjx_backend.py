@@ -275,7 +275,7 @@ def make_episode(problem: Problem, worlds: int = 1):
                      if pcfg.sensor_noise > 0 else None)
             return S.control_step(jnp, pb, T, params, c, dr, horizon, noise, physics)
 
-        c0 = S.begin(jnp, pb, T, read(d), sim=_state(d))
+        c0 = S.begin(jnp, pb, T, read(d), sim=_state(d), horizon=horizon)
         c0 = c0._replace(t=jnp.zeros((), jnp.int32))
         c = jax.lax.while_loop(lambda c: (c.t < horizon) & c.alive, step, c0)
         return S.finish(jnp, pb, c)

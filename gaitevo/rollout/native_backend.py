@@ -102,7 +102,8 @@ class NativeRunner:
             steps += len(ids)
             return None, self._read(n)
 
-        c = S.begin(np, pb, T, S.Reading(*(np.array(v) for v in self._read(n))), batch=(n,))
+        c = S.begin(np, pb, T, S.Reading(*(np.array(v) for v in self._read(n))), batch=(n,),
+                    horizon=horizon)
         with np.errstate(invalid="ignore", over="ignore"):
             for t in range(int(horizon.max(initial=0))):
                 if not np.any(c.alive & (t < horizon)):

@@ -60,6 +60,10 @@ class Problem:
     human_targets: bool = False  # an objective reads the human's angles (Tables.q_human)
     gait_joints: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, int))
     ramp_steps: int = 0  # the reference's ramp-in, control steps (left out of the gait)
+    #: ``(share, h0)``: the curriculum's stride, ``share`` of the reference's at a
+    #: horizon of ``h0`` control steps, growing to all of it at the full episode
+    #: (:func:`gaitevo.rollout.step.stride_share`); ``()``: the full stride always
+    stride_ramp: tuple = ()
 
     @property
     def dt(self) -> float:
@@ -98,9 +102,11 @@ def robot_mass(model) -> float:
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
                  policy: PolicyConfig = PolicyConfig(), physics: PhysicsConfig = PhysicsConfig(),
-                 backend: str | None = None, human_targets: bool = False) -> Problem:
+                 backend: str | None = None, human_targets: bool = False,
+                 stride_ramp: tuple = ()) -> Problem:
     """Resolve everything an episode needs; ``backend`` decides ``solver: auto``;
-    ``human_targets``: keep the human's angles per step (the ``human`` objective).
+    ``human_targets``: keep the human's angles per step (the ``human`` objective);
+    ``stride_ramp``: :attr:`Problem.stride_ramp`.
     The problem's ``episode.perturb`` has its pushes in newtons for this robot
     (:meth:`PerturbConfig.in_newtons` of :func:`robot_mass`)."""
     from gaitevo.errors import ConfigError
@@ -149,4 +155,5 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    mjx_impl=physics.impl, human_targets=human_targets,
                    gait_joints=np.array(spec.gait_joints(), int),
                    ramp_steps=min(int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)),
-                                  reference.n_steps))  # an int32 on a device
+                                  reference.n_steps),  # an int32 on a device
+                   stride_ramp=tuple(stride_ramp))

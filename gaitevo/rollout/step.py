@@ -103,6 +103,8 @@ class Carry(NamedTuple):
       sums: the per-step statistics (:data:`gaitevo.objectives.STEP_STATS`).
       z0, x0, y0: the torso's start height and the root's start position, m.
       s: the reference position (control steps) with a phase-rate output, else None.
+      stride: the share of the reference's stride these episodes walk
+        (:func:`stride_share`), or None: all of it.
     """
 
     t: Any
@@ -117,6 +119,7 @@ class Carry(NamedTuple):
     x0: Any
     y0: Any
     s: Any = None
+    stride: Any = None
 
 
 def _where(xp, cond, new, old):
@@ -174,11 +177,32 @@ def _set_col(xp, a, j: int, v):
     return a.at[..., j].set(v)
 
 
-def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=()) -> Carry:
-    """The carry of episodes whose start state was just computed (``read``)."""
+def stride_share(xp, pb: Problem, horizon):
+    """The share of the reference's stride an episode of ``horizon`` control steps
+    walks under :attr:`Problem.stride_ramp` ``(s0, h0)``: ``s0`` at ``h0``, growing
+    linearly to 1 at the full episode (as the curriculum's perturbations grow), so
+    the walker check, the evaluations and every table, at full length, walk the
+    whole stride. The reference's targets are then
+    ``q[0] + share * (q[t] - q[0])`` (its first pose is the stance it walks out of:
+    the excursions of every joint scaled, as ``reference.amplitude`` scales them)
+    and its pace ``share`` of its own."""
+    s0, h0 = pb.stride_ramp
+    span = max(pb.n_steps - h0, 1)
+    g = xp.clip((xp.asarray(horizon, xp.float32) - h0) / span, 0.0, 1.0)
+    return s0 + (1.0 - s0) * g
+
+
+def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=(),
+          horizon=None) -> Carry:
+    """The carry of episodes whose start state was just computed (``read``);
+    ``horizon`` (``[...]``, control steps) sets their stride (:func:`stride_share`)."""
     L = pb.layout
     x0, y0, _ = root_pose(xp, read.qpos, L.root_qpos)
-    return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata,
+    stride = None
+    if pb.stride_ramp:
+        h = pb.n_steps if horizon is None else horizon
+        stride = xp.broadcast_to(stride_share(xp, pb, h), batch).astype(x0.dtype)
+    return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata, stride=stride,
                  prev=xp.broadcast_to(T.q_ref[0], batch + T.q_ref.shape[1:]),
                  alive=xp.ones(batch, bool), alive_steps=xp.zeros(batch, xp.int32),
                  sums=stats_zero(xp, batch), z0=read.torso_z, x0=x0, y0=y0,
@@ -212,6 +236,10 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     active = c.alive & (t < horizon)
     rate = pb.policy.phase_rate > 0
     q_ref, phase = reference_at(xp, T, c.s) if rate else (T.q_ref[t], T.phase[t])
+    pace = T.pace_x[t]
+    if c.stride is not None:
+        q_ref = T.q_ref[0] + c.stride[..., None] * (q_ref - T.q_ref[0])
+        pace = pace * c.stride
     err = (q_ref - c.qpos[..., qj])[..., cj] if pb.policy.joint_errors else None
     sd = c.sensordata
     obs = observe(xp, sd[..., L.quat], sd[..., L.gyro], sd[..., L.touch], L.weight_n,
@@ -229,7 +257,7 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     sim, r = physics(c.sim, applied, push, active)
     finite = xp.all(xp.isfinite(r.qpos), axis=-1) & xp.all(xp.isfinite(r.qvel), axis=-1)
     x, y, yaw = root_pose(xp, r.qpos, L.root_qpos)
-    fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, T.pace_x[t] - (x - c.x0),
+    fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, pace - (x - c.x0),
                   y - c.y0, yaw)
     q_human = None if T.q_human is None else T.q_human[t]
     sums = stats_update(xp, c.sums, active,

@@ -25,6 +25,7 @@ from gaitevo.reference import build_reference, load_reference
 from gaitevo.robot import load_robot, resolve_solver
 from gaitevo.rollout.backends import auto_solver
 from gaitevo.rollout import make_evaluator, make_problem, pick_backend
+from gaitevo.rollout.curriculum import stride_ramp
 from gaitevo.rollout.problem import reference_steps
 from gaitevo.runner.config import Config, load_run_config
 
@@ -71,9 +72,12 @@ def make_problem_from(cfg: Config, ref, backend: str | None = None):
     """The :class:`~gaitevo.rollout.Problem` of ``cfg`` on ``ref``; refuses a
     reference that does not travel (it cannot teach walking)."""
     robot = load_robot_of(cfg)
+    dt = ref.control_dt
     pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
                       backend or pick_backend(cfg.backend),
-                      human_targets="human" in cfg.objectives)
+                      human_targets="human" in cfg.objectives,
+                      stride_ramp=stride_ramp(cfg.curriculum,
+                                              int(round(cfg.episode.duration_s / dt)), dt))
     span = ref.n_steps * ref.control_dt
     speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
     if speed < need:
