@@ -102,7 +102,9 @@ print(line.strip()); print(out.strip()); print("rc", p.wait())
         # the floor is a blue-grey checker and the sky black; the robot is neutral grey
         robot = (np.abs(scene[..., 0] - scene[..., 2]) < 6) & (scene.mean(-1) > 60)
         seen.append((scene.std(), robot.mean()))
-    assert max(sd for sd, _ in seen) > 15 and max(r for _, r in seen) > 0.03, seen
+    # the walker fills 2.2-4 % of the crop (2.2-2.6 % on a loaded 2-core machine), a
+    # scene without it none: the floor's checker is bluish, the sky black
+    assert max(sd for sd, _ in seen) > 15 and max(r for _, r in seen) > 0.01, seen
 
 def test_view_without_a_display_says_so(monkeypatch):
     from conftest import ROOT
