@@ -283,7 +283,7 @@ def test_the_curriculums_stride_scales_the_references_excursions(robot):
     ramp = stride_ramp(CurriculumConfig(start_s=1.2, stride_start=0.5), 100, 0.02)
     assert ramp == (0.5, 60)
     assert stride_ramp(CurriculumConfig(start_s=None, stride_start=0.5), 100, 0.02) == ()
-    pb = make_problem(robot, ref, ep, backend="native", stride_ramp=ramp)
+    pb = dataclasses.replace(make_problem(robot, ref, ep, backend="native"), stride_ramp=ramp)
     assert stride_share(np, pb, np.array([60, 80, 100, 130])).tolist() == [0.5, 0.75, 1, 1]
     P = init_params(pb.policy, pb.n_obs, np.random.default_rng(0))[None]  # no corrections
     q = ref.arrays.q

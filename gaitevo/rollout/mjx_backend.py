@@ -124,6 +124,7 @@ WARP_STEP_MODULES = ("mujoco.mjx.warp.ffi",) + tuple(
 PRELOAD_WARP = True
 
 
+@functools.cache  # once a device: put_model runs for every batch shape
 def preload_warp(device) -> None:
     """Compile (or load from Warp's kernel cache) :data:`WARP_STEP_MODULES` for the JAX
     ``device`` at once, one thread a module, instead of one after another as the
@@ -218,8 +219,9 @@ def _warp_steps(n: int):
 def run_substeps(pb: Problem, m, d):
     """``pb.substeps`` physics steps of ``d`` under model ``m``: one MuJoCo Warp call
     (:func:`_warp_steps`) where it can, else a ``fori_loop`` of ``mjx.step``."""
-    fused = _warp_steps(pb.substeps) if pb.mjx_impl == "warp" and FUSE_STEPS else None
-    if fused is not None and pb.substeps > 1:
+    fused = _warp_steps(pb.substeps) if (pb.mjx_impl == "warp" and FUSE_STEPS
+                                         and pb.substeps > 1) else None
+    if fused is not None:
         return fused(m, d)
     return jax.lax.fori_loop(0, pb.substeps, lambda _, dd: mjx.step(m, dd), d)
 

@@ -102,11 +102,9 @@ def robot_mass(model) -> float:
 
 def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig = EpisodeConfig(),
                  policy: PolicyConfig = PolicyConfig(), physics: PhysicsConfig = PhysicsConfig(),
-                 backend: str | None = None, human_targets: bool = False,
-                 stride_ramp: tuple = ()) -> Problem:
+                 backend: str | None = None, human_targets: bool = False) -> Problem:
     """Resolve everything an episode needs; ``backend`` decides ``solver: auto``;
-    ``human_targets``: keep the human's angles per step (the ``human`` objective);
-    ``stride_ramp``: :attr:`Problem.stride_ramp`.
+    ``human_targets``: keep the human's angles per step (the ``human`` objective).
     The problem's ``episode.perturb`` has its pushes in newtons for this robot
     (:meth:`PerturbConfig.in_newtons` of :func:`robot_mass`)."""
     from gaitevo.errors import ConfigError
@@ -155,5 +153,4 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                    mjx_impl=physics.impl, human_targets=human_targets,
                    gait_joints=np.array(spec.gait_joints(), int),
                    ramp_steps=min(int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)),
-                                  reference.n_steps),  # an int32 on a device
-                   stride_ramp=tuple(stride_ramp))
+                                  reference.n_steps))  # an int32 on a device

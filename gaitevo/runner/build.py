@@ -72,12 +72,11 @@ def make_problem_from(cfg: Config, ref, backend: str | None = None):
     """The :class:`~gaitevo.rollout.Problem` of ``cfg`` on ``ref``; refuses a
     reference that does not travel (it cannot teach walking)."""
     robot = load_robot_of(cfg)
-    dt = ref.control_dt
     pb = make_problem(robot, ref, cfg.episode, cfg.controller, cfg.physics,
                       backend or pick_backend(cfg.backend),
-                      human_targets="human" in cfg.objectives,
-                      stride_ramp=stride_ramp(cfg.curriculum,
-                                              int(round(cfg.episode.duration_s / dt)), dt))
+                      human_targets="human" in cfg.objectives)
+    # the first horizon as the engine takes it (runner.loop: initial_horizon of pb)
+    pb = dataclasses.replace(pb, stride_ramp=stride_ramp(cfg.curriculum, pb.n_steps, pb.dt))
     span = ref.n_steps * ref.control_dt
     speed, need = ref.distance_m() / span, MIN_LEGS_PER_S * robot.leg_length_m
     if speed < need:
