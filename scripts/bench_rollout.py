@@ -91,8 +91,8 @@ def main():
     ap.add_argument("--no-bare", action="store_true", help="skip the bare-stepping baseline")
     ap.add_argument("--no-preload", action="store_true",
                     help="MuJoCo Warp: compile its modules as the first step reaches each")
-    ap.add_argument("--unfused", action="store_true",
-                    help="MuJoCo Warp: one call a physics step (the default: one a control step)")
+    ap.add_argument("--fused", action="store_true",
+                    help="MuJoCo Warp: one call a control step (the default: one a physics step)")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="disable joint-limit constraints (targets stay clipped to the range)")
     ap.add_argument("--profile", action="store_true",
@@ -102,7 +102,7 @@ def main():
     ap.add_argument("--json", default="bench_rollout.json")
     a = ap.parse_args()
     from gaitevo.rollout import mjx_backend
-    mjx_backend.FUSE_STEPS = not a.unfused
+    mjx_backend.FUSE_STEPS = a.fused
     mjx_backend.PRELOAD_WARP = not a.no_preload
     robot = load_robot(a.robot)
     # A very long ramp-in holds the stance pose: nobody falls, so every
@@ -158,7 +158,7 @@ def main():
             "xla_flags": __import__("os").environ.get("XLA_FLAGS", ""),
             "ls_iterations": int(pb.model.opt.ls_iterations),
             "joint_limits": not a.no_joint_limits, "impl": a.impl, "robot": robot.name,
-            "fused": a.impl == "warp" and not a.unfused,
+            "fused": a.impl == "warp" and a.fused,
             "preload": a.impl == "warp" and not a.no_preload}
     print(f"solver {meta['solver']} iterations {meta['iterations']} "
           f"ls_iterations {meta['ls_iterations']} on {meta['device']}")

@@ -431,3 +431,47 @@ def test_generation_0_padded_to_the_generations_batch_is_the_same(monkeypatch):
     for a, b in zip(jax.tree_util.tree_leaves(plain), jax.tree_util.tree_leaves(padded)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     assert len(np.unique(np.asarray(plain[0][0].algo.F)[:, 0])) > 1  # real, varied scores
+
+
+@pytest.mark.timeout(300)
+def test_the_walker_check_takes_the_most_human_of_its_candidates_that_walk():
+    """``walker_pick: human``: of the check's candidates that walk ``walker_share`` of
+    its worlds, the one of the highest mean human-likeness there (the default,
+    ``first``, the first in the front's order); the same episodes decide both, and
+    both name the candidate's share and likeness. Real episodes: the committed GPU
+    walker's front in fresh worlds."""
+    import dataclasses
+
+    from gaitevo.runner.build import open_run
+    from gaitevo.runner.run import make_engine
+    from gaitevo.runner.walker_check import WalkerCheck
+
+    files = open_run(ROOT / "results" / "qrio_gpu")
+    cfg = dataclasses.replace(
+        files.cfg, backend="native", population=16, walker_candidates=6, walker_worlds=16,
+        walker_share=0.25, walker_in_batch=False, init_from=None,
+        curriculum=dataclasses.replace(files.cfg.curriculum, start_s=None))
+    engine = make_engine([cfg], files.ref)
+    states, _ = engine.run_initial([np.resize(files.X, (16, files.X.shape[1]))])
+    first, human = (WalkerCheck(engine, dataclasses.replace(cfg, walker_pick=p))
+                    for p in ("first", "human"))
+    for g in range(1, 5):  # the check of generation g: its own worlds
+        plan = first.plan(states, g, fixed=False)
+        stats = first.run(plan)
+        n, w = len(plan.cands[0]), plan.worlds
+        ok = ((stats.fell == 0) & (stats.alive_steps >= engine.pb.n_steps))[: n * w]
+        walked = np.minimum(ok.reshape(n, w)[:, 0::2].mean(1), ok.reshape(n, w)[:, 1::2].mean(1))
+        hl = np.asarray(engine.pb.context.human_likeness(np, stats))[: n * w].reshape(n, w)
+        hl = np.where(np.isfinite(hl), hl, 0).mean(1)
+        passing = np.flatnonzero(walked >= cfg.walker_share)
+        i, j = int(np.argmax(walked)), int(passing[np.argmax(hl[passing])])
+        a, b = first.outcome(states, plan, stats), human.outcome(states, plan, stats)
+        assert a.shares == [walked[i]] and a.likeness == [pytest.approx(hl[i])]
+        assert b.shares == [walked[j]] and b.likeness == [pytest.approx(hl[j])]
+        np.testing.assert_array_equal(a.winners[0], plan.X[0][i])
+        np.testing.assert_array_equal(b.winners[0], plan.X[0][j])
+        assert a.passed and b.passed and b.likeness[0] >= a.likeness[0]
+        if i != j:  # the most robust candidate is not the most human one
+            break
+    else:
+        pytest.fail(f"in no check did the picks differ: {walked}, {hl}")

@@ -244,13 +244,13 @@ def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
     rng = np.random.default_rng(0)
     P = (init_params(pb.policy, pb.n_obs, rng)
          + 0.02 * rng.normal(size=(4, pb.n_params))).astype(np.float32)
-    out = {}
+    out, default = {}, MB.FUSE_STEPS
     for fused in (True, False):
         MB.FUSE_STEPS = fused
         try:
             _, d = make_evaluator(pb, backend="mjx")(P, jax.random.key(1))
         finally:
-            MB.FUSE_STEPS = True
+            MB.FUSE_STEPS = default
         out[fused] = np.asarray(d["distance_m"])
     np.testing.assert_array_equal(out[True], out[False])
     double = dataclasses.replace(pb, substeps=2 * pb.substeps)  # twice the steps, one call

@@ -170,9 +170,11 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
                              njmax=njmax)
 
 
-#: MuJoCo Warp: a control step's physics steps as one call (:func:`run_substeps`);
-#: ``scripts/bench_rollout.py --unfused`` turns it off to time the difference.
-FUSE_STEPS = True
+#: MuJoCo Warp: a control step's physics steps as one call (:func:`run_substeps`).
+#: Off: on one H100 it made a batched physics step slower, 1.26 against 1.10 ms at
+#: 2,048 worlds and 2.06 against 1.89 ms at 8,192 (the kernels' time the same, the
+#: time between them longer); ``scripts/bench_rollout.py --fused`` times it.
+FUSE_STEPS = False
 _SHIM_LOCK = threading.Lock()  # devices' threads may trace at once (MjxBackend.episodes)
 
 

@@ -41,6 +41,7 @@ from gaitevo.rollout.backends import BACKEND_CHOICES
 from gaitevo.rollout.logic import EpisodeConfig
 from gaitevo.rollout.perturb import PerturbConfig
 from gaitevo.runner.checkpoint import CheckpointConfig
+from gaitevo.runner.walker_check import WALKER_PICKS
 from gaitevo.yamlio import read_yaml_mapping
 from gaitevo.schema import Invalid, finite, param, require, validate
 
@@ -106,6 +107,10 @@ class Config:
     walker_candidates: int = param(1, "", "first-front controllers the walker check "
                                    "tries (longest walk, then least modification, first); "
                                    "the best share of them counts", max_value=64)
+    walker_pick: str = param("first", "", "which of the candidates that walk walker_share "
+                             "the run takes: first (the front's order: longest walk, then "
+                             "least modification) or human (the highest mean human-likeness "
+                             "in the check's worlds)")
     walker_apart: bool = param(True, "", "half of the walker check's worlds have every kind "
                                "of perturbation at full strength, half one kind alone (pushes, "
                                "sensor noise, start pose, ...), as the robustness table's; a "
@@ -142,6 +147,8 @@ class Config:
                 "must be >= 1 (or null)")
         require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
         require(1 <= self.walker_candidates <= 64, "walker_candidates", "must be in [1, 64]")
+        require(self.walker_pick in WALKER_PICKS, "walker_pick",
+                f"must be one of {', '.join(WALKER_PICKS)}")
         require(not self.walker_apart or self.walker_worlds == 0 or self.walker_worlds >= 2,
                 "walker_worlds", "must be 0 or >= 2 with walker_apart (half of the worlds "
                 "with one kind alone)")

@@ -198,9 +198,11 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         return check.plan(states, g) if check.in_batch and walked() else None
 
     def record(v, states, steps):
-        for h, share, w, s in zip(hist, v.shares, v.winners, states):
+        for h, share, w, hl, s in zip(hist, v.shares, v.winners, v.likeness, states):
             Xf, _ = io.front_arrays(s.algo)
             h[-1]["walker_check_share"] = share
+            if np.isfinite(hl):
+                h[-1]["walker_check_human_likeness"] = hl
             h[-1]["physics_steps"] += steps / len(hist)
             at = np.flatnonzero(np.all(Xf == w, axis=1))
             if at.size:  # a rescored candidate may have left the front

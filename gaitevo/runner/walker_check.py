@@ -10,7 +10,8 @@ next generation's batch (:meth:`gaitevo.runner.loop.Engine.step_with`); and
 :meth:`WalkerCheck.outcome` turns their statistics into the verdict: each
 member's best share of worlds walked (with ``walker_apart`` the lesser of the
 two halves', every kind of perturbation at once and one kind alone), that
-controller's weights, the physics steps taken, and the states, where with
+controller's weights (``walker_pick: human``: of the candidates that walk
+``walker_share``, the most human-like in the check's worlds), the physics steps taken, and the states, where with
 ``walker_rescore`` a failed member's candidates carry the check's scores so a
 controller lucky in its generation's few worlds leaves the first front.
 """
@@ -27,6 +28,8 @@ from gaitevo.objectives import longest_first, objective_matrix
 from gaitevo.rollout.perturb import MIX_KINDS, apart_scales, is_neutral
 
 VALID_TAG = 2**31 - 2  # the walker check's worlds (build.EVAL_TAG: the evaluation's)
+#: ``walker_pick``: which candidate walking the share the run takes
+WALKER_PICKS = ("first", "human")
 
 
 class CheckPlan(NamedTuple):
@@ -46,6 +49,7 @@ class Verdict(NamedTuple):
 
     shares: list  # each member's best share of the check's worlds walked
     winners: list  # that controller's weights, per member
+    likeness: list  # its mean human-likeness in the check's worlds (NaN: no human gait)
     steps: float  # physics steps the check took
     states: tuple  # the members' states (rescored where the check failed)
     passed: bool  # every member walked at least walker_share
@@ -59,6 +63,7 @@ class WalkerCheck:
         self.engine = engine
         self.worlds, self.most = cfg.walker_worlds, cfg.walker_candidates
         self.apart, self.share = cfg.walker_apart, cfg.walker_share
+        self.by_human = cfg.walker_pick == "human" and bool(engine.pb.context.gait_target)
         self.rescore_below = cfg.walker_share if cfg.walker_rescore else None
         #: a check is made at all: fresh worlds differ from the robot's own
         self.active = bool(cfg.walker_worlds) and not is_neutral(engine.pb.episode.perturb)
@@ -114,7 +119,7 @@ class WalkerCheck:
         plan's) the candidates are found in ``states`` by their weights for the
         rescoring; one that left the population is not scored again."""
         eng = self.engine
-        pb, shares, winners, steps, out = eng.pb, [], [], 0.0, []
+        pb, shares, winners, likeness, steps, out = eng.pb, [], [], [], 0.0, []
         worlds, at = plan.worlds, 0
         for m, s, cand, Xc, E in zip(eng.members, states, plan.cands, plan.X, plan.sizes):
             st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
@@ -127,7 +132,13 @@ class WalkerCheck:
             ok = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds)
             walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if plan.apart \
                 else ok.mean(1)
+            hl = np.asarray(pb.context.human_likeness(np, jax.tree_util.tree_map(
+                lambda a: np.asarray(a)[: n * worlds], st)), np.float64).reshape(n, worlds)
+            hl = hl.mean(1) if np.all(np.isnan(hl)) else np.where(np.isfinite(hl), hl, 0).mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
+            if self.by_human and walked[i] >= self.share:  # the most human of those that pass
+                i = int(np.argmax(np.where(walked >= self.share, hl, -np.inf)))
+            likeness.append(float(hl[i]))
             shares.append(float(walked[i]))
             winners.append(Xc[i])
             rescore = getattr(m.algo, "rescore_rows", None)
@@ -148,5 +159,5 @@ class WalkerCheck:
                 if rows.size:
                     s = s._replace(algo=rescore(s.algo, rows, Fc))
             out.append(s)
-        return Verdict(shares, winners, steps, tuple(out),
+        return Verdict(shares, winners, likeness, steps, tuple(out),
                        all(v >= self.share for v in shares))
