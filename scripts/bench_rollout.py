@@ -66,6 +66,19 @@ def profile(call, physics_steps: int) -> dict:
             "kernels": kernels[:40]}
 
 
+def warp_graphs() -> list[dict]:
+    """MuJoCo Warp's calls and the CUDA graphs Warp holds for each (one per set of buffer
+    addresses seen, up to its cache's size: a full cache captures again)."""
+    try:
+        from mujoco.mjx.warp import ffi as mf
+        reg = dict(mf._JAX_CALLABLE_VARIADIC_TUPLE_REGISTRY)
+    except (ImportError, AttributeError):
+        return []
+    return [{"call": getattr(key[0], "__name__", str(key[0])),
+             "graphs": len(getattr(c, "captures", ())), "cache": getattr(c, "graph_cache_max", None)}
+            for key, c in reg.items()]
+
+
 def print_profile(p: dict, pop: int, ms_per_step: float) -> None:
     print(f"profile at {pop}: kernels {p['kernel_ms_per_physics_step']:.3f} ms of each batched "
           f"physics step's {ms_per_step:.3f} ms, {p['launches_per_physics_step']:.1f} launches "
@@ -149,7 +162,8 @@ def main():
         rows.append({"backend": a.backend, "pop": pop, "engine_steps_per_s": engine,
                      "bare_steps_per_s": bare, "ratio": engine / bare, "first_call_s": first,
                      "ms_per_batched_step": 1e3 * pop / engine,
-                     "ms_per_control_step": 1e3 * pop * pb.substeps / engine})
+                     "ms_per_control_step": 1e3 * pop * pb.substeps / engine,
+                     "warp_graphs": warp_graphs() if a.impl == "warp" else []})
     dev = jax.devices()[0]
     meta = {"device": getattr(dev, "device_kind", dev.platform), "platform": platform.processor(),
             "cpus": len(__import__("os").sched_getaffinity(0)), "jax": jax.__version__,
@@ -168,6 +182,10 @@ def main():
         print(f"{r['backend']:8s} {r['pop']:7d} {r['engine_steps_per_s']:15,.0f} "
               f"{r['bare_steps_per_s']:13,.0f} {r['ratio']:6.2f} {r['ms_per_batched_step']:8.3f} "
               f"{r['ms_per_control_step']:16.3f}")
+    for r in rows:
+        if r["warp_graphs"]:
+            print(f"after {r['pop']}: Warp's graphs " + ", ".join(
+                f"{g['call']} {g['graphs']} (cache {g['cache']})" for g in r["warp_graphs"]))
     out = {"meta": meta, "rows": rows}
     if a.profile:
         print_profile(prof, a.pops[0], rows[0]["ms_per_batched_step"])
