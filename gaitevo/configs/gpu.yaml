@@ -4,7 +4,9 @@
 # times the CPU's population, the check's 64 episodes run in the next generation's
 # batch (a generation with a check 4.4-4.7 s on an H100, against 7.3 s on its own).
 # Robust walkers of the built-in gait in 2.5-5 minutes of one H100, the whole process
-# (docs/BENCHMARKS.md); about 40 s a generation on 2 CPU cores.
+# (docs/BENCHMARKS.md); about 40 s a generation on 2 CPU cores. MuJoCo Warp's episodes
+# are not the same to the last bit from run to run (its contact order and sums), so two
+# runs of one seed part after a few generations; the CPU backends are bit for bit.
 # Needs pip install 'gaitevo[gpu]'; any capture or robot as usual:
 #   gaitevo run gpu [--set 'reference.files=[cmu:02_01]']
 name: gpu
