@@ -54,6 +54,38 @@ def test_a_robot_yaml_names_what_is_wrong_with_its_gains(tmp_path):
         load_robot(bad)
 
 
+def test_a_stance_lean_stands_the_g1_its_reference_pose_falls_backward_without():
+    """``stance_lean_rad`` leans every frame of the reference forward over the ankles
+    (ankle pitch ``-lean``, nothing else); the G1's ankles sit at its soles' heels, so
+    its bent-knee stance held on its own falls backward within 1.5 s, and stands 3 s
+    leaned 0.08 rad (native MuJoCo, the reference's first pose, its controls held)."""
+    import mujoco
+    base = load_robot(MODELS["g1"])
+    out = {}
+    for lean in (0.0, 0.08):
+        spec = dataclasses.replace(base, stance_lean_rad=lean)
+        ref = normative_reference(spec, ReferenceOptions(ramp_in_s=1e9))
+        out[lean] = np.asarray(ref.arrays.q)
+        pb = make_problem(spec, ref, EpisodeConfig(duration_s=3.0), backend="native")
+        m, torso = pb.model, pb.layout.torso_body
+        d = mujoco.MjData(m)
+        d.qpos[:] = pb.qpos0
+        d.ctrl[:] = out[lean][0]
+        mujoco.mj_forward(m, d)
+        x0, up = d.qpos[0], []
+        for _ in range(int(3.0 / m.opt.timestep)):
+            mujoco.mj_step(m, d)
+            up.append(d.xmat[torso, 8])
+        if lean == 0:
+            assert min(up[: int(1.5 / m.opt.timestep)]) < 0.7 and d.qpos[0] < x0 - 0.3
+        else:
+            assert min(up) > 0.95 and abs(d.qpos[0] - x0) < 0.05
+    moved = np.flatnonzero(np.any(out[0.08] != out[0.0], axis=0))
+    assert sorted(base.joint_names[j] for j in moved) == ["left_ankle_pitch_joint",
+                                                         "right_ankle_pitch_joint"]
+    np.testing.assert_allclose(out[0.08][:, moved], out[0.0][:, moved] - 0.08, atol=1e-6)
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_a_capture_retargets_to_the_robot(name):
     """CMU 35_01 on the robot: every leg joint moves, none is pinned at its range."""

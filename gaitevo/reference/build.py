@@ -194,16 +194,19 @@ def crouch(cycle: GaitCycle, robot: RobotSpec) -> tuple[np.ndarray, float]:
     sole stays where it was and the trunk upright. Small robots balance far better
     on bent knees (a straight knee is a singular, stiff leg); captures differ in
     how bent theirs are (CMU's about 26 degrees in stance, Bandai-Namco's 19, the
-    normative gait's 12), and the robot's preference should not depend on that."""
+    normative gait's 12), and the robot's preference should not depend on that.
+    The robot's ``stance_lean_rad`` more on the ankle pitch leans the body that far
+    forward over its feet (a robot whose ankles sit near its heels stands on it)."""
     chan = _channels(robot)
     legs = _legs(chan)
     out = np.zeros(robot.n_joints)
-    if not legs or robot.stance_knee_rad <= 0:
+    lean = robot.stance_lean_rad
+    if not legs or (robot.stance_knee_rad <= 0 and lean == 0):
         return out, 0.0
     knee = np.mean([_stance_mean(cycle, chan, f"{s}_knee", s) for s in legs])
-    c = max(0.0, robot.stance_knee_rad - knee)
+    c = max(0.0, robot.stance_knee_rad - knee) if robot.stance_knee_rad > 0 else 0.0
     for s in legs:
-        for k, v in (("knee", c), ("hip_pitch", -c / 2), ("ankle_pitch", -c / 2)):
+        for k, v in (("knee", c), ("hip_pitch", -c / 2), ("ankle_pitch", -c / 2 - lean)):
             j, e = chan[f"{s}_{k}"]
             out[j] = e.sign * e.scale * v
     return out, float(c)
@@ -285,6 +288,7 @@ def reference_from_cycle(cycle: GaitCycle, robot: RobotSpec, opts: ReferenceOpti
         "time_scale": s, "time_scale_mode": str(opts.time_scale), "speed": opts.speed,
         "ramp_in_s": opts.ramp_in_s, "sole_tilt": opts.sole_tilt,
         "symmetric": opts.symmetric, "amplitude": amp, "crouch_rad": bend_rad,
+        "lean_rad": robot.stance_lean_rad,
         "stride_s_human": cycle.stride_s,
         "stride_s": stride_r, "leg_length_m_human": cycle.leg_length_m,
         "leg_length_m_robot": robot.leg_length_m, "clipped_fraction": clipped,

@@ -45,7 +45,8 @@ HERE = Path(__file__).parent
 NEED = ("name", "root_body", "torso_body", "imu", "feet", "foot_touch", "leg_length_m",
         "joint_map")
 OPTIONAL = ("mjcf", "model_names", "joint_range_deg", "visual_proxies", "joint_range_source",
-            "description", "stance_knee_rad", "gains", "gains_source", "timestep_s")
+            "description", "stance_knee_rad", "stance_lean_rad", "gains", "gains_source",
+            "timestep_s")
 
 #: The sensors gaitevo adds at ``imu: {site: NAME}`` (a model without IMU sensors).
 IMU_SENSORS = {"quat": "gaitevo_imu_quat", "gyro": "gaitevo_imu_gyro",
@@ -77,6 +78,7 @@ class RobotSpec:
     visual_proxies: bool = False
     range_from_yaml: bool = False  # joint ranges came from the YAML (the MJCF has none)
     stance_knee_rad: float = 0.0  # references bend the stance knee at least this much
+    stance_lean_rad: float = 0.0  # and lean the body this much forward over the ankles
     gains: tuple = ()  # ((actuator index, kp, kv), ...) in place of the MJCF's
     timestep_s: float | None = None  # the physics step in place of the MJCF's
 
@@ -312,7 +314,8 @@ def _load_spec(path: Path, mjcf_override: Path | None) -> RobotSpec:
                      joint_upper=hi, joint_map=_joint_map(raw, names, path), source=path,
                      visual_proxies=bool(raw.get("visual_proxies", False)),
                      range_from_yaml=bool(raw.get("joint_range_deg")),
-                     stance_knee_rad=_number(raw, "stance_knee_rad", 0.0, 0.0, 1.5, path))
+                     stance_knee_rad=_number(raw, "stance_knee_rad", 0.0, 0.0, 1.5, path),
+                     stance_lean_rad=_number(raw, "stance_lean_rad", 0.0, -0.3, 0.3, path))
 
 
 def load_robot(robot: str | Path = "qrio", joint_map: str | None = None) -> RobotSpec:
