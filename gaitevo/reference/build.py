@@ -195,8 +195,8 @@ def crouch(cycle: GaitCycle, robot: RobotSpec) -> tuple[np.ndarray, float]:
     on bent knees (a straight knee is a singular, stiff leg); captures differ in
     how bent theirs are (CMU's about 26 degrees in stance, Bandai-Namco's 19, the
     normative gait's 12), and the robot's preference should not depend on that.
-    The robot's ``stance_lean_rad`` more on the ankle pitch leans the body that far
-    forward over its feet (a robot whose ankles sit near its heels stands on it)."""
+    The robot's ``stance_lean_rad``, taken off the ankle pitch as well, leans the body
+    that far forward over its feet (a robot whose ankles sit near its heels stands so)."""
     chan = _channels(robot)
     legs = _legs(chan)
     out = np.zeros(robot.n_joints)
