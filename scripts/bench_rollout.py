@@ -75,7 +75,8 @@ def warp_graphs() -> list[dict]:
     except (ImportError, AttributeError):
         return []
     return [{"call": getattr(key[0], "__name__", str(key[0])),
-             "graphs": len(getattr(c, "captures", ())), "cache": getattr(c, "graph_cache_max", None)}
+             "graphs": len(getattr(c, "captures", ())),
+             "cache": getattr(c, "graph_cache_max", None)}
             for key, c in reg.items()]
 
 

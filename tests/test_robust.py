@@ -462,7 +462,8 @@ def test_the_walker_check_takes_the_most_human_of_its_candidates_that_walk():
         ok = ((stats.fell == 0) & (stats.alive_steps >= engine.pb.n_steps))[: n * w]
         walked = np.minimum(ok.reshape(n, w)[:, 0::2].mean(1), ok.reshape(n, w)[:, 1::2].mean(1))
         hl = np.asarray(engine.pb.context.human_likeness(np, stats))[: n * w].reshape(n, w)
-        hl = np.where(np.isfinite(hl), hl, 0).mean(1)
+        assert np.all(np.isfinite(hl))  # a human gait to score against: every episode scored
+        hl = hl.mean(1)
         passing = np.flatnonzero(walked >= cfg.walker_share)
         i, j = int(np.argmax(walked)), int(passing[np.argmax(hl[passing])])
         a, b = first.outcome(states, plan, stats), human.outcome(states, plan, stats)

@@ -11,9 +11,10 @@ next generation's batch (:meth:`gaitevo.runner.loop.Engine.step_with`); and
 member's best share of worlds walked (with ``walker_apart`` the lesser of the
 two halves', every kind of perturbation at once and one kind alone), that
 controller's weights (``walker_pick: human``: of the candidates that walk
-``walker_share``, the most human-like in the check's worlds), the physics steps taken, and the states, where with
-``walker_rescore`` a failed member's candidates carry the check's scores so a
-controller lucky in its generation's few worlds leaves the first front.
+``walker_share``, the most human-like in the check's worlds), the physics steps
+taken, and the states, where with ``walker_rescore`` a failed member's candidates
+carry the check's scores so a controller lucky in its generation's few worlds
+leaves the first front.
 """
 
 from __future__ import annotations
@@ -132,9 +133,9 @@ class WalkerCheck:
             ok = ((fell == 0) & (alive >= pb.n_steps)).reshape(n, worlds)
             walked = np.minimum(ok[:, 0::2].mean(1), ok[:, 1::2].mean(1)) if plan.apart \
                 else ok.mean(1)
+            # each candidate's mean over its worlds (finite, or NaN without a human gait)
             hl = np.asarray(pb.context.human_likeness(np, jax.tree_util.tree_map(
-                lambda a: np.asarray(a)[: n * worlds], st)), np.float64).reshape(n, worlds)
-            hl = hl.mean(1) if np.all(np.isnan(hl)) else np.where(np.isfinite(hl), hl, 0).mean(1)
+                lambda a: np.asarray(a)[: n * worlds], st)), np.float64).reshape(n, worlds).mean(1)
             i = int(np.argmax(walked))  # the first of the best, in the order above
             if self.by_human and walked[i] >= self.share:  # the most human of those that pass
                 i = int(np.argmax(np.where(walked >= self.share, hl, -np.inf)))
