@@ -82,9 +82,11 @@ def test_neutral_draws_equal_the_sampled_ones(robot):
 
 
 def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
-    """Native re-simulations of equal worlds (an evaluate, then an export's
-    robustness table and its falls) share one jitted sampler, which draws exactly
-    what ``vmap(draw)`` of the config does; another config gets its own."""
+    """Native re-simulations of worlds at full strength or none (an evaluate, then an
+    export's robustness table and its falls, the walker check) share one jitted
+    sampler for every config, which draws exactly what ``vmap(draw)`` compiled for
+    the config does; a curriculum's fractional scales get the config's own program,
+    which draws what it did (a search's worlds those of before)."""
     import dataclasses
 
     from gaitevo.rollout import perturb as Pt
@@ -96,18 +98,28 @@ def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
         return make_evaluator(pb, ("duration", "modification"), backend="native").impl
 
     keys = jax.random.split(jax.random.key(4), 6)
-    scale = np.array([1.0, 0.37, 0.0, 1.5, 0.2, 1.0], np.float32)
-    first, again = backend(ALL), backend(dataclasses.replace(ALL))
-    before = Pt._batched.cache_info()
-    a, b = first.draws(keys, scale), again.draws(keys, scale)
-    info = Pt._batched.cache_info()
-    assert info.misses - before.misses <= 1 and info.hits - before.hits >= 1
+    whole = np.array([[1.0] * 7, [0.0] * 7, [1, 0, 1, 0, 1, 0, 1], [0, 1, 0, 1, 0, 1, 0],
+                      [1.0] * 7, [0, 0, 0, 1, 0, 0, 0]], np.float32)
+    part = np.array([1.0, 0.37, 0.0, 1.5, 0.2, 1.0], np.float32)
+    first = backend(ALL)
     sizes = first.pb.draw_sizes
-    direct = jax.jit(jax.vmap(lambda k, s: Pt.draw(k, ALL, *sizes, scale=s)))(keys, scale)
-    other = backend(dataclasses.replace(ALL, friction=(0.9, 1.1))).draws(keys, scale)
+    kinds = [ALL, dataclasses.replace(ALL, friction=(0.9, 1.1)), PerturbConfig(push_n=(9, 9), push_every_s=ALL.push_every_s),
+             dataclasses.replace(ALL, apart_share=0.5, noise_drawn=True, push_jitter_s=0.3)]
+    first.draws(keys, whole)
+    before, own = Pt._shared.cache_info(), Pt._batched.cache_info()
+    got = [backend(k).draws(keys, whole) for k in kinds]
+    assert Pt._shared.cache_info().misses == before.misses  # one program for them all
+    assert Pt._batched.cache_info().misses == own.misses
+    for k, g in zip(kinds, got):
+        direct = jax.jit(jax.vmap(lambda kk, s: Pt.draw(kk, k, *sizes, scale=s)))(keys, whole)
+        _same_draws(g, direct)
+    assert not np.array_equal(got[0].friction, got[1].friction)
+    a, b = first.draws(keys, part), backend(dataclasses.replace(ALL)).draws(keys, part)
+    info = Pt._batched.cache_info()
+    assert info.misses - own.misses <= 1 and info.hits - own.hits >= 1
+    direct = jax.jit(jax.vmap(lambda k, s: Pt.draw(k, ALL, *sizes, scale=s)))(keys, part)
     _same_draws(a, b)
     _same_draws(a, direct)
-    assert not np.array_equal(a.friction, other.friction)
 
 
 def test_apart_share_draws_each_kind_apart():

@@ -166,16 +166,43 @@ def n_pushes(cfg: PerturbConfig, episode_s: float) -> int:
     return int(episode_s / cfg.push_every_s) + 1
 
 
-def _range(key, shape, lo_hi, scale, toward_low: bool = False):
+def _range(key, shape, span, scale, toward_low: bool = False):
     """``U(lo, hi)`` shrunk by ``scale`` towards 1 (or towards ``lo``); a scale above
     1 (the curriculum's ``perturb_max``) widens it, its low end kept at ``lo / 2``
-    or above (a friction or mass scale stays positive)."""
-    lo, hi = lo_hi
+    or above (a friction or mass scale stays positive). ``span``: the range's
+    :func:`strengths` (``lo, hi - lo`` toward the low end; ``lo - 1, hi - 1, lo / 2``
+    else)."""
     u = jax.random.uniform(key, shape)
     if toward_low:
-        return scale * (lo + u * (hi - lo))
-    lo_s, hi_s = jnp.maximum(1 + scale * (lo - 1), lo / 2), 1 + scale * (hi - 1)
+        lo, width = span
+        return scale * (lo + u * width)
+    lo_1, hi_1, half = span
+    lo_s, hi_s = jnp.maximum(1 + scale * lo_1, half), 1 + scale * hi_1
     return lo_s + u * (hi_s - lo_s)
+
+
+#: the entries of :func:`strengths`, in order
+STRENGTHS = ("push_lo", "push_width", "push_every_s", "push_jitter_s", "init_noise_rad",
+             "friction_lo_1", "friction_hi_1", "friction_half", "mass_lo_1", "mass_hi_1",
+             "mass_half", "motor_lo_1", "motor_hi_1", "motor_half", "com_m", "delay_p",
+             "sensor_noise", "noise_drawn", "apart_share")
+
+
+def strengths(cfg: PerturbConfig):
+    """``float32[len(STRENGTHS)]``: the numbers :func:`draw` takes of ``cfg``, each
+    computed in float64 and rounded once (as a Python constant in a jitted
+    function is), so that one compiled sampler draws every config's worlds and
+    draws them as a sampler compiled for the config would, bit for bit."""
+    import numpy as np
+
+    def span(lo_hi):
+        lo, hi = (float(v) for v in lo_hi)
+        return lo - 1, hi - 1, lo / 2
+    lo, hi = (float(v) for v in cfg.push_n)
+    return np.array((lo, hi - lo, cfg.push_every_s, cfg.push_jitter_s, cfg.init_noise_rad,
+                     *span(cfg.friction), *span(cfg.mass), *span(cfg.motor_strength),
+                     cfg.com_m, cfg.delay_p, cfg.sensor_noise, float(cfg.noise_drawn),
+                     cfg.apart_share), np.float64).astype(np.float32)
 
 
 #: ``fold_in`` tag of the key that says which kinds a world has (``apart_share > 0``)
@@ -195,29 +222,40 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
     if cfg.push_dv_mps[1] > 0:
         raise ValueError("push_dv_mps: turn it into newtons for the robot first "
                          "(PerturbConfig.in_newtons; make_problem does)")
+    return _draw(key, strengths(cfg), n_pushes(cfg, episode_s), n_joints, n_body, n_act, scale)
+
+
+def _draw(key, st, P: int, n_joints: int, n_body: int, n_act: int, scale=1.0) -> Draw:
+    """:func:`draw` of the config whose :func:`strengths` are ``st`` (an array, traced
+    or not) with ``P`` push slots."""
+    st = dict(zip(STRENGTHS, jnp.asarray(st, jnp.float32)))
     k = jax.random.split(key, 10)
-    P = n_pushes(cfg, episode_s)
     scale = jnp.asarray(scale, jnp.float32)
     s = {name: scale[..., i] for i, name in enumerate(MIX_KINDS)} if scale.ndim else \
         dict.fromkeys(MIX_KINDS, scale)
-    if cfg.apart_share > 0:  # 0: no draw at all, the worlds of before bit for bit
-        u = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS) + 1,))
-        on = (u[1:] < 0.5) | (u[0] >= cfg.apart_share)
-        s = {name: s[name] * on[i] for i, name in enumerate(MIX_KINDS)}
-    slot = jnp.arange(1, P + 1, dtype=jnp.float32) * cfg.push_every_s
-    t0 = slot + cfg.push_jitter_s * jax.random.uniform(k[0], (P,))
-    mag = _range(k[1], (P,), cfg.push_n, s["push"], toward_low=True)
+    # each world's kinds (apart_share > 0); at 0 every kind is on (u >= 0), the
+    # worlds of before bit for bit
+    u = jax.random.uniform(jax.random.fold_in(key, MIX_TAG), (len(MIX_KINDS) + 1,))
+    on = (u[1:] < 0.5) | (u[0] >= st["apart_share"])
+    s = {name: jnp.where(on[i], s[name], 0.0) for i, name in enumerate(MIX_KINDS)}
+    slot = jnp.arange(1, P + 1, dtype=jnp.float32) * st["push_every_s"]
+    t0 = slot + st["push_jitter_s"] * jax.random.uniform(k[0], (P,))
+    mag = _range(k[1], (P,), (st["push_lo"], st["push_width"]), s["push"], toward_low=True)
     ang = jax.random.uniform(k[2], (P,), maxval=2 * jnp.pi)
+
+    def span(name):
+        return st[f"{name}_lo_1"], st[f"{name}_hi_1"], st[f"{name}_half"]
+    noise_u = jax.random.uniform(jax.random.fold_in(key, NOISE_TAG))
     return Draw(
-        init_dq=s["init"] * cfg.init_noise_rad * jax.random.normal(k[3], (n_joints,)),
-        friction=_range(k[4], (), cfg.friction, s["friction"]),
-        mass=_range(k[5], (n_body,), cfg.mass, s["mass"]),
-        com=s["mass"] * cfg.com_m * jax.random.normal(k[6], (n_body, 3)),
-        kp=_range(k[7], (n_act,), cfg.motor_strength, s["motor"]),
+        init_dq=s["init"] * st["init_noise_rad"] * jax.random.normal(k[3], (n_joints,)),
+        friction=_range(k[4], (), span("friction"), s["friction"]),
+        mass=_range(k[5], (n_body,), span("mass"), s["mass"]),
+        com=s["mass"] * st["com_m"] * jax.random.normal(k[6], (n_body, 3)),
+        kp=_range(k[7], (n_act,), span("motor"), s["motor"]),
         push_t0=t0, push_f=jnp.stack([mag * jnp.cos(ang), mag * jnp.sin(ang)], axis=-1),
-        delay=jax.random.uniform(k[8], ()) < cfg.delay_p * s["delay"],
-        k_obs=k[9], obs_scale=s["noise"] * cfg.sensor_noise * (
-            jax.random.uniform(jax.random.fold_in(key, NOISE_TAG)) if cfg.noise_drawn else 1.0))
+        delay=jax.random.uniform(k[8], ()) < st["delay_p"] * s["delay"],
+        k_obs=k[9], obs_scale=s["noise"] * st["sensor_noise"] * jnp.where(
+            st["noise_drawn"] > 0, noise_u, 1.0))
 
 
 def present_kinds(cfg: PerturbConfig) -> tuple[str, ...]:
@@ -245,6 +283,13 @@ def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
     return out
 
 
+@functools.lru_cache(maxsize=8)
+def _shared(P: int, sizes: tuple):
+    n_joints, n_body, n_act = sizes
+    return jax.jit(jax.vmap(lambda k, s, st: _draw(k, st, P, n_joints, n_body, n_act, s),
+                            in_axes=(0, 0, None)))
+
+
 @functools.lru_cache(maxsize=32)
 def _batched(cfg: PerturbConfig, sizes: tuple):
     return jax.jit(jax.vmap(lambda k, s: draw(k, cfg, *sizes, scale=s)))
@@ -252,13 +297,28 @@ def _batched(cfg: PerturbConfig, sizes: tuple):
 
 def draws(keys, cfg: PerturbConfig, sizes: tuple, scale=None) -> Draw:
     """:func:`draw` of each of ``keys[E]`` at ``scale[E]`` (or per kind,
-    ``scale[E, len(MIX_KINDS)]``; default 1); ``sizes``:
-    ``Problem.draw_sizes``. Jitted once per config and sizes for the process (a
-    robustness table draws eight kinds of world; an export and its table, or the
-    evaluations of a sweep, draw the same ones again)."""
-    scale = jnp.ones(len(keys), jnp.float32) if scale is None else \
-        jnp.asarray(scale, jnp.float32)
-    return _batched(cfg, tuple(sizes))(keys, scale)
+    ``scale[E, len(MIX_KINDS)]``; default 1); ``sizes``: ``Problem.draw_sizes``.
+
+    Worlds at full strength or none (every scale 0 or 1: a robustness table's, the
+    walker check's) are drawn by one program per sizes and number of pushes for
+    the process, the config's :func:`strengths` its argument: a table's eight
+    kinds of world compile once. A curriculum's fractional scales are drawn by a
+    program compiled for the config, its strengths constants: XLA contracts and
+    reorders the arithmetic of constants (fused multiply-adds), which moves the
+    last bits where a scale is not 0 or 1, so this keeps every search's worlds
+    those of before, bit for bit; at 0 and 1 both programs draw the same (a
+    test holds them so)."""
+    import numpy as np
+    if cfg.push_dv_mps[1] > 0:
+        raise ValueError("push_dv_mps: turn it into newtons for the robot first "
+                         "(PerturbConfig.in_newtons; make_problem does)")
+    scale = np.ones(len(keys), np.float32) if scale is None else \
+        np.asarray(scale, np.float32)
+    n_joints, n_body, n_act, episode_s = sizes
+    if np.all((scale == 0) | (scale == 1)):
+        return _shared(n_pushes(cfg, episode_s), (n_joints, n_body, n_act))(
+            keys, jnp.asarray(scale), jnp.asarray(strengths(cfg)))
+    return _batched(cfg, tuple(sizes))(keys, jnp.asarray(scale))
 
 
 def is_neutral(cfg: PerturbConfig) -> bool:
