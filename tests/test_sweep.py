@@ -95,3 +95,85 @@ zip:
     (row,) = list(csv.DictReader(open(out / "summary.csv")))
     assert row["robust"] in ("yes", "no") and 0 <= float(row["all_at_once"]) <= 1
     assert "seed=0/export/report.html" in (out / "report.html").read_text()
+
+
+CAPTURES = """
+base: {base}
+set: {{generations: 25, backend: native, checkpoint.every: 3, population: 12,
+      episode.trials: 2, episode.duration_s: 2.0, reference.duration_s: 3.0,
+      episode.perturb.push_n: [5, 15], episode.perturb.sensor_noise: 0.05,
+      episode.perturb.init_noise_rad: 0.02, stop_at_walker: true, walker_worlds: 6,
+      walker_share: 0.5, walker_in_batch: true}}
+zip:
+  reference.files: [[], ["cmu:35_01"]]
+  seed: [0, 1]
+"""
+
+
+@pytest.mark.slow
+def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(tmp_path):
+    """Members of other captures share one group (one batch, each reading its own
+    reference); one stops at its walker while the other goes on, and each ends
+    with its solo run's generation, front and rows, bit for bit."""
+    import json
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(CAPTURES.format(base=ROOT / "configs" / "smoke.yaml"))
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.count("group of 2 run(s)") == 1
+    gens = {}
+    for files, seed, label in (("[]", 0, "reference.files=builtin,seed=0"),
+                               ("[cmu:35_01]", 1, "reference.files=35_01,seed=1")):
+        member, solo = out / label, tmp_path / f"solo{seed}"
+        args = ["generations=25", "backend=native", "checkpoint.every=3", "population=12",
+                "episode.trials=2", "episode.duration_s=2.0", "reference.duration_s=3.0",
+                "episode.perturb.push_n=[5,15]", "episode.perturb.sensor_noise=0.05",
+                "episode.perturb.init_noise_rad=0.02", "stop_at_walker=true",
+                "walker_worlds=6", "walker_share=0.5", "walker_in_batch=true",
+                f"seed={seed}", f"reference.files={files}"]
+        r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml",
+                             "--out", str(solo), "--quiet",
+                             *[x for a in args for x in ("--set", a)]],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600)
+        assert r2.returncode == 0, r2.stderr[-2000:]
+        with np.load(member / "front.npz") as a, np.load(solo / "front.npz") as b:
+            assert int(a["generation"]) == int(b["generation"])
+            gens[seed] = int(a["generation"])
+            np.testing.assert_array_equal(a["F"], b["F"])
+            np.testing.assert_array_equal(a["X"], b["X"])
+        rows = [[json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]
+                for d in (member, solo)]
+        keep = ("hypervolume", "best_duration_s", "walker_check_share", "horizon_s")
+        assert [[x.get(k) for k in keep] for x in rows[0]] == \
+            [[x.get(k) for k in keep] for x in rows[1]]
+    assert gens[1] < 25 == gens[0]  # the 35_01 member stopped at its walker, the other ran on
+    summary = {x["run"]: x for x in csv.DictReader(open(out / "summary.csv"))}
+    assert summary["reference.files=35_01,seed=1"]["status"] == "walker"
+
+
+def test_one_batch_of_references_takes_one_robot_episode_and_controller(robot):
+    """stack_problems: problems of two references stack (member 1 reads its own
+    start pose); another episode length is refused, naming what differs."""
+    import dataclasses
+
+    from gaitevo.reference import ReferenceOptions, build_reference
+    from gaitevo.reference.normative import normative_reference
+    from gaitevo.rollout import EpisodeConfig, make_problem
+    from gaitevo.rollout.problem import stack_problems
+    from gaitevo.rollout.step import tables
+    from conftest import AMC, ASF
+    opts = ReferenceOptions(duration_s=3.0)
+    refs = [normative_reference(robot, opts), build_reference([ASF, AMC], robot, opts)]
+    pbs = [make_problem(robot, r, EpisodeConfig(duration_s=1.5), backend="native")
+           for r in refs]
+    both = stack_problems(pbs)
+    assert both.members == tuple(pbs) and stack_problems(pbs[:1]) is pbs[0]
+    T = tables(np, both)
+    np.testing.assert_array_equal(T.qpos0[1], pbs[1].qpos0)
+    np.testing.assert_array_equal(T.q_ref[1], tables(np, pbs[1]).q_ref)
+    assert not np.array_equal(T.q_ref[0], T.q_ref[1])
+    other = dataclasses.replace(pbs[1], n_steps=pbs[1].n_steps - 1)
+    with pytest.raises(ValueError, match="n_steps"):
+        stack_problems([pbs[0], other])

@@ -67,10 +67,18 @@ class StepInputs(NamedTuple):
 STEP_STATS: dict[str, Callable] = {
     "abs_correction_sum": lambda xp, s: xp.mean(xp.abs(s.delta), axis=-1),
     "energy_j": lambda xp, s: xp.sum(xp.abs(s.tau * s.qvel), axis=-1) * s.dt,
-    "sq_tracking_sum": lambda xp, s: xp.mean((s.q_ref - s.q) ** 2, axis=-1),
-    "sq_human_sum": lambda xp, s: xp.mean(((s.q_ref if s.q_human is None else s.q_human)
-                                           - s.q) ** 2, axis=-1),
+    "sq_tracking_sum": lambda xp, s: _row_mean(xp, (s.q_ref - s.q) ** 2),
+    "sq_human_sum": lambda xp, s: _row_mean(
+        xp, ((s.q_ref if s.q_human is None else s.q_human) - s.q) ** 2),
 }
+
+
+def _row_mean(xp, a):
+    """The mean over the last axis, summed in one order whatever ``a``'s layout: numpy
+    gives ``one_row - batch`` the batch's transposed layout, whose mean rounds
+    otherwise than a batch of rows (an episode's table row or its member's, the same
+    numbers: :func:`gaitevo.rollout.problem.stack_problems`)."""
+    return xp.mean(np.ascontiguousarray(a) if xp is np else a, axis=-1)
 
 
 class EpisodeStats(NamedTuple):

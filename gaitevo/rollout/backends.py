@@ -51,14 +51,19 @@ def auto_solver(name: str | None) -> str | None:
     return None if name is None else backend_class(name).auto_solver()
 
 
-def pad_batch(X, keys, horizon, scale, E: int):
-    """An episode batch of at most ``E`` episodes padded to ``E``: zero weights in
-    the first key's world, a horizon of one control step (a padding lane never
-    holds the batch back) and no perturbation. Callers drop the padding's stats."""
+def pad_batch(batch: tuple, E: int) -> tuple:
+    """An episode batch ``(X, keys, horizon, scale[, member])`` of at most ``E``
+    episodes padded to ``E``: zero weights in the first key's world, a horizon of
+    one control step (a padding lane never holds the batch back), no perturbation,
+    member 0. Callers drop the padding's stats."""
+    X, keys, horizon, scale, *member = batch
     more = E - X.shape[0]
     if more <= 0:
-        return X, keys, horizon, scale
-    return (jnp.concatenate([X, jnp.zeros((more, X.shape[1]), X.dtype)]),
-            jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
-            jnp.concatenate([horizon, jnp.ones(more, horizon.dtype)]),
-            jnp.concatenate([scale, jnp.zeros((more,) + scale.shape[1:], scale.dtype)]))
+        return batch
+    out = (jnp.concatenate([X, jnp.zeros((more, X.shape[1]), X.dtype)]),
+           jnp.concatenate([keys, jnp.repeat(keys[:1], more, axis=0)]),
+           jnp.concatenate([horizon, jnp.ones(more, horizon.dtype)]),
+           jnp.concatenate([scale, jnp.zeros((more,) + scale.shape[1:], scale.dtype)]))
+    if member and member[0] is not None:
+        out += (jnp.concatenate([member[0], jnp.zeros(more, member[0].dtype)]),)
+    return out

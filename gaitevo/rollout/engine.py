@@ -92,14 +92,16 @@ class Evaluator:
         (``alive_steps + fell``) each, on this backend."""
         return self.impl.physics_steps(xp, steps_run, self.problem.substeps)
 
-    def episodes(self, X, keys, horizon, scale, on_step=None) -> EpisodeStats:
+    def episodes(self, X, keys, horizon, scale, member=None, on_step=None) -> EpisodeStats:
         """Stats ``[E]`` of episodes ``X[E, P]`` in worlds ``keys[E]``, each at most
         ``horizon[E]`` control steps, perturbations times ``scale[E]`` (or per kind,
-        ``scale[E, 7]``, :func:`gaitevo.rollout.perturb.draw`): device
+        ``scale[E, 7]``, :func:`gaitevo.rollout.perturb.draw`), each of reference
+        ``member[E]`` of a problem of several
+        (:func:`~gaitevo.rollout.problem.stack_problems`; None: the first): device
         arrays (mjx) or numpy (native). ``on_step(t, runner, alive)``: a native
         backend's per-step hook (recording, rendering)."""
         t0 = time.perf_counter()
-        st = self.impl.episodes(X, keys, horizon, scale, on_step=on_step)
+        st = self.impl.episodes(X, keys, horizon, scale, member=member, on_step=on_step)
         self.last_wall_s = time.perf_counter() - t0
         return st
 

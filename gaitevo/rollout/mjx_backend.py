@@ -235,19 +235,20 @@ def perturbed_model(mx, dr: P.Draw):
 
 
 def make_episode(problem: Problem, worlds: int = 1):
-    """``episode(params[n_params], key, horizon, scale) -> EpisodeStats`` (scalars),
-    jit/vmap-able; ``horizon`` (int32) caps the control steps, ``scale`` the
-    perturbations; ``worlds``: how many episodes one vmapped call runs (MuJoCo
-    Warp's contact buffer, :func:`put_model`; MJX-JAX ignores it)."""
+    """``episode(params[n_params], key, horizon, scale, member) -> EpisodeStats``
+    (scalars), jit/vmap-able; ``horizon`` (int32) caps the control steps, ``scale``
+    the perturbations, ``member`` (int32) picks the reference of a problem of
+    several (:func:`~gaitevo.rollout.problem.stack_problems`; else unread);
+    ``worlds``: how many episodes one vmapped call runs (MuJoCo Warp's contact
+    buffer, :func:`put_model`; MJX-JAX ignores it)."""
     pb = problem
     pcfg = pb.episode.perturb
     L = pb.layout
     # On this process's own device: with several processes, jax.devices()[0]
     # may belong to another one, and a jitted function cannot close over it.
     mx, d0 = put_model(pb, device=jax.local_devices()[0], worlds=worlds)
-    T = S.tables(jnp, pb)
+    T = S.tables(jnp, pb)  # qpos0 in the default float (x64 or not)
     qj = jnp.asarray(L.qpos_joint)
-    qpos0 = jnp.asarray(pb.qpos0)  # the default float (x64 or not)
     torso = L.torso_body
 
     feet = jnp.asarray(L.feet_body)
@@ -256,10 +257,12 @@ def make_episode(problem: Problem, worlds: int = 1):
         return S.Reading(d.qpos, d.qvel, d.sensordata, d.xpos[torso, 2], d.xmat[torso, 2, 2],
                          d.actuator_force, d.xpos[feet], d.xmat[torso, 2])
 
-    def episode(params, key, horizon, scale):
+    def episode(params, key, horizon, scale, member=0):
+        member = member if pb.members else None
         dr = P.draw(key, pcfg, *pb.draw_sizes, scale=scale)
         model = perturbed_model(mx, dr) if pcfg.model_varies else mx
-        d = d0.replace(qpos=qpos0.at[qj].add(dr.init_dq), ctrl=T.q_ref[0])
+        d = d0.replace(qpos=S.first(T.qpos0, member).at[qj].add(dr.init_dq),
+                       ctrl=S.at(T.q_ref, member, 0))
         d = mjx.forward(model, d)
         horizon = jnp.minimum(horizon, pb.n_steps)
 
@@ -279,7 +282,7 @@ def make_episode(problem: Problem, worlds: int = 1):
                      if pcfg.sensor_noise > 0 else None)
             return S.control_step(jnp, pb, T, params, c, dr, horizon, noise, physics)
 
-        c0 = S.begin(jnp, pb, T, read(d), sim=_state(d), horizon=horizon)
+        c0 = S.begin(jnp, pb, T, read(d), sim=_state(d), horizon=horizon, member=member)
         c0 = c0._replace(t=jnp.zeros((), jnp.int32))
         c = jax.lax.while_loop(lambda c: (c.t < horizon) & c.alive, step, c0)
         return S.finish(jnp, pb, c)
@@ -366,12 +369,12 @@ class MjxBackend:
         devs = jax.local_devices()
         return devs[: self.n_devices] if self.n_devices else devs
 
-    def _local_episodes(self, X, keys, horizon, scale):
+    def _local_episodes(self, X, keys, horizon, scale, member):
         """One chunk, or without ``microbatch`` one device's share (jitted once per
         shape, the same code on every device)."""
-        return self._episodes_of(X.shape[0])(X, keys, horizon, scale)
+        return self._episodes_of(X.shape[0])(X, keys, horizon, scale, member)
 
-    def episodes(self, X, keys, horizon, scale, on_step=None):
+    def episodes(self, X, keys, horizon, scale, member=None, on_step=None):
         if on_step is not None:
             raise ValueError("on_step (recording every control step) needs the native backend")
         devs = self.devices()
@@ -382,13 +385,15 @@ class MjxBackend:
         unit = procs * n * (self.microbatch or 1)
         pad = -(-E // unit) * unit - E
         X, horizon, scale = jnp.asarray(X), jnp.asarray(horizon), jnp.asarray(scale)
-        X, keys, horizon, scale = pad_batch(X, keys, horizon, scale, E + pad)
+        member = jnp.zeros(E, jnp.int32) if member is None else jnp.asarray(member, jnp.int32)
+        X, keys, horizon, scale, member = pad_batch((X, keys, horizon, scale, member), E + pad)
         per = (E + pad) // (procs * n)
         self._episodes_of(self.microbatch or per)  # outside the trace of self._local
 
         def launch(i):
             sl = slice((me * n + i) * per, (me * n + i + 1) * per)
-            share = jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl]), devs[i])
+            share = jax.device_put((X[sl], keys[sl], horizon[sl], scale[sl], member[sl]),
+                                   devs[i])
             mb = self.microbatch or per
             parts = [self._local(*(a[j:j + mb] for a in share)) for j in range(0, per, mb)]
             return parts[0] if len(parts) == 1 else \

@@ -71,12 +71,14 @@ class NativeRunner:
                          self.xmat[:n, torso, 6:9])
 
     def run(self, params: np.ndarray, draws: P.Draw, horizon: np.ndarray,
-            obs_noise: np.ndarray | None = None, on_step=None) -> EpisodeStats:
+            obs_noise: np.ndarray | None = None, on_step=None,
+            member: np.ndarray | None = None) -> EpisodeStats:
         """Simulate episodes ``e < n`` of ``params[n, n_params]`` (``n <= nsim``)
         in the worlds ``draws`` (numpy, ``[n, ...]``) for at most ``horizon[n]``
         control steps; ``obs_noise[n, T, n_obs]`` is each step's scaled sensor
-        noise. ``on_step(t, runner, alive)``, if given, runs after every control
-        step (recording, rendering)."""
+        noise; ``member[n]``: each episode's reference of a problem of several
+        (else unread). ``on_step(t, runner, alive)``, if given, runs after every
+        control step (recording, rendering)."""
         pb, L, T = self.pb, self.pb.layout, self.tables
         n = params.shape[0]
         params = np.asarray(params, dtype=np.float64)
@@ -84,11 +86,16 @@ class NativeRunner:
         b = self.batch
         b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         self._randomise(draws, n)
+        m = None
+        if pb.members:
+            m = np.zeros(n, np.int64) if member is None else np.asarray(member, np.int64)[:n]
         qpos0 = np.broadcast_to(pb.qpos0, (self.nsim, pb.model.nq)).copy()
+        qpos0[:n] = S.first(T.qpos0, m)
         qpos0[:n, L.qpos_joint] += draws.init_dq
         self.qpos[:] = qpos0
         self.qvel[:] = 0
-        self.ctrl[:] = T.q_ref[0]
+        self.ctrl[:] = T.q_ref[0] if m is None else T.q_ref[0, 0]
+        self.ctrl[:n] = S.at(T.q_ref, m, 0)
         b.forward()
         steps = 0
 
@@ -103,7 +110,7 @@ class NativeRunner:
             return None, self._read(n)
 
         c = S.begin(np, pb, T, S.Reading(*(np.array(v) for v in self._read(n))), batch=(n,),
-                    horizon=horizon)
+                    horizon=horizon, member=m)
         with np.errstate(invalid="ignore", over="ignore"):
             for t in range(int(horizon.max(initial=0))):
                 if not np.any(c.alive & (t < horizon)):
@@ -199,12 +206,13 @@ class NativeBackend:
             self._runner = NativeRunner(self.pb, E)
         return self._runner
 
-    def episodes(self, X, keys, horizon, scale, on_step=None) -> EpisodeStats:
+    def episodes(self, X, keys, horizon, scale, member=None, on_step=None) -> EpisodeStats:
         draws = self.host_draws(keys, scale)
         noise = self.obs_noise(draws)
         draws = jax.tree_util.tree_map(np.asarray, draws._replace(k_obs=None))
         X = np.asarray(X)
         runner = self.runner(X.shape[0])
-        st = runner.run(X, draws, np.asarray(horizon), noise, on_step=on_step)
+        st = runner.run(X, draws, np.asarray(horizon), noise, on_step=on_step,
+                        member=None if member is None else np.asarray(member))
         self.last_physics_steps = runner.last_steps
         return st

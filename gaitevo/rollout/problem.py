@@ -64,6 +64,9 @@ class Problem:
     #: horizon of ``h0`` control steps, growing to all of it at the full episode
     #: (:func:`gaitevo.rollout.step.stride_share`); ``()``: the full stride always
     stride_ramp: tuple = ()
+    #: a sweep's batch of several references (:func:`stack_problems`): each
+    #: member's own problem, this one the first's; ``()``: one reference
+    members: tuple = ()
 
     @property
     def dt(self) -> float:
@@ -92,6 +95,41 @@ class Problem:
         :func:`fallen` compares with ``max_lag_m`` is ``pace_x[t]`` minus the
         root's forward travel."""
         return self.episode.fall.pace_x(self.ref_x)
+
+
+#: what :func:`stack_problems` lets differ between its problems: the reference and
+#: what is made of it (each member reads its own tables; the rest is one batch's)
+PER_REFERENCE = ("reference", "qpos0", "context", "ref_x", "ramp_steps")
+
+
+def stack_problems(problems) -> Problem:
+    """One problem for the episodes of several references on one robot (a sweep's
+    members of other captures, one batch): the first problem, with ``members``
+    holding all of them; each episode then names its member
+    (:class:`gaitevo.rollout.step.Tables` stacks their tables). One problem is
+    itself. The problems must be the same but for :data:`PER_REFERENCE`, with
+    references of the same shape; refused otherwise (a ValueError naming what
+    differs)."""
+    problems = tuple(problems)
+    if len(problems) == 1:
+        return problems[0]
+    first = problems[0]
+    for i, pb in enumerate(problems[1:], 1):
+        for f in dataclasses.fields(Problem):
+            if f.name in PER_REFERENCE + ("model", "layout", "members"):
+                continue
+            a, b = getattr(first, f.name), getattr(pb, f.name)
+            same = np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+            if not same:
+                raise ValueError(f"member {i}: its {f.name} differs from member 0's: "
+                                 "one batch takes one robot, episode and controller")
+        if pb.dt != first.dt or pb.ref_steps != first.ref_steps or pb.reference.arrays.q.shape[1:] != \
+                first.reference.arrays.q.shape[1:]:
+            raise ValueError(f"member {i}: its reference has other shapes than member 0's")
+        if (pb.reference.human_cycle is None) != (first.reference.human_cycle is None):
+            raise ValueError(f"member {i}: one reference knows the human's gait, the other "
+                             "not")
+    return dataclasses.replace(first, members=problems)
 
 
 def robot_mass(model) -> float:

@@ -53,6 +53,12 @@ class Tables(NamedTuple):
       lo, hi: ``[nu]`` actuator control ranges, rad.
       q_human: ``[T, nu]`` the human's joint angles at each step's phase, rad
         (None where the reference does not hold the human's gait cycle).
+      qpos0: ``[nq]`` the start state (:attr:`Problem.qpos0`).
+      ramp: ``[]`` the reference's ramp-in, control steps (:attr:`Problem.ramp_steps`).
+
+    A problem of several references (:func:`~gaitevo.rollout.problem.stack_problems`)
+    has one of each per member in front (``q_ref[M, R, nu]``, ..., ``ramp[M]``; ``lo``
+    and ``hi`` the robot's): :func:`at` reads an episode's row of its member's.
     """
 
     q_ref: Any
@@ -61,17 +67,41 @@ class Tables(NamedTuple):
     lo: Any
     hi: Any
     q_human: Any = None
+    qpos0: Any = None
+    ramp: Any = None
 
 
 def tables(xp, pb: Problem, dtype=None) -> Tables:
-    """:class:`Tables` of ``pb`` as ``xp`` arrays (``dtype``: the backend's float)."""
+    """:class:`Tables` of ``pb`` as ``xp`` arrays (``dtype``: the backend's float);
+    stacked per member for a problem of several references."""
     def arr(a):
         return xp.asarray(np.asarray(a), dtype=dtype)
-    ref = pb.reference.arrays
-    human = arr(pb.reference.human_at(ref.phase[: pb.n_steps])) \
-        if pb.reference.human_cycle is not None else None
-    return Tables(arr(ref.q[: pb.ref_steps]), arr(ref.phase[: pb.ref_steps]), arr(pb.pace_x),
-                  arr(pb.ctrl_lo), arr(pb.ctrl_hi), human)
+
+    def host(p):
+        ref = p.reference.arrays
+        human = p.reference.human_at(ref.phase[: p.n_steps]) \
+            if p.reference.human_cycle is not None else None
+        return (ref.q[: p.ref_steps], ref.phase[: p.ref_steps], p.pace_x, human, p.qpos0)
+    if not pb.members:
+        q, ph, pace, human, qpos0 = host(pb)
+        return Tables(arr(q), arr(ph), arr(pace), arr(pb.ctrl_lo), arr(pb.ctrl_hi),
+                      None if human is None else arr(human), arr(qpos0),
+                      xp.asarray(pb.ramp_steps, xp.int32))
+    cols = list(zip(*(host(p) for p in pb.members)))
+    q, ph, pace, human, qpos0 = (None if c[0] is None else arr(np.stack(c)) for c in cols)
+    return Tables(q, ph, pace, arr(pb.ctrl_lo), arr(pb.ctrl_hi), human, qpos0,
+                  xp.asarray([p.ramp_steps for p in pb.members], xp.int32))
+
+
+def at(a, member, t):
+    """Row ``t`` of table ``a`` (``[..., ·]`` indexed on its first axis), of episode
+    ``member``'s member where the tables are stacked (``member`` not None)."""
+    return a[t] if member is None else a[member, t]
+
+
+def first(a, member):
+    """A per-member entry of the tables (``qpos0``, ``ramp``): the member's, or the one."""
+    return a if member is None else a[member]
 
 
 class Reading(NamedTuple):
@@ -105,6 +135,7 @@ class Carry(NamedTuple):
       s: the reference position (control steps) with a phase-rate output, else None.
       stride: the share of the reference's stride these episodes walk
         (:func:`stride_share`), or None: all of it.
+      member: each episode's member of stacked tables (:class:`Tables`), or None.
     """
 
     t: Any
@@ -120,6 +151,7 @@ class Carry(NamedTuple):
     y0: Any
     s: Any = None
     stride: Any = None
+    member: Any = None
 
 
 def _where(xp, cond, new, old):
@@ -193,30 +225,34 @@ def stride_share(xp, pb: Problem, horizon):
 
 
 def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=(),
-          horizon=None) -> Carry:
+          horizon=None, member=None) -> Carry:
     """The carry of episodes whose start state was just computed (``read``);
-    ``horizon`` (``[...]``, control steps) sets their stride (:func:`stride_share`)."""
+    ``horizon`` (``[...]``, control steps) sets their stride (:func:`stride_share`);
+    ``member`` (``[...]``): each episode's member of stacked tables (else None)."""
     L = pb.layout
     x0, y0, _ = root_pose(xp, read.qpos, L.root_qpos)
     stride = None
     if pb.stride_ramp:
         h = pb.n_steps if horizon is None else horizon
         stride = xp.broadcast_to(stride_share(xp, pb, h), batch).astype(x0.dtype)
+    member = None if member is None or T.q_ref.ndim == 2 else member
+    q0 = at(T.q_ref, member, 0)
     return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata, stride=stride,
-                 prev=xp.broadcast_to(T.q_ref[0], batch + T.q_ref.shape[1:]),
+                 member=member, prev=xp.broadcast_to(q0, batch + T.q_ref.shape[-1:]),
                  alive=xp.ones(batch, bool), alive_steps=xp.zeros(batch, xp.int32),
                  sums=stats_zero(xp, batch), z0=read.torso_z, x0=x0, y0=y0,
                  s=xp.zeros(batch, x0.dtype) if pb.policy.phase_rate > 0 else None)
 
 
-def reference_at(xp, T: Tables, s):
+def reference_at(xp, T: Tables, s, member=None):
     """The reference's targets ``[..., nu]`` and gait phase ``[...]`` at running
     position ``s`` (control steps, ``[...]``), linearly between steps (the phase
     forward, across its wrap), held at the last step past the end."""
-    i = xp.clip(xp.floor(s).astype(xp.int32), 0, T.q_ref.shape[0] - 2)
+    i = xp.clip(xp.floor(s).astype(xp.int32), 0, T.q_ref.shape[-2] - 2)
     f = xp.clip(s - i, 0.0, 1.0)
-    q = T.q_ref[i] * (1 - f[..., None]) + T.q_ref[i + 1] * f[..., None]
-    return q, T.phase[i] + f * ((T.phase[i + 1] - T.phase[i]) % 1.0)
+    q = at(T.q_ref, member, i) * (1 - f[..., None]) + at(T.q_ref, member, i + 1) * f[..., None]
+    p0, p1 = at(T.phase, member, i), at(T.phase, member, i + 1)
+    return q, p0 + f * ((p1 - p0) % 1.0)
 
 
 def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon,
@@ -235,10 +271,13 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     cj, qj, vj = pb.corrected, L.qpos_joint, L.qvel_joint
     active = c.alive & (t < horizon)
     rate = pb.policy.phase_rate > 0
-    q_ref, phase = reference_at(xp, T, c.s) if rate else (T.q_ref[t], T.phase[t])
-    pace = T.pace_x[t]
+    m = c.member
+    q_ref, phase = reference_at(xp, T, c.s, m) if rate else (at(T.q_ref, m, t),
+                                                             at(T.phase, m, t))
+    pace = at(T.pace_x, m, t)
     if c.stride is not None:
-        q_ref = T.q_ref[0] + c.stride[..., None] * (q_ref - T.q_ref[0])
+        q0 = at(T.q_ref, m, 0)
+        q_ref = q0 + c.stride[..., None] * (q_ref - q0)
         pace = pace * c.stride
     err = (q_ref - c.qpos[..., qj])[..., cj] if pb.policy.joint_errors else None
     sd = c.sensordata
@@ -259,11 +298,12 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     x, y, yaw = root_pose(xp, r.qpos, L.root_qpos)
     fell = fallen(xp, r.torso_z, c.z0, r.up_z, finite, cfg.fall, pace - (x - c.x0),
                   y - c.y0, yaw)
-    q_human = None if T.q_human is None else T.q_human[t]
+    q_human = None if T.q_human is None else at(T.q_human, m, t)
     sums = stats_update(xp, c.sums, active,
                         StepInputs(out, q_ref, r.qpos[..., qj], r.actuator_force,
                                    r.qvel[..., vj], pb.dt, q_human,
-                                   gait_step(xp, pb, t, r, c.qpos, yaw, q_human)))
+                                   gait_step(xp, pb, t, r, c.qpos, yaw, q_human,
+                                             first(T.ramp, m))))
     keep = active & finite
     alive = c.alive & ~(fell & active)
     return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),
@@ -274,12 +314,14 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
                       sums=sums)
 
 
-def gait_step(xp, pb: Problem, t, r: Reading, qpos_before, yaw, q_human) -> GaitStep:
+def gait_step(xp, pb: Problem, t, r: Reading, qpos_before, yaw, q_human,
+              ramp=None) -> GaitStep:
     """The gait's inputs of control step ``t`` (:mod:`gaitevo.objectives.gait`):
     feet on the ground where their touch sensors bear ``CONTACT_SHARE`` of the
-    weight; the ramp-in's steps left out."""
+    weight; the ramp-in's steps (``ramp``, default the problem's) left out."""
     L = pb.layout
-    on = xp.where(t >= pb.ramp_steps, 1.0, 0.0) * xp.ones_like(r.torso_z)
+    ramp = pb.ramp_steps if ramp is None else ramp
+    on = xp.where(t >= ramp, 1.0, 0.0) * xp.ones_like(r.torso_z)
     contact = (r.sensordata[..., L.touch] > CONTACT_SHARE * L.weight_n).astype(r.torso_z.dtype)
     row = r.torso_row
     rp = xp.stack([xp.arcsin(xp.clip(row[..., 1], -1, 1)),

@@ -64,6 +64,7 @@ class Member:
     key: jax.Array
     hv_ref: jax.Array
     parents: np.ndarray | None = None  # init_from's controllers [n, P], best first
+    pb: Problem | None = None  # its own problem (its reference's), if not the engine's
 
 
 def initial_population(cfg, pb: Problem, parents: np.ndarray | None = None) -> np.ndarray:
@@ -91,7 +92,7 @@ def initial_population(cfg, pb: Problem, parents: np.ndarray | None = None) -> n
 def make_member(cfg, pb: Problem) -> Member:
     return Member(cfg=cfg, algo=make_algorithm(cfg.algorithm, cfg.population, pb.n_params),
                   key=jax.random.key(cfg.seed),
-                  hv_ref=jnp.asarray(hv_reference(cfg.objectives, pb.context)))
+                  hv_ref=jnp.asarray(hv_reference(cfg.objectives, pb.context)), pb=pb)
 
 
 def _reevaluates(m) -> int:
@@ -123,10 +124,16 @@ def _best(prev, st, dur_s, h):
 
 class Engine:
     """The generation step for a group of members that share one :class:`Problem`
-    and one :class:`Evaluator`: a jitted ask, the evaluator's batch, a jitted tell."""
+    (or one of several references, :func:`~gaitevo.rollout.problem.stack_problems`:
+    member ``i`` the ``i``-th, its episodes reading its own) and one
+    :class:`Evaluator`: a jitted ask, the evaluator's batch, a jitted tell."""
 
     def __init__(self, members: list[Member], evaluator: Evaluator):
-        self.members, self.ev, self.pb = members, evaluator, evaluator.problem
+        self.ev, self.pb = evaluator, evaluator.problem
+        if self.pb.members and len(self.pb.members) != len(members):
+            raise ValueError("a problem of several references needs one member each")
+        own = self.pb.members or (self.pb,) * len(members)
+        self.members = [dataclasses.replace(m, pb=p) for m, p in zip(members, own)]
         self.cur = members[0].cfg.curriculum
         self._ask = jax.jit(self.ask)
         self._tell = jax.jit(self.tell)
@@ -145,7 +152,8 @@ class Engine:
     # --------------------------------------------------------------- pieces
     def _batch(self, Xs, kes, horizons):
         """The group's episodes: controllers ``Xs`` (one array per member), each
-        repeated K times, in its member's worlds, horizons and perturbation scales."""
+        repeated K times, in its member's worlds, horizons and perturbation scales
+        (and, of several references, its member's: ``member``, else None)."""
         pb, K = self.pb, self.pb.episode.trials
         sizes = [x.shape[0] for x in Xs]
         X = jnp.concatenate([jnp.repeat(x, K, axis=0) for x in Xs])
@@ -157,7 +165,9 @@ class Engine:
                                  zip(sizes, horizons)])
         if pb.episode.nominal_trial and K > 1:  # trial 0 of every controller: no perturbation
             scale = jnp.where(jnp.arange(scale.shape[0]) % K == 0, 0.0, scale)
-        return X, keys, h, scale
+        member = jnp.concatenate([jnp.full(n * K, i, jnp.int32) for i, n in enumerate(sizes)]) \
+            if pb.members else None
+        return X, keys, h, scale, member
 
     def _split(self, st, parents: bool = True):
         """Per-member stats ``[N_m, K]`` of the group's batch stats ``[sum N_m K]``
@@ -172,7 +182,7 @@ class Engine:
         return out
 
     def _score(self, m: Member, st, horizon, prev_best):
-        pb, e = self.pb, self.pb.episode
+        pb, e = m.pb, self.pb.episode
         F = objective_matrix(jnp, st, pb.context, m.cfg.objectives, e.aggregate, e.aggregate_q)
         dur = aggregate_trials(jnp, st.alive_steps, +1, e.aggregate, e.aggregate_q)
         h = C.episode_horizon(horizon, pb.n_steps)
@@ -181,7 +191,7 @@ class Engine:
         return F, best, reached
 
     def _row(self, m: Member, s: RunState, st) -> dict:
-        pb, e = self.pb, self.pb.episode
+        pb, e = m.pb, self.pb.episode
         F = s.algo.F
         n = s.algo.X.shape[0]  # this generation's controllers (not the parents evaluated again)
         st_n = jax.tree_util.tree_map(lambda a: a[:n], st)
@@ -261,17 +271,17 @@ class Engine:
             # parents scored again): on a GPU, generation 0 padded to it (lanes of one
             # step, left out of every score and count) runs the generations' program
             # instead of compiling its own
-            batch = pad_batch(*self._kinds(batch), self._gen_E + self.extra_E)
+            batch = pad_batch(self._kinds(batch), self._gen_E + self.extra_E)
         return self._init(X0s, self.ev.episodes(*batch))
 
     def _kinds(self, batch):
         """``batch`` with its scales per kind (``[E, kinds]``, every kind the lane's
         scale: the same worlds bit for bit) when the walker check shares the batch
         (its worlds are per kind); as it is otherwise."""
-        X, keys, h, scale = batch
+        X, keys, h, scale, member = batch
         if self.extra_E and scale.ndim == 1:
             scale = jnp.broadcast_to(scale[:, None], (scale.shape[0], len(MIX_KINDS)))
-        return X, keys, h, scale
+        return X, keys, h, scale, member
 
     def step_with(self, states, g: int, plan=None):
         """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
@@ -279,11 +289,11 @@ class Engine:
         rows, stats of the check's lanes)``."""
         g = jnp.int32(g)
         Xs, asked, batch = self._ask(states, g)
-        X, keys, h, scale = self._kinds(batch)
+        batch = self._kinds(batch)
         if plan is not None:
-            X, keys, h, scale = (jnp.concatenate([a, b]) for a, b in
-                                 zip((X, keys, h, scale), plan.batch))
-        stats = self.ev.episodes(*pad_batch(X, keys, h, scale, self._gen_E + self.extra_E))
+            batch = tuple(None if a is None else jnp.concatenate([a, b])
+                          for a, b in zip(batch, plan.batch))
+        stats = self.ev.episodes(*pad_batch(batch, self._gen_E + self.extra_E))
         E = self._gen_E
         gen = jax.tree_util.tree_map(lambda a: a[:E], stats)
         new, rows = self._tell(states, Xs, asked, gen, g)

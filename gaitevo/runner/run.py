@@ -36,6 +36,7 @@ from gaitevo.errors import ConfigError, GaitevoError
 from gaitevo.objectives import longest_first
 from gaitevo.reference import load_reference
 from gaitevo.rollout import make_evaluator
+from gaitevo.rollout.problem import stack_problems
 from gaitevo.runner import files as io
 from gaitevo.runner.build import load_robot_of, make_problem_from, make_reference, resolved
 from gaitevo.runner.checkpoint import Checkpointer, RunLock
@@ -64,10 +65,20 @@ class Outcome:
 
 
 def make_engine(cfgs: list[Config], ref) -> Engine:
-    """One engine for runs that share every shape (a run, or a sweep group)."""
-    pb = make_problem_from(cfgs[0], ref)
+    """One engine for runs that share every shape (a run, or a sweep group);
+    ``ref``: their reference, or a list of one per run (a sweep of several captures: one
+    batch of their episodes, each run reading its own,
+    :func:`~gaitevo.rollout.problem.stack_problems`)."""
+    refs = list(ref) if isinstance(ref, list) else [ref] * len(cfgs)
+    if len(refs) != len(cfgs):
+        raise ValueError("make_engine: one reference, or one per config")
+    if all(r is refs[0] for r in refs):
+        pbs = [make_problem_from(cfgs[0], refs[0])] * len(cfgs)
+    else:
+        pbs = [make_problem_from(c, r) for c, r in zip(cfgs, refs)]
+    pb = stack_problems(pbs) if any(p is not pbs[0] for p in pbs) else pbs[0]
     ev = make_evaluator(pb, cfgs[0].objectives, cfgs[0].backend, cfgs[0].microbatch)
-    return Engine([make_member(c, pb) for c in cfgs], ev)
+    return Engine([make_member(c, p) for c, p in zip(cfgs, pbs)], ev)
 
 
 def read_checkpoints(run_dir, cfg: Config | None = None, ref=None):
@@ -186,35 +197,66 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     checkpoint) and stops there; if not, its candidates are scored again where
     generation ``g + 1`` still holds them. What is due next follows from the
     states and rows alone, so a resumed run checks what the uninterrupted one did.
-    Returns ``(g, states)``."""
+
+    Members of a group stop one by one: a member whose walker passed keeps its
+    state, rows and checkpoint of that generation (its lanes still ride in the
+    batch, their results dropped) while the others go on, and a check's verdict
+    touches only the members it was due for, so each member ends as its solo run
+    does. Returns ``(g, states)``: the last generation run and every member's
+    final state."""
     cfg = engine.members[0].cfg
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
     check = WalkerCheck(engine, cfg)
+    M = len(hist)
+    done = [False] * M  # stopped at its walker
 
-    def walked():  # the best controller so far walked the whole episode in every trial
-        return cfg.stop_at_walker and all(_walked(h[-1], engine.pb) for h in hist)
+    def walked(i):  # member i's best so far walked the whole episode in every trial
+        return cfg.stop_at_walker and not done[i] and _walked(hist[i][-1], engine.pb)
+
+    def due_for():
+        return [walked(i) for i in range(M)]
 
     def due(states, g):  # walker_in_batch: the check generation g's rows call for
-        return check.plan(states, g) if check.in_batch and walked() else None
+        return check.plan(states, g) if check.in_batch and any(due_for()) else None
 
-    def record(v, states, steps):
-        for h, share, w, hl, s in zip(hist, v.shares, v.winners, v.likeness, states):
+    def record(v, states, steps, who):
+        for i, (h, share, w, hl, s) in enumerate(zip(hist, v.shares, v.winners, v.likeness,
+                                                     states)):
+            if not who[i]:
+                continue
             Xf, _ = io.front_arrays(s.algo)
             h[-1]["walker_check_share"] = share
             if np.isfinite(hl):
                 h[-1]["walker_check_human_likeness"] = hl
-            h[-1]["physics_steps"] += steps / len(hist)
+            h[-1]["physics_steps"] += steps / sum(who)
             at = np.flatnonzero(np.all(Xf == w, axis=1))
             if at.size:  # a rescored candidate may have left the front
                 h[-1]["walker_check_solution"] = int(at[0])
 
+    def save(i, g_i, s):
+        ckpts[i].save(g_i, s, {"generation": g_i, "history": hist[i]})
+        if writer:
+            io.write_metrics(dirs[i], hist[i])
+            io.write_front(dirs[i], s.algo, cfg.objectives)
+
+    def stopped(i, g_i):
+        row = hist[i][-1]
+        share = row.get("walker_check_share")
+        log(f"gaitevo: {dirs[i]}: a walker of the whole episode at generation {g_i} "
+            f"({row['wall_s']:.0f} s)" + (
+                "" if share is None else f"; it walked {100 * share:.0f} % of "
+                f"{cfg.walker_worlds} fresh worlds"))
+
+    plan_for = due_for()  # the members the pending plan's check is due for
     plan = due(states, g)
     last = time.perf_counter()
     kill_after = int(os.environ.get("GAITEVO_TEST_KILL_AFTER", "-1"))  # a test hook (below)
-    while g < total:
+    gens = [g] * M  # each member's generation
+    while g < total and not all(done):
         g += 1
         before = states
-        states, rows, xst = engine.step_with(states, g, plan)
+        stepped, rows, xst = engine.step_with(states, g, plan)
+        states = tuple(s if done[i] else n for i, (s, n) in enumerate(zip(states, stepped)))
         if g == kill_after:  # test hook: die between checkpoints, as a killed run does
             os.kill(os.getpid(), 9)
         rows = jax.device_get(rows)
@@ -222,46 +264,54 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         new = [rows_to_host(r, [g], [now - t_start])[0] for r in rows]
         speed = sum(r["physics_steps"] for r in new) / max(now - last, 1e-9)
         last = now
-        for h, r in zip(hist, new):
-            r["steps_per_s"] = speed
-            h.append(r)
+        for i, (h, r) in enumerate(zip(hist, new)):
+            if not done[i]:
+                r["steps_per_s"] = speed
+                h.append(r)
+                gens[i] = g
         if bar is not None:
-            bar.update_to(g, new[0])
-        walker, verdict = walked(), None
+            bar.update_to(g, next((r for r, d in zip(new, done) if not d), new[0]))
+        passed, who, verdict = [False] * M, [False] * M, None
         if check.in_batch:  # the check of generation g - 1's candidates rode in this batch
-            verdict = check.outcome(states, plan, xst, locate=True) if plan else None
-        elif walker and check.active:  # a walker of K worlds must also walk fresh ones
-            verdict = check.now(states, g)
+            if plan is not None:
+                who = plan_for
+                verdict = check.outcome(states, plan, xst, locate=True)
+        else:
+            who = due_for()
+            if any(who) and check.active:  # a walker of K worlds must also walk fresh ones
+                verdict = check.now(states, g)
+            elif any(who):  # the robot's own world only: its walker is the run's
+                passed = list(who)
         if verdict is not None:
-            walker, steps = verdict.passed, verdict.steps
-            if walker and check.in_batch:  # back to the generation checked; this one dropped
-                steps += sum(h.pop()["physics_steps"] for h in hist)
-                g, states = plan.generation, before
-                for h in hist:
-                    h[-1]["walker_check_wall_s"] = now - t_start
-            elif not walker:  # walker_rescore: the failed members' candidates scored again
-                states = verdict.states
-            record(verdict, states, steps)
-        elif check.in_batch:
-            walker = False  # its check runs in the next generation's batch
-        plan = None if walker else due(states, g)
-        if g % every == 0 or g == total or walker:
-            for d, ck, s, h in zip(dirs, ckpts, states, hist):
-                ck.save(g, s, {"generation": g, "history": h})
-                if writer:
-                    io.write_metrics(d, h)
-                    io.write_front(d, s.algo, cfg.objectives)
-            if walker and g < total:
-                check = hist[0][-1].get("walker_check_share")
-                log(f"gaitevo: {dirs[0]}: a walker of the whole episode at generation {g} "
-                    f"({hist[0][-1]['wall_s']:.0f} s)" + (
-                        "" if check is None else f"; it walked {100 * check:.0f} % of "
-                        f"{cfg.walker_worlds} fresh worlds"))
-                break
-            if limit and time.perf_counter() - t_start >= limit and g < total:
+            steps = verdict.steps
+            passed = [w and v >= check.share for w, v in zip(who, verdict.shares)]
+            states = list(states)
+            for i in range(M):
+                if passed[i] and check.in_batch:  # back to the generation checked
+                    steps += hist[i].pop()["physics_steps"]
+                    hist[i][-1]["walker_check_wall_s"] = now - t_start
+                    gens[i], states[i] = plan.generation, before[i]
+                elif who[i] and not passed[i]:  # walker_rescore: its candidates scored again
+                    states[i] = verdict.states[i]
+            states = tuple(states)
+            record(verdict, states, steps, who)
+        for i in range(M):
+            if passed[i]:
+                save(i, gens[i], states[i])
+                done[i] = True
+                if gens[i] < total:
+                    stopped(i, gens[i])
+        plan_for = due_for()
+        plan = due(states, g)
+        if g % every == 0 or g == total:
+            for i in range(M):
+                if not done[i]:
+                    save(i, g, states[i])
+            if limit and time.perf_counter() - t_start >= limit and g < total \
+                    and not all(done):
                 log(f"gaitevo: {dirs[0]}: time_limit_s {limit:g} reached at generation {g}")
                 break
-    return g, states
+    return max(gens), states
 
 
 def _walked(row: dict, pb) -> bool:
@@ -313,6 +363,7 @@ def orchestrate(engine: Engine, dirs, ref, restore: bool, total: int, t_start: f
     checkpoint. ``writer``: this process writes the folders (process 0).
     Returns ``(generation, states, histories)``."""
     dirs = [Path(d) for d in dirs]
+    refs = list(ref) if isinstance(ref, list) else [ref] * len(dirs)
     created = [io.Created(d) for d in dirs] if writer else []
     try:
         with contextlib.ExitStack() as stack:
@@ -320,9 +371,9 @@ def orchestrate(engine: Engine, dirs, ref, restore: bool, total: int, t_start: f
                 for d in dirs:
                     stack.enter_context(RunLock(d))
             ckpts = []
-            for m, d in zip(engine.members, dirs):
+            for m, d, r in zip(engine.members, dirs, refs):
                 if writer and (not restore or not (d / "config.yaml").exists()):
-                    io.save_run_inputs(d, m.cfg, ref)
+                    io.save_run_inputs(d, m.cfg, r)
                 ck = Checkpointer(d / "checkpoints", m.cfg.checkpoint.max_to_keep, writer)
                 stack.callback(ck.close)
                 ckpts.append(ck)

@@ -12,10 +12,12 @@ so each can be resumed, exported and evaluated on its own. A member that
 changes ``algorithm.name`` starts from that algorithm's defaults (the base's
 settings of its own algorithm do not carry over), keeping the base's
 ``weight_bound`` and ``init_sigma``. Runs that share every shape (all but
-seed, name and algorithm) are one group: each generation evaluates all their
-controllers in **one batched rollout** through the same loop as ``gaitevo
-run`` (:mod:`gaitevo.runner.loop`), each with its own keys, so every member
-equals its solo run. A sweep run again skips finished runs and resumes
+seed, name, algorithm and the reference's capture and retargeting: the same
+robot, episode, controller and reference length) are one group: each
+generation evaluates all their controllers in **one batched rollout** through
+the same loop as ``gaitevo run`` (:mod:`gaitevo.runner.loop`), each with its
+own keys and its own reference's tables, so every member equals its solo run
+(a sweep of every capture is one batch). A sweep run again skips finished runs and resumes
 unfinished ones; each member whose config says ``export: true`` is exported as
 ``gaitevo run`` would; ``summary.csv`` compares final hypervolume, best duration,
 distance, wall time, the time to a walker and, where exported, the walker's
@@ -34,12 +36,15 @@ import numpy as np
 from gaitevo.errors import ConfigError
 from gaitevo.reference import load_reference
 from gaitevo.robot import load_robot
+from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner.config import config_from_dict, to_dict
 from gaitevo.runner.build import make_reference, resolved
 from gaitevo.runner.run import make_engine, orchestrate
 from gaitevo.yamlio import read_yaml_mapping
 
 GROUP_FREE = ("seed", "name", "algorithm", "output_dir")
+#: what of ``reference`` members of one group share: their tables' length
+REFERENCE_SHAPE = ("duration_s", "control_hz")
 COMMON_ALGO = ("weight_bound", "init_sigma")
 
 
@@ -61,6 +66,14 @@ def _member(base: dict, values: dict) -> dict:
     for k, v in values.items():
         _set(raw, k, v)
     return raw
+
+
+def _label(v) -> str:
+    """A value as a member's label: a list of capture files by their names
+    (``reference.files=35_01``, ``16_15+16``; ``builtin``: none, the built-in gait)."""
+    if isinstance(v, list):
+        return "+".join(Path(str(x).split(":")[-1]).stem for x in v) or "builtin"
+    return str(v)
 
 
 def expand(path) -> tuple[str, list[tuple[str, object]]]:
@@ -87,7 +100,7 @@ def expand(path) -> tuple[str, list[tuple[str, object]]]:
     for g in grid_rows:
         for z in zip_rows:
             values = {**g, **z}
-            label = ",".join(f"{k}={v}" for k, v in values.items()) or "run"
+            label = ",".join(f"{k}={_label(v)}" for k, v in values.items()) or "run"
             raw_cfg = _member(base, values)
             raw_cfg["name"] = label.replace("/", "_")
             cfg = config_from_dict(raw_cfg, str(path),
@@ -100,6 +113,8 @@ def shape_key(cfg) -> str:
     d = to_dict(cfg)
     for k in GROUP_FREE:
         d.pop(k, None)
+    d["reference"] = {k: v for k, v in (d.get("reference") or {}).items()
+                      if k in REFERENCE_SHAPE}
     return json.dumps(d, sort_keys=True)
 
 
@@ -111,11 +126,22 @@ def groups(members):
 
 
 def _finished(run_dir: Path, cfg) -> bool:
+    """Whether the member ran all its generations, or stopped at its walker (its
+    last row a walker of the whole episode that passed the walker check, if any)."""
     f = run_dir / "front.npz"
     if not f.exists():
         return False
     with np.load(f) as z:
-        return int(z["generation"]) >= cfg.generations
+        if int(z["generation"]) >= cfg.generations:
+            return True
+    checked = bool(cfg.walker_worlds) and not is_neutral(cfg.episode.perturb)
+    try:
+        row = json.loads((run_dir / "metrics.jsonl").read_text().splitlines()[-1])
+    except (OSError, IndexError, ValueError):
+        return False
+    return bool(cfg.stop_at_walker and row.get("best_duration_s", 0) >=
+                cfg.episode.duration_s - 1e-6 and row.get("best_walk_share", 0) >= 1
+                and row.get("walker_check_share", 0.0 if checked else 1.0) >= cfg.walker_share)
 
 
 def run_group(members, root: Path, log=print) -> list[tuple[str, object, Path]]:
@@ -130,15 +156,30 @@ def run_group(members, root: Path, log=print) -> list[tuple[str, object, Path]]:
 
 def _run_together(todo, log):
     dirs = [d for _, _, d in todo]
-    have = [d / "reference.npz" for d in dirs if (d / "reference.npz").exists()]
-    ref = load_reference(have[0]) if have else make_reference(todo[0][1],
-                                                             load_robot(todo[0][1].robot))
+    robot, made = load_robot(todo[0][1].robot), {}
+    refs = []
+    for _, c, d in todo:  # each member's own (members of one capture: one reference)
+        if (d / "reference.npz").exists():
+            refs.append(load_reference(d / "reference.npz"))
+        else:
+            key = json.dumps(to_dict(c).get("reference"), sort_keys=True)
+            if key not in made:
+                made[key] = make_reference(c, robot)
+            refs.append(made[key])
+    same = all(_same_reference(r, refs[0]) for r in refs)
+    ref = refs[0] if same else refs
     cfg0 = todo[0][1]
     engine = make_engine([c for _, c, _ in todo], ref)
     g, states, hist = orchestrate(engine, dirs, ref, True, cfg0.generations,
                                   time.perf_counter(), log=log)
     log(f"group of {len(todo)}: generation {g}/{cfg0.generations}, best duration "
         + ", ".join(f"{h[-1]['best_duration_s']:.2f}" for h in hist) + " s")
+
+
+def _same_reference(a, b) -> bool:
+    """Whether two references are the same tables (a member's saved one and another's
+    built anew are: a seed sweep stays one problem)."""
+    return a is b or all(np.array_equal(x, y) for x, y in zip(a.arrays, b.arrays))
 
 
 def sweep(path, out=None, log=print):

@@ -42,7 +42,7 @@ class CheckPlan(NamedTuple):
     sizes: tuple  # each member's episodes in ``batch``
     worlds: int
     apart: bool
-    batch: tuple  # (X, keys, horizon, scale) of every member's episodes, in order
+    batch: tuple  # (X, keys, horizon, scale, member or None) of every member's episodes
 
 
 class Verdict(NamedTuple):
@@ -79,7 +79,7 @@ class WalkerCheck:
         pb, cands, Xc, sizes, parts = eng.pb, [], [], [], []
         worlds, most = self.worlds, self.most
         rows = apart_scales(pb.episode.perturb, worlds) if self.apart else None
-        for m, s in zip(eng.members, states):
+        for i, (m, s) in enumerate(zip(eng.members, states)):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
             front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
             cand = front[longest_first(F[front], m.cfg.objectives)][:most]
@@ -91,11 +91,12 @@ class WalkerCheck:
             scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if self.apart else \
                 jnp.ones((E, len(MIX_KINDS)) if eng.extra_E else E, jnp.float32)
             parts.append((jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
-                          jnp.full(E, pb.n_steps, jnp.int32), scale))
+                          jnp.full(E, pb.n_steps, jnp.int32), scale,
+                          jnp.full(E, i, jnp.int32) if pb.members else None))
             cands.append(cand)
             Xc.append(X[cand])
             sizes.append(E)
-        batch = tuple(jnp.concatenate(p) for p in zip(*parts))
+        batch = tuple(None if p[0] is None else jnp.concatenate(p) for p in zip(*parts))
         return CheckPlan(int(g), tuple(cands), tuple(Xc), tuple(sizes), worlds, self.apart,
                          batch)
 
@@ -104,7 +105,7 @@ class WalkerCheck:
         the lanes of all members in a row)."""
         ev, st, at = self.engine.ev, [], 0
         for E in plan.sizes:
-            st.append(ev.episodes(*(a[at:at + E] for a in plan.batch)))
+            st.append(ev.episodes(*(None if a is None else a[at:at + E] for a in plan.batch)))
             at += E
         return jax.tree_util.tree_map(lambda *a: np.concatenate([np.asarray(x) for x in a]),
                                       *st)
@@ -123,6 +124,7 @@ class WalkerCheck:
         pb, shares, winners, likeness, steps, out = eng.pb, [], [], [], 0.0, []
         worlds, at = plan.worlds, 0
         for m, s, cand, Xc, E in zip(eng.members, states, plan.cands, plan.X, plan.sizes):
+            pb = m.pb  # its own reference's (the objectives' context)
             st = jax.tree_util.tree_map(lambda a, a0=at: a[a0:a0 + E], stats)
             at += E
             fell, alive = np.asarray(st.fell), np.asarray(st.alive_steps)
