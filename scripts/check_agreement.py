@@ -3,8 +3,8 @@
 Any MJX result should be re-checkable outside JAX; with contacts, how well the two
 agree depends on how far the constraint solver is converged. Example (dev box)::
 
-    python scripts/check_agreement.py results/qrio_cmu35 --physics 2,6 4,8 10,20
-    python scripts/check_agreement.py results/qrio_cmu35 --physics run --impl warp
+    python scripts/check_agreement.py results/qrio_default --physics 2,6 4,8 10,20
+    python scripts/check_agreement.py results/qrio_default --physics run --impl warp
 
 prints each solution's duration and distance in both backends for each
 ``iterations,ls_iterations`` pair (solver Newton) and writes JSON (``--json``).

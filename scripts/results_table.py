@@ -4,7 +4,8 @@
 
 One Markdown table of the walkers (own world, robustness per kind, run time) and one of how
 human they walk (human-likeness and the walker targets), from each ``RUN/export/``'s
-``robustness.json`` and ``similarity.json`` and the run's ``metrics.jsonl`` and ``config.yaml``.
+``robustness.json`` and ``similarity.json`` and the run's ``metrics.jsonl`` and ``config.yaml``;
+a sweep's folder (its ``summary.csv``) gives a row per member, ``SWEEP/MEMBER``.
 """
 
 from __future__ import annotations
@@ -27,9 +28,21 @@ def _robot_name(robot: str) -> str:
         return Path(robot).stem
 
 
+def run_dirs(root: Path) -> list[Path]:
+    """The exported runs under ``root``: its run folders, and each sweep's members
+    (a folder with a ``summary.csv``)."""
+    found = []
+    for p in sorted(root.iterdir()):
+        if (p / "summary.csv").is_file():
+            found += [m for m in sorted(p.iterdir()) if (m / "export" / "similarity.json").exists()]
+        elif (p / "export" / "similarity.json").exists():
+            found.append(p)
+    return found
+
+
 def rows(root: Path) -> list[dict]:
     out = []
-    for d in sorted(p for p in root.iterdir() if (p / "export" / "similarity.json").exists()):
+    for d in run_dirs(root):
         ex = d / "export"
         sim = json.loads((ex / "similarity.json").read_text())
         rob = json.loads((ex / "robustness.json").read_text())
@@ -38,7 +51,7 @@ def rows(root: Path) -> list[dict]:
         last = hist[-1]
         t = {x["feature"]: x for x in sim.get("targets", [])}
         out.append({
-            "run": d.name, "robot": _robot_name(str(cfg["robot"])),
+            "run": d.relative_to(root).as_posix(), "robot": _robot_name(str(cfg["robot"])),
             "capture": ", ".join(cfg["reference"]["files"]) or "built-in",
             "solution": sim["solution"], "generation": last["generation"],
             "wall_s": last.get("walker_check_wall_s", last["wall_s"]),

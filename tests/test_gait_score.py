@@ -109,11 +109,12 @@ def test_a_walker_that_drifts_or_limps_scores_worse_than_one_that_does_not():
 
 
 def test_a_run_folder_written_before_the_score_gets_its_target_from_the_capture():
-    """A committed run's reference.npz has no human_gait; reading the run folder
-    gives it, from the capture, the same as a reference built now."""
+    """A run folder of gaitevo 0.1 (tests/data/run_0_1, on CMU 35_01): its
+    reference.npz has no human_gait; reading the run folder gives it, from the
+    capture, the same as a reference built now."""
     from gaitevo.reference import load_reference
     from gaitevo.runner.build import make_reference, open_run, load_robot_of
-    run = RESULTS / "qrio_cmu35"
+    run = RESULTS.parent / "tests" / "data" / "run_0_1"
     assert "human_gait" not in load_reference(run / "reference.npz").meta
     files = open_run(run)
     now = make_reference(files.cfg, load_robot_of(files.cfg))

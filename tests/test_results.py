@@ -11,16 +11,28 @@ import pytest
 from gaitevo.analysis.evaluate import evaluate
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
-FLAGSHIPS = sorted(p.name for p in RESULTS.iterdir() if (p / "export").is_dir())
+#: a flagship: a run folder (``results/NAME``) or a sweep's (``results/SWEEP``, its
+#: summary.csv beside its members' run folders, ``SWEEP/MEMBER``)
+SWEEPS = sorted(p.name for p in RESULTS.iterdir() if (p / "summary.csv").is_file())
+FLAGSHIPS = sorted([p.name for p in RESULTS.iterdir() if (p / "export").is_dir()] +
+                   [f"{s}/{m.name}" for s in SWEEPS for m in (RESULTS / s).iterdir()
+                    if (m / "export").is_dir()])
 
 
 def test_results_hold_the_flagships_exported_and_no_more():
-    """At most eight flagship runs, each exported (report, video, the standalone controller,
-    robustness and similarity), no absolute paths, 15 MB in all."""
-    assert 6 <= len(FLAGSHIPS) <= 8 and FLAGSHIPS == sorted(p.name for p in RESULTS.iterdir()
-                                                            if p.is_dir())
+    """At most eight flagship folders (runs, or a sweep of runs), each run exported (report,
+    video, the standalone controller, robustness and similarity), no absolute paths, 24 MB
+    in all."""
+    folders = sorted(p.name for p in RESULTS.iterdir() if p.is_dir())
+    assert 6 <= len(folders) <= 8 and folders == sorted({f.split("/")[0] for f in FLAGSHIPS})
+    for s in SWEEPS:  # a sweep's summary lists its members, each exported
+        import csv
+        rows = list(csv.DictReader(open(RESULTS / s / "summary.csv")))
+        assert sorted(f"{s}/{r['run']}" for r in rows) == [f for f in FLAGSHIPS
+                                                          if f.startswith(f"{s}/")]
+        assert (RESULTS / s / "report.html").is_file()
     size = sum(f.stat().st_size for f in RESULTS.rglob("*") if f.is_file())
-    assert size <= 15 * 2**20, size
+    assert size <= 24 * 2**20, size
     for name in FLAGSHIPS:
         ex = RESULTS / name / "export"
         for f in ("report.html", "front.csv", "controller.json", "robot.mjb",

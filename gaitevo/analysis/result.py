@@ -3,7 +3,7 @@
 ::
 
     import gaitevo
-    run = gaitevo.load_run("results/qrio_cmu35")
+    run = gaitevo.load_run("results/qrio_default")
     k = run.best                                   # the longest walker on the front
     print(run.duration_s[k], run.mean_correction_rad[k])
     res = run.simulate(k)                          # native MuJoCo, float64

@@ -196,7 +196,9 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     if it passes, the run goes back to generation ``g`` (its states, rows and
     checkpoint) and stops there; if not, its candidates are scored again where
     generation ``g + 1`` still holds them. What is due next follows from the
-    states and rows alone, so a resumed run checks what the uninterrupted one did.
+    states and rows alone, so a resumed run checks what the uninterrupted one did. A
+    resumed run's ``wall_s`` goes on from its last row (the search's time over its
+    processes, start-up left out); ``time_limit_s`` counts from this process's start.
 
     Members of a group stop one by one: a member whose walker passed keeps its
     state, rows and checkpoint of that generation (its lanes still ride in the
@@ -208,6 +210,9 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
     check = WalkerCheck(engine, cfg)
     M = len(hist)
+    # the rows' clock goes on from a resumed run's last row (the search's time over
+    # every process); time_limit_s counts this process's
+    clock0 = t_start - (max(h[-1].get("wall_s", 0.0) for h in hist) if g > 0 else 0.0)
     done = [False] * M  # stopped at its walker
 
     def walked(i):  # member i's best so far walked the whole episode in every trial
@@ -261,7 +266,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             os.kill(os.getpid(), 9)
         rows = jax.device_get(rows)
         now = time.perf_counter()
-        new = [rows_to_host(r, [g], [now - t_start])[0] for r in rows]
+        new = [rows_to_host(r, [g], [now - clock0])[0] for r in rows]
         speed = sum(r["physics_steps"] for r in new) / max(now - last, 1e-9)
         last = now
         for i, (h, r) in enumerate(zip(hist, new)):
@@ -289,7 +294,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             for i in range(M):
                 if passed[i] and check.in_batch:  # back to the generation checked
                     steps += hist[i].pop()["physics_steps"]
-                    hist[i][-1]["walker_check_wall_s"] = now - t_start
+                    hist[i][-1]["walker_check_wall_s"] = now - clock0
                     gens[i], states[i] = plan.generation, before[i]
                 elif who[i] and not passed[i]:  # walker_rescore: its candidates scored again
                     states[i] = verdict.states[i]
