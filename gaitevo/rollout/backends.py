@@ -1,7 +1,7 @@
 """The backend registry: a name -> the class that runs a batch of episodes.
 
 A backend is a class ``(problem, microbatch, n_devices)`` with
-``episodes(X, keys, horizon, scale, on_step=None)``, ``physics_steps(xp,
+``episodes(X, keys, horizon, scale, member=None, on_step=None)``, ``physics_steps(xp,
 steps_run, substeps)``, ``episode_bytes()``, ``auto_solver()`` (what
 ``physics.solver: auto`` means there) and flags: ``compiles_per_shape``
 (a new batch shape costs a compile, so callers keep shapes fixed),

@@ -16,7 +16,7 @@ own keys) on a backend of :data:`BACKENDS`, each running the one episode of
 * ``"auto"``: mjx where JAX sees a GPU, native otherwise.
 
 A backend is a class ``(problem, microbatch, n_devices)`` with
-``episodes(X, keys, horizon, scale, on_step=None)``, ``physics_steps(xp,
+``episodes(X, keys, horizon, scale, member=None, on_step=None)``, ``physics_steps(xp,
 steps_run, substeps)`` and ``episode_bytes()``; :func:`register_backend` adds
 one. The result is a deterministic function of its inputs on either backend;
 the runner's generation step (:mod:`gaitevo.runner.loop`) is a jitted ask,
@@ -101,7 +101,8 @@ class Evaluator:
         arrays (mjx) or numpy (native). ``on_step(t, runner, alive)``: a native
         backend's per-step hook (recording, rendering)."""
         t0 = time.perf_counter()
-        st = self.impl.episodes(X, keys, horizon, scale, member=member, on_step=on_step)
+        more = {} if member is None else {"member": member}  # a backend of before takes none
+        st = self.impl.episodes(X, keys, horizon, scale, on_step=on_step, **more)
         self.last_wall_s = time.perf_counter() - t0
         return st
 

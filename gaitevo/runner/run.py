@@ -76,7 +76,10 @@ def make_engine(cfgs: list[Config], ref) -> Engine:
         pbs = [make_problem_from(cfgs[0], refs[0])] * len(cfgs)
     else:
         pbs = [make_problem_from(c, r) for c, r in zip(cfgs, refs)]
-    pb = stack_problems(pbs) if any(p is not pbs[0] for p in pbs) else pbs[0]
+    try:
+        pb = stack_problems(pbs) if any(p is not pbs[0] for p in pbs) else pbs[0]
+    except ValueError as e:  # a sweep's group of references that cannot share a batch
+        raise ConfigError(f"{cfgs[0].name} and the runs batched with it: {e}") from None
     ev = make_evaluator(pb, cfgs[0].objectives, cfgs[0].backend, cfgs[0].microbatch)
     return Engine([make_member(c, p) for c, p in zip(cfgs, pbs)], ev)
 
