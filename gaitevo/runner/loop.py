@@ -283,13 +283,22 @@ class Engine:
             scale = jnp.broadcast_to(scale[:, None], (scale.shape[0], len(MIX_KINDS)))
         return X, keys, h, scale, member
 
-    def step_with(self, states, g: int, plan=None):
+    def step_with(self, states, g: int, plan=None, stopped=None):
         """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
         padding lanes, or none without ``walker_in_batch``) in its batch: ``(states,
-        rows, stats of the check's lanes)``."""
+        rows, stats of the check's lanes)``. ``stopped[i]``: member ``i`` stopped at
+        its walker; its lanes run one control step (the caller drops its results), so
+        a CPU's batch of the members still searching costs theirs alone."""
         g = jnp.int32(g)
         Xs, asked, batch = self._ask(states, g)
         batch = self._kinds(batch)
+        if stopped is not None and any(stopped):
+            K = self.pb.episode.trials
+            lanes = np.repeat(np.arange(len(self.members)),
+                              [(m.cfg.population + _reevaluates(m)) * K for m in self.members])
+            X, keys, h, scale, member = batch
+            h = jnp.where(jnp.asarray(np.asarray(stopped, bool)[lanes]), 1, h)
+            batch = (X, keys, h, scale, member)
         if plan is not None:
             batch = tuple(None if a is None else jnp.concatenate([a, b])
                           for a, b in zip(batch, plan.batch))

@@ -204,8 +204,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     processes, start-up left out); ``time_limit_s`` counts from this process's start.
 
     Members of a group stop one by one: a member whose walker passed keeps its
-    state, rows and checkpoint of that generation (its lanes still ride in the
-    batch, their results dropped) while the others go on, and a check's verdict
+    state, rows and checkpoint of that generation (its lanes ride in the batch
+    for one control step, their results dropped) while the others go on, and a check's verdict
     touches only the members it was due for, so each member ends as its solo run
     does. Returns ``(g, states)``: the last generation run and every member's
     final state."""
@@ -225,7 +225,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         return [walked(i) for i in range(M)]
 
     def due(states, g):  # walker_in_batch: the check generation g's rows call for
-        return check.plan(states, g) if check.in_batch and any(due_for()) else None
+        who = due_for()
+        return check.plan(states, g, due=who) if check.in_batch and any(who) else None
 
     def record(v, states, steps, who):
         for i, (h, share, w, hl, s) in enumerate(zip(hist, v.shares, v.winners, v.likeness,
@@ -263,7 +264,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     while g < total and not all(done):
         g += 1
         before = states
-        stepped, rows, xst = engine.step_with(states, g, plan)
+        stepped, rows, xst = engine.step_with(states, g, plan, stopped=done)
         states = tuple(s if done[i] else n for i, (s, n) in enumerate(zip(states, stepped)))
         if g == kill_after:  # test hook: die between checkpoints, as a killed run does
             os.kill(os.getpid(), 9)
@@ -287,7 +288,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
         else:
             who = due_for()
             if any(who) and check.active:  # a walker of K worlds must also walk fresh ones
-                verdict = check.now(states, g)
+                verdict = check.now(states, g, due=who)
             elif any(who):  # the robot's own world only: its walker is the run's
                 passed = list(who)
         if verdict is not None:

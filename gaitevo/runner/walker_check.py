@@ -71,10 +71,12 @@ class WalkerCheck:
         #: its episodes ride in the next generation's batch (``walker_in_batch``)
         self.in_batch = engine.extra_E > 0
 
-    def plan(self, states, g: int, fixed: bool = True) -> CheckPlan:
+    def plan(self, states, g: int, fixed: bool = True, due=None) -> CheckPlan:
         """The candidates of generation ``g``'s ``states`` and their episodes; with
         ``fixed`` each member has ``most`` candidates (the last repeated: one batch
-        shape whatever the size of its front), else only its own."""
+        shape whatever the size of its front), else only its own. ``due[i]``: the
+        check is member ``i``'s (default all); the others' episodes run one control
+        step (their verdicts are not read)."""
         eng = self.engine
         pb, cands, Xc, sizes, parts = eng.pb, [], [], [], []
         worlds, most = self.worlds, self.most
@@ -91,7 +93,8 @@ class WalkerCheck:
             scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if self.apart else \
                 jnp.ones((E, len(MIX_KINDS)) if eng.extra_E else E, jnp.float32)
             parts.append((jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
-                          jnp.full(E, pb.n_steps, jnp.int32), scale,
+                          jnp.full(E, pb.n_steps if due is None or due[i] else 1,
+                                   jnp.int32), scale,
                           jnp.full(E, i, jnp.int32) if pb.members else None))
             cands.append(cand)
             Xc.append(X[cand])
@@ -110,9 +113,10 @@ class WalkerCheck:
         return jax.tree_util.tree_map(lambda *a: np.concatenate([np.asarray(x) for x in a]),
                                       *st)
 
-    def now(self, states, g: int) -> Verdict:
-        """The check of generation ``g``'s ``states``, its episodes run at once."""
-        plan = self.plan(states, g, fixed=self.engine.ev.impl.compiles_per_shape)
+    def now(self, states, g: int, due=None) -> Verdict:
+        """The check of generation ``g``'s ``states``, its episodes run at once
+        (``due``: as in :meth:`plan`)."""
+        plan = self.plan(states, g, fixed=self.engine.ev.impl.compiles_per_shape, due=due)
         return self.outcome(states, plan, self.run(plan))
 
     def outcome(self, states, plan: CheckPlan, stats, locate: bool = False) -> Verdict:
