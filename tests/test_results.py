@@ -21,8 +21,8 @@ FLAGSHIPS = sorted([p.name for p in RESULTS.iterdir() if (p / "export").is_dir()
 
 def test_results_hold_the_flagships_exported_and_no_more():
     """At most eight flagship folders (runs, or a sweep of runs), each run exported (report,
-    video, the standalone controller, robustness and similarity), no absolute paths, 24 MB
-    in all."""
+    video, the standalone controller, robustness and similarity), no absolute paths in its
+    config, tables and report, 24 MB in all."""
     folders = sorted(p.name for p in RESULTS.iterdir() if p.is_dir())
     assert 6 <= len(folders) <= 8 and folders == sorted({f.split("/")[0] for f in FLAGSHIPS})
     for s in SWEEPS:  # a sweep's summary lists its members, each exported
@@ -39,8 +39,9 @@ def test_results_hold_the_flagships_exported_and_no_more():
                   "play_controller.py", "robustness.json", "similarity.json"):
             assert (ex / f).is_file(), (name, f)
         assert list(ex.glob("video_*.mp4")), name
-        text = (RESULTS / name / "config.yaml").read_text()
-        assert "/work/" not in text and "/home/" not in text and "/tmp/" not in text, name
+        for f in [RESULTS / name / "config.yaml", *ex.glob("*.json"), ex / "report.html"]:
+            text = f.read_text()  # no path of the machine that made it
+            assert not any(p in text for p in ("/work/", "/home/", "/tmp/", "/root/")), f
 
 
 @pytest.mark.timeout(300)

@@ -53,7 +53,7 @@ def test_similarity_of_committed_walkers(tmp_path):
     assert json.loads(j.read_text())["solution"] == 0 and png.stat().st_size > 20_000
 
     o = similarity(RESULTS / "op3_cmu35", 0)  # the OP3 on CMU 35_01: the capture's own figures
-    assert "35_01.amc" in o["human_source"] and o["strides"]["human"] >= 1
+    assert o["human_source"] == "cmu:35_01" and o["strides"]["human"] >= 1  # as the run names it
     assert 90 <= o["metrics"]["cadence_spm"]["human"] <= 130
     assert np.isfinite(o["metrics"]["step_width"]["human"])
 

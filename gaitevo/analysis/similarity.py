@@ -256,7 +256,10 @@ def similarity(run_dir, solution: int, files=None) -> dict:
     summary["human_likeness"] = row.get("human_likeness")
     lims = limits(pb, spec, {**files.ref.meta, "stride_legs": cfg.reference.stride_legs},
                   h_feats, gait)
-    return {"solution": int(solution), "human_source": human.source,
+    # the capture as the run's config names it (portable: cmu:35_01, data:...), not
+    # where it was found on this machine
+    source = " + ".join(cfg.reference.files) or human.source
+    return {"solution": int(solution), "human_source": source,
             "walked_s": row["duration_s"], "distance_m": row["distance_m"],
             "human_likeness": row.get("human_likeness"),
             "gait": {k: {"robot": v, "human": h_feats.get(k, target.get(k, {}).get("value")),
