@@ -103,7 +103,8 @@ def test_a_kind_of_world_is_drawn_by_one_program_per_process(robot):
     part = np.array([1.0, 0.37, 0.0, 1.5, 0.2, 1.0], np.float32)
     first = backend(ALL)
     sizes = first.pb.draw_sizes
-    kinds = [ALL, dataclasses.replace(ALL, friction=(0.9, 1.1)), PerturbConfig(push_n=(9, 9), push_every_s=ALL.push_every_s),
+    kinds = [ALL, dataclasses.replace(ALL, friction=(0.9, 1.1)),
+             PerturbConfig(push_n=(9, 9), push_every_s=ALL.push_every_s),
              dataclasses.replace(ALL, apart_share=0.5, noise_drawn=True, push_jitter_s=0.3)]
     first.draws(keys, whole)
     before, own = Pt._shared.cache_info(), Pt._batched.cache_info()

@@ -77,7 +77,8 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
     f = pb.episode.fall
     c = {
         "format": FORMAT, "what": "a gaitevo walker; play it with play_controller.py",
-        "run": Path(files.run_dir).resolve().name, "solution": int(k), "generation": int(files.generation),
+        "run": Path(files.run_dir).resolve().name, "solution": int(k),
+        "generation": int(files.generation),
         "robot": cfg.robot, "model_file": "robot.mjb",
         "control_dt": float(pb.dt), "substeps": int(pb.substeps),
         "physics": {"timestep_s": float(m.opt.timestep), "solver": cfg.physics.solver,

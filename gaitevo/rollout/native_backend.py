@@ -90,12 +90,13 @@ class NativeRunner:
         if pb.members:
             m = np.zeros(n, np.int64) if member is None else np.asarray(member, np.int64)[:n]
         qpos0 = np.broadcast_to(pb.qpos0, (self.nsim, pb.model.nq)).copy()
-        qpos0[:n] = S.first(T.qpos0, m)
+        self.ctrl[:] = T.q_ref[0] if m is None else T.q_ref[0, 0]  # member 0's (pb's)
+        if m is not None:  # each episode its own member's start
+            qpos0[:n] = T.qpos0[m]
+            self.ctrl[:n] = T.q_ref[m, 0]
         qpos0[:n, L.qpos_joint] += draws.init_dq
         self.qpos[:] = qpos0
         self.qvel[:] = 0
-        self.ctrl[:] = T.q_ref[0] if m is None else T.q_ref[0, 0]
-        self.ctrl[:n] = S.at(T.q_ref, m, 0)
         b.forward()
         steps = 0
 

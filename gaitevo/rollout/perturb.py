@@ -219,10 +219,15 @@ def draw(key, cfg: PerturbConfig, n_joints: int, n_body: int, n_act: int, episod
          scale=1.0) -> Draw:
     """The perturbations of one episode from its ``key`` (jit- and vmap-able); pushes
     in newtons (:meth:`PerturbConfig.in_newtons` first)."""
+    _in_newtons(cfg)
+    return _draw(key, strengths(cfg), n_pushes(cfg, episode_s), n_joints, n_body, n_act, scale)
+
+
+def _in_newtons(cfg: PerturbConfig) -> None:
+    """Refuse a config whose pushes are still a velocity change (a programming error)."""
     if cfg.push_dv_mps[1] > 0:
         raise ValueError("push_dv_mps: turn it into newtons for the robot first "
                          "(PerturbConfig.in_newtons; make_problem does)")
-    return _draw(key, strengths(cfg), n_pushes(cfg, episode_s), n_joints, n_body, n_act, scale)
 
 
 def _draw(key, st, P: int, n_joints: int, n_body: int, n_act: int, scale=1.0) -> Draw:
@@ -309,9 +314,7 @@ def draws(keys, cfg: PerturbConfig, sizes: tuple, scale=None) -> Draw:
     those of before, bit for bit; at 0 and 1 both programs draw the same (a
     test holds them so)."""
     import numpy as np
-    if cfg.push_dv_mps[1] > 0:
-        raise ValueError("push_dv_mps: turn it into newtons for the robot first "
-                         "(PerturbConfig.in_newtons; make_problem does)")
+    _in_newtons(cfg)
     scale = np.ones(len(keys), np.float32) if scale is None else \
         np.asarray(scale, np.float32)
     n_joints, n_body, n_act, episode_s = sizes

@@ -123,8 +123,8 @@ def stack_problems(problems) -> Problem:
             if not same:
                 raise ValueError(f"member {i}: its {f.name} differs from member 0's: "
                                  "one batch takes one robot, episode and controller")
-        if pb.dt != first.dt or pb.ref_steps != first.ref_steps or pb.reference.arrays.q.shape[1:] != \
-                first.reference.arrays.q.shape[1:]:
+        if (pb.dt, pb.ref_steps, pb.reference.arrays.q.shape[1:]) != \
+                (first.dt, first.ref_steps, first.reference.arrays.q.shape[1:]):
             raise ValueError(f"member {i}: its reference has other shapes than member 0's")
         if (pb.reference.human_cycle is None) != (first.reference.human_cycle is None):
             raise ValueError(f"member {i}: one reference knows the human's gait, the other "

@@ -228,14 +228,14 @@ def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=(),
           horizon=None, member=None) -> Carry:
     """The carry of episodes whose start state was just computed (``read``);
     ``horizon`` (``[...]``, control steps) sets their stride (:func:`stride_share`);
-    ``member`` (``[...]``): each episode's member of stacked tables (else None)."""
+    ``member`` (``[...]``): each episode's member of stacked tables (None: one
+    reference's)."""
     L = pb.layout
     x0, y0, _ = root_pose(xp, read.qpos, L.root_qpos)
     stride = None
     if pb.stride_ramp:
         h = pb.n_steps if horizon is None else horizon
         stride = xp.broadcast_to(stride_share(xp, pb, h), batch).astype(x0.dtype)
-    member = None if member is None or T.q_ref.ndim == 2 else member
     q0 = at(T.q_ref, member, 0)
     return Carry(t=0, sim=sim, qpos=read.qpos, sensordata=read.sensordata, stride=stride,
                  member=member, prev=xp.broadcast_to(q0, batch + T.q_ref.shape[-1:]),

@@ -36,7 +36,8 @@ from gaitevo.policy import init_params
 from gaitevo.rollout import curriculum as C
 from gaitevo.rollout.backends import pad_batch
 from gaitevo.rollout.engine import Evaluator, episode_keys
-from gaitevo.rollout.perturb import MIX_KINDS, is_neutral
+from gaitevo.rollout.perturb import MIX_KINDS
+from gaitevo.runner.walker_check import checks
 from gaitevo.rollout.problem import Problem
 
 
@@ -140,13 +141,15 @@ class Engine:
         self._init = jax.jit(self.init)
         self._inputs0 = jax.jit(self.inputs0)
         # episodes of one generation's batch (offspring, and parents with reevaluate)
-        self._gen_E = self.pb.episode.trials * sum(
-            m.cfg.population + _reevaluates(m) for m in members)
+        # each lane's member in a generation's batch
+        self._lane_member = np.repeat(np.arange(len(members)), [
+            self.pb.episode.trials * (m.cfg.population + _reevaluates(m)) for m in members])
+        self._gen_E = len(self._lane_member)
         # walker_in_batch: the walker check's lanes after them in every generation's
         # batch (padding when no check is due), so one program runs them all
         cfg = members[0].cfg
         folds = bool(getattr(cfg, "walker_in_batch", False) and cfg.stop_at_walker
-                     and cfg.walker_worlds and not is_neutral(self.pb.episode.perturb))
+                     and checks(cfg, self.pb.episode.perturb))
         self.extra_E = len(members) * cfg.walker_candidates * cfg.walker_worlds if folds else 0
 
     # --------------------------------------------------------------- pieces
@@ -293,11 +296,8 @@ class Engine:
         Xs, asked, batch = self._ask(states, g)
         batch = self._kinds(batch)
         if stopped is not None and any(stopped):
-            K = self.pb.episode.trials
-            lanes = np.repeat(np.arange(len(self.members)),
-                              [(m.cfg.population + _reevaluates(m)) * K for m in self.members])
             X, keys, h, scale, member = batch
-            h = jnp.where(jnp.asarray(np.asarray(stopped, bool)[lanes]), 1, h)
+            h = jnp.where(jnp.asarray(np.asarray(stopped, bool)[self._lane_member]), 1, h)
             batch = (X, keys, h, scale, member)
         if plan is not None:
             batch = tuple(None if a is None else jnp.concatenate([a, b])

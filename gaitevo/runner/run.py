@@ -73,13 +73,14 @@ def make_engine(cfgs: list[Config], ref) -> Engine:
     if len(refs) != len(cfgs):
         raise ValueError("make_engine: one reference, or one per config")
     if all(r is refs[0] for r in refs):
-        pbs = [make_problem_from(cfgs[0], refs[0])] * len(cfgs)
+        pb = make_problem_from(cfgs[0], refs[0])
+        pbs = [pb] * len(cfgs)
     else:
         pbs = [make_problem_from(c, r) for c, r in zip(cfgs, refs)]
-    try:
-        pb = stack_problems(pbs) if any(p is not pbs[0] for p in pbs) else pbs[0]
-    except ValueError as e:  # a sweep's group of references that cannot share a batch
-        raise ConfigError(f"{cfgs[0].name} and the runs batched with it: {e}") from None
+        try:
+            pb = stack_problems(pbs)
+        except ValueError as e:  # a sweep's group of references that cannot share a batch
+            raise ConfigError(f"{cfgs[0].name} and the runs batched with it: {e}") from None
     ev = make_evaluator(pb, cfgs[0].objectives, cfgs[0].backend, cfgs[0].microbatch)
     return Engine([make_member(c, p) for c, p in zip(cfgs, pbs)], ev)
 
@@ -205,9 +206,9 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
 
     Members of a group stop one by one: a member whose walker passed keeps its
     state, rows and checkpoint of that generation (its lanes ride in the batch
-    for one control step, their results dropped) while the others go on, and a check's verdict
-    touches only the members it was due for, so each member ends as its solo run
-    does. Returns ``(g, states)``: the last generation run and every member's
+    for one control step, their results dropped) while the others go on, and a
+    check's verdict touches only the members it was due for, so each member ends
+    as its solo run does. Returns ``(g, states)``: the last generation run and every member's
     final state."""
     cfg = engine.members[0].cfg
     every, limit = cfg.checkpoint.every, cfg.time_limit_s
@@ -219,7 +220,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     done = [False] * M  # stopped at its walker
 
     def walked(i):  # member i's best so far walked the whole episode in every trial
-        return cfg.stop_at_walker and not done[i] and _walked(hist[i][-1], engine.pb)
+        return cfg.stop_at_walker and not done[i] and walked_row(hist[i][-1],
+                                                                 engine.pb.episode_s)
 
     def due_for():
         return [walked(i) for i in range(M)]
@@ -323,9 +325,10 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     return max(gens), states
 
 
-def _walked(row: dict, pb) -> bool:
-    """Whether the best controller so far walked the whole episode in all its trials."""
-    return row["best_duration_s"] >= pb.episode_s - 1e-6 and row["best_walk_share"] >= 1.0
+def walked_row(row: dict, episode_s: float) -> bool:
+    """Whether a metrics row's best controller so far walked the whole episode
+    (``episode_s``) in all its trials."""
+    return row["best_duration_s"] >= episode_s - 1e-6 and row["best_walk_share"] >= 1.0
 
 
 def check_run_dir(run_dir: Path, resume: bool) -> None:

@@ -36,10 +36,10 @@ import numpy as np
 from gaitevo.errors import ConfigError
 from gaitevo.reference import load_reference
 from gaitevo.robot import load_robot
-from gaitevo.rollout.perturb import is_neutral
 from gaitevo.runner.config import config_from_dict, to_dict
 from gaitevo.runner.build import make_reference, resolved
-from gaitevo.runner.run import make_engine, orchestrate
+from gaitevo.runner.run import make_engine, orchestrate, walked_row
+from gaitevo.runner.walker_check import checks
 from gaitevo.yamlio import read_yaml_mapping
 
 GROUP_FREE = ("seed", "name", "algorithm", "output_dir")
@@ -134,14 +134,14 @@ def _finished(run_dir: Path, cfg) -> bool:
     with np.load(f) as z:
         if int(z["generation"]) >= cfg.generations:
             return True
-    checked = bool(cfg.walker_worlds) and not is_neutral(cfg.episode.perturb)
     try:
         row = json.loads((run_dir / "metrics.jsonl").read_text().splitlines()[-1])
-    except (OSError, IndexError, ValueError):
+        walked = walked_row(row, cfg.episode.duration_s)
+    except (OSError, IndexError, ValueError, KeyError):
         return False
-    return bool(cfg.stop_at_walker and row.get("best_duration_s", 0) >=
-                cfg.episode.duration_s - 1e-6 and row.get("best_walk_share", 0) >= 1
-                and row.get("walker_check_share", 0.0 if checked else 1.0) >= cfg.walker_share)
+    checked = checks(cfg, cfg.episode.perturb)
+    return bool(cfg.stop_at_walker and walked and row.get(
+        "walker_check_share", 0.0 if checked else 1.0) >= cfg.walker_share)
 
 
 def run_group(members, root: Path, log=print) -> list[tuple[str, object, Path]]:

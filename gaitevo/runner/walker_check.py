@@ -56,6 +56,12 @@ class Verdict(NamedTuple):
     passed: bool  # every member walked at least walker_share
 
 
+def checks(cfg, perturb) -> bool:
+    """Whether runs of ``cfg`` make a walker check at all: fresh worlds (``perturb``,
+    the episodes') differ from the robot's own and ``walker_worlds`` asks for some."""
+    return bool(cfg.walker_worlds) and not is_neutral(perturb)
+
+
 class WalkerCheck:
     """The walker check of an :class:`~gaitevo.runner.loop.Engine`'s members, with the
     settings of their config (module docstring)."""
@@ -67,7 +73,7 @@ class WalkerCheck:
         self.by_human = cfg.walker_pick == "human" and bool(engine.pb.context.gait_target)
         self.rescore_below = cfg.walker_share if cfg.walker_rescore else None
         #: a check is made at all: fresh worlds differ from the robot's own
-        self.active = bool(cfg.walker_worlds) and not is_neutral(engine.pb.episode.perturb)
+        self.active = checks(cfg, engine.pb.episode.perturb)
         #: its episodes ride in the next generation's batch (``walker_in_batch``)
         self.in_batch = engine.extra_E > 0
 
