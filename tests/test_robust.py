@@ -281,12 +281,17 @@ def test_curriculum_survives_kill_and_resume_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(a["F"], b["F"])
 
 
-CHECKED = ["--set", "population=8", "--set", "generations=40", "--set", "episode.duration_s=1.5",
+CHECKED = ["--set", "population=8", "--set", "generations=40",
            "--set", "reference.duration_s=2.0", "--set", "walker_worlds=8",
            "--set", "walker_share=0.5", "--set", "checkpoint.every=1", "--set", "export=false",
            "--set", "time_limit_s=null", "--set", "backend=native",
            "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_jitter_s=0.1",
            "--set", "episode.perturb.push_n=[0,8]"]
+
+
+def _checked(seconds=1.5):
+    """:data:`CHECKED` with episodes of ``seconds`` (shorter: a walker sooner)."""
+    return [*CHECKED, "--set", f"episode.duration_s={seconds}"]
 
 
 @pytest.mark.slow
@@ -296,8 +301,9 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     stopped short and resumed; ``RunResult.best`` is the controller that passed
     (kill -9 and resume: test_curriculum_survives_kill_and_resume_bit_for_bit)."""
     import gaitevo
+    sets = _checked(1.2)
     full = tmp_path / "full"
-    r = _cli("run", "default", "--out", str(full), "--quiet", *CHECKED)
+    r = _cli("run", "default", "--out", str(full), "--quiet", *sets)
     assert r.returncode == 0, r.stderr[-3000:]
     rows = [json.loads(x) for x in (full / "metrics.jsonl").read_text().splitlines()]
     checked = [x for x in rows if "walker_check_share" in x]
@@ -310,7 +316,7 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     # the same run stopped two generations short of its walker, then resumed
     part = tmp_path / "part"
     stop = rows[-1]["generation"]
-    r = _cli("run", "default", "--out", str(part), "--quiet", *CHECKED,
+    r = _cli("run", "default", "--out", str(part), "--quiet", *sets,
              "--set", f"generations={max(stop - 2, 1)}")
     assert r.returncode == 0, r.stderr[-3000:]
     r = _cli("resume", str(part), "--quiet", "--generations", "40")
@@ -326,7 +332,7 @@ def test_the_walker_check_is_deterministic_and_resumes_bit_for_bit(tmp_path):
     # (two generations past the first check are enough to tell them apart)
     first = checked[0]["generation"]
     plain = tmp_path / "plain"
-    r = _cli("run", "default", "--out", str(plain), "--quiet", *CHECKED,
+    r = _cli("run", "default", "--out", str(plain), "--quiet", *sets,
              "--set", "walker_rescore=false", "--set", f"generations={first + 2}")
     assert r.returncode == 0, r.stderr[-3000:]
     other = [json.loads(x) for x in (plain / "metrics.jsonl").read_text().splitlines()]
@@ -350,12 +356,13 @@ def test_the_walker_check_in_the_next_generations_batch(tmp_path):
     checkpoint written again (every generation is checkpointed here); a run stopped
     with a check due and resumed checks what the uninterrupted one did, bit for bit."""
     import gaitevo
+    sets = _checked(1.0)
     fold = ["--set", "walker_in_batch=true"]
     plain, full, part = tmp_path / "plain", tmp_path / "full", tmp_path / "part"
 
     def rows_of(d):
         return [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]
-    r = _cli("run", "default", "--out", str(full), "--quiet", *CHECKED, *fold)
+    r = _cli("run", "default", "--out", str(full), "--quiet", *sets, *fold)
     assert r.returncode == 0, r.stderr[-3000:]
     rows = rows_of(full)
     checked = [x for x in rows if "walker_check_share" in x]
@@ -368,7 +375,7 @@ def test_the_walker_check_in_the_next_generations_batch(tmp_path):
     assert ck.generation == last["generation"]
     # the first check: one generation later than without walker_in_batch, the same share
     first = checked[0]["generation"] - 1
-    r = _cli("run", "default", "--out", str(plain), "--quiet", *CHECKED,
+    r = _cli("run", "default", "--out", str(plain), "--quiet", *sets,
              "--set", f"generations={first}")
     assert r.returncode == 0, r.stderr[-3000:]
     other = rows_of(plain)
@@ -377,7 +384,7 @@ def test_the_walker_check_in_the_next_generations_batch(tmp_path):
     assert [[x[k] for k in same] for x in other[:first]] == [
         [x[k] for k in same] for x in rows[:first]]
     # stopped with that check due (its plan made, not run), then resumed
-    r = _cli("run", "default", "--out", str(part), "--quiet", *CHECKED, *fold,
+    r = _cli("run", "default", "--out", str(part), "--quiet", *sets, *fold,
              "--set", f"generations={first}")
     assert r.returncode == 0, r.stderr[-3000:]
     r = _cli("resume", str(part), "--quiet", "--generations", "40")
@@ -428,7 +435,7 @@ def test_generation_0_padded_to_the_generations_batch_is_the_same(monkeypatch):
     from gaitevo.runner.loop import initial_population
     from gaitevo.runner.run import prepare
     from gaitevo.runner.shipped import config_path
-    over = [x for x in CHECKED if x != "--set"] + ["algorithm.reevaluate=true"]
+    over = [x for x in _checked() if x != "--set"] + ["algorithm.reevaluate=true"]
     cfg, _, engine = prepare(load_config(config_path("default"), over), None)
     X0 = [initial_population(cfg, engine.pb)]
     sizes, real = [], NativeBackend.episodes

@@ -177,3 +177,41 @@ def test_one_batch_of_references_takes_one_robot_episode_and_controller(robot):
     other = dataclasses.replace(pbs[1], n_steps=pbs[1].n_steps - 1)
     with pytest.raises(ValueError, match="n_steps"):
         stack_problems([pbs[0], other])
+
+
+def test_a_stopped_members_lanes_leave_the_batch(monkeypatch):
+    """Of a group whose first member stopped at its walker, a generation's batch holds
+    only the other's episodes, and that member's state and row are those of the
+    generation with every lane stepped, bit for bit (MJX compiles a program per
+    batch size: on a GPU a lane costs as much frozen as stepped)."""
+    import dataclasses
+
+    import jax
+
+    from gaitevo.rollout.native_backend import NativeBackend
+    from gaitevo.runner.config import load_config
+    from gaitevo.runner.loop import initial_population
+    from gaitevo.runner.build import make_reference, resolved
+    from gaitevo.runner.run import make_engine
+    from gaitevo.robot import load_robot
+    from gaitevo.runner.shipped import config_path
+    cfg = resolved(load_config(config_path("smoke"), [
+        "backend=native", "population=6", "episode.duration_s=0.6", "episode.trials=2",
+        "episode.perturb.push_n=[5,15]"]))
+    cfgs = [cfg, dataclasses.replace(cfg, seed=1)]
+    engine = make_engine(cfgs, make_reference(cfg, load_robot()))
+    states, _ = engine.run_initial([initial_population(c, engine.pb) for c in cfgs])
+    sizes, real = [], NativeBackend.episodes
+
+    def spy(self, X, *a, **k):
+        sizes.append(X.shape[0])
+        return real(self, X, *a, **k)
+    monkeypatch.setattr(NativeBackend, "episodes", spy)
+    every, rows = engine.step_with(states, 1)[:2]
+    some, rows_some = engine.step_with(states, 1, stopped=[True, False])[:2]
+    assert sizes == [2 * 6 * 2, 6 * 2]
+    assert jax.tree_util.tree_all(jax.tree_util.tree_map(
+        lambda a, b: bool(np.array_equal(a, b)), every[1], some[1]))
+    assert {k: float(v) for k, v in rows[1].items()} == \
+        {k: float(v) for k, v in rows_some[1].items()}
+    assert float(rows_some[0]["physics_steps"]) == 0.0  # its lanes ran nowhere

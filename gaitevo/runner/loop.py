@@ -290,21 +290,25 @@ class Engine:
         """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
         padding lanes, or none without ``walker_in_batch``) in its batch: ``(states,
         rows, stats of the check's lanes)``. ``stopped[i]``: member ``i`` stopped at
-        its walker; its lanes run one control step (the caller drops its results), so
-        a CPU's batch of the members still searching costs theirs alone."""
+        its walker; its lanes leave the batch (their stats zeros, which the caller
+        drops), so a batch costs the members still searching alone: on a GPU, where
+        a lane costs as much stepped or frozen, a smaller program (MJX compiles one
+        for each batch size, at most once per member stopped)."""
         g = jnp.int32(g)
         Xs, asked, batch = self._ask(states, g)
         batch = self._kinds(batch)
+        live = None
         if stopped is not None and any(stopped):
-            X, keys, h, scale, member = batch
-            h = jnp.where(jnp.asarray(np.asarray(stopped, bool)[self._lane_member]), 1, h)
-            batch = (X, keys, h, scale, member)
+            live = np.flatnonzero(~np.asarray(stopped, bool)[self._lane_member])
+            batch = tuple(None if a is None else a[live] for a in batch)
         if plan is not None:
             batch = tuple(None if a is None else jnp.concatenate([a, b])
                           for a, b in zip(batch, plan.batch))
-        stats = self.ev.episodes(*pad_batch(batch, self._gen_E + self.extra_E))
-        E = self._gen_E
+        E = self._gen_E if live is None else live.size
+        stats = self.ev.episodes(*pad_batch(batch, E + self.extra_E))
         gen = jax.tree_util.tree_map(lambda a: a[:E], stats)
+        if live is not None:  # the stopped members' lanes: zeros, dropped by the caller
+            gen = jax.tree_util.tree_map(lambda a: _spread(a, live, self._gen_E), gen)
         new, rows = self._tell(states, Xs, asked, gen, g)
         return new, rows, jax.tree_util.tree_map(lambda a: a[E:], stats)
 
@@ -319,6 +323,15 @@ class Engine:
                                     jnp.zeros(4, jnp.float32)))
             return tuple(out)
         return jax.eval_shape(make)
+
+
+def _spread(a, rows, n: int):
+    """``a``'s rows at ``rows`` of ``n`` rows of zeros (numpy stays numpy, of its dtype)."""
+    if isinstance(a, np.ndarray):
+        out = np.zeros((n,) + a.shape[1:], a.dtype)
+        out[rows] = a
+        return out
+    return jnp.zeros((n,) + a.shape[1:], a.dtype).at[rows].set(a)
 
 
 def rows_to_host(rows, generations, wall_s) -> list[dict]:
