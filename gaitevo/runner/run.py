@@ -205,8 +205,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     processes, start-up left out); ``time_limit_s`` counts from this process's start.
 
     Members of a group stop one by one: a member whose walker passed keeps its
-    state, rows and checkpoint of that generation (its lanes ride in the batch
-    for one control step, their results dropped) while the others go on, and a
+    state, rows and checkpoint of that generation (its lanes leave the batch:
+    :meth:`Engine.step_with`) while the others go on, and a
     check's verdict touches only the members it was due for, so each member ends
     as its solo run does. Returns ``(g, states)``: the last generation run and every member's
     final state."""
