@@ -181,37 +181,48 @@ def test_one_batch_of_references_takes_one_robot_episode_and_controller(robot):
 
 def test_a_stopped_members_lanes_leave_the_batch(monkeypatch):
     """Of a group whose first member stopped at its walker, a generation's batch holds
-    only the other's episodes, and that member's state and row are those of the
-    generation with every lane stepped, bit for bit (MJX compiles a program per
-    batch size: on a GPU a lane costs as much frozen as stepped)."""
+    only the other's episodes and its block of the walker check's (in the batch), and
+    that member's state, row and check episodes are those of the generation with every
+    lane stepped, bit for bit (MJX compiles a program per batch size: on a GPU a lane
+    costs as much frozen as stepped)."""
     import dataclasses
 
     import jax
 
     from gaitevo.rollout.native_backend import NativeBackend
+    from gaitevo.runner.build import make_reference, resolved
     from gaitevo.runner.config import load_config
     from gaitevo.runner.loop import initial_population
-    from gaitevo.runner.build import make_reference, resolved
     from gaitevo.runner.run import make_engine
-    from gaitevo.robot import load_robot
     from gaitevo.runner.shipped import config_path
+    from gaitevo.runner.walker_check import WalkerCheck
+    from gaitevo.robot import load_robot
     cfg = resolved(load_config(config_path("smoke"), [
         "backend=native", "population=6", "episode.duration_s=0.6", "episode.trials=2",
-        "episode.perturb.push_n=[5,15]"]))
+        "episode.perturb.push_n=[5,15]", "stop_at_walker=true", "walker_worlds=4",
+        "walker_candidates=1", "walker_in_batch=true"]))
     cfgs = [cfg, dataclasses.replace(cfg, seed=1)]
     engine = make_engine(cfgs, make_reference(cfg, load_robot()))
+    assert engine.extra_E == 2 * 4
     states, _ = engine.run_initial([initial_population(c, engine.pb) for c in cfgs])
+    plan = WalkerCheck(engine, cfg).plan(states, 0, due=[False, True])
     sizes, real = [], NativeBackend.episodes
 
     def spy(self, X, *a, **k):
         sizes.append(X.shape[0])
         return real(self, X, *a, **k)
     monkeypatch.setattr(NativeBackend, "episodes", spy)
-    every, rows = engine.step_with(states, 1)[:2]
-    some, rows_some = engine.step_with(states, 1, stopped=[True, False])[:2]
-    assert sizes == [2 * 6 * 2, 6 * 2]
-    assert jax.tree_util.tree_all(jax.tree_util.tree_map(
-        lambda a, b: bool(np.array_equal(a, b)), every[1], some[1]))
+    every, rows, xs = engine.step_with(states, 1, plan)
+    some, rows_some, xs_some = engine.step_with(states, 1, plan, stopped=[True, False])
+    assert sizes == [2 * 6 * 2 + 2 * 4, 6 * 2 + 4]
+
+    def same(a, b):
+        return jax.tree_util.tree_all(jax.tree_util.tree_map(
+            lambda x, y: bool(np.array_equal(x, y)), a, b))
+    assert same(every[1], some[1])
     assert {k: float(v) for k, v in rows[1].items()} == \
         {k: float(v) for k, v in rows_some[1].items()}
+    assert same(jax.tree_util.tree_map(lambda a: np.asarray(a)[4:], xs),
+                jax.tree_util.tree_map(lambda a: np.asarray(a)[4:], xs_some))
     assert float(rows_some[0]["physics_steps"]) == 0.0  # its lanes ran nowhere
+    assert not np.asarray(xs_some.alive_steps)[:4].any()

@@ -290,27 +290,39 @@ class Engine:
         """Generation ``g`` with the walker check ``plan`` (:meth:`check_plan`; None:
         padding lanes, or none without ``walker_in_batch``) in its batch: ``(states,
         rows, stats of the check's lanes)``. ``stopped[i]``: member ``i`` stopped at
-        its walker; its lanes leave the batch (their stats zeros, which the caller
-        drops), so a batch costs the members still searching alone: on a GPU, where
-        a lane costs as much stepped or frozen, a smaller program (MJX compiles one
-        for each batch size, at most once per member stopped)."""
+        its walker; its lanes, and its block of the check's, leave the batch (their
+        stats zeros, which the caller drops), so a batch costs the members still
+        searching alone: on a GPU, where a lane costs as much stepped or frozen, a
+        smaller program (MJX compiles one for each batch size, at most once per
+        member stopped)."""
         g = jnp.int32(g)
         Xs, asked, batch = self._ask(states, g)
         batch = self._kinds(batch)
-        live = None
+        live = checked = None
+        extra = self.extra_E
         if stopped is not None and any(stopped):
-            live = np.flatnonzero(~np.asarray(stopped, bool)[self._lane_member])
+            off = np.asarray(stopped, bool)
+            live = np.flatnonzero(~off[self._lane_member])
             batch = tuple(None if a is None else a[live] for a in batch)
+            # the check's lanes (one block a member) of the members still searching
+            per = self.extra_E // len(self.members)
+            checked = np.flatnonzero(~np.repeat(off, per))
+            extra = checked.size
         if plan is not None:
+            more = plan.batch if checked is None else tuple(
+                None if b is None else b[checked] for b in plan.batch)
             batch = tuple(None if a is None else jnp.concatenate([a, b])
-                          for a, b in zip(batch, plan.batch))
+                          for a, b in zip(batch, more))
         E = self._gen_E if live is None else live.size
-        stats = self.ev.episodes(*pad_batch(batch, E + self.extra_E))
+        stats = self.ev.episodes(*pad_batch(batch, E + extra))
         gen = jax.tree_util.tree_map(lambda a: a[:E], stats)
+        xst = jax.tree_util.tree_map(lambda a: a[E:], stats)
         if live is not None:  # the stopped members' lanes: zeros, dropped by the caller
             gen = jax.tree_util.tree_map(lambda a: _spread(a, live, self._gen_E), gen)
+            if self.extra_E:
+                xst = jax.tree_util.tree_map(lambda a: _spread(a, checked, self.extra_E), xst)
         new, rows = self._tell(states, Xs, asked, gen, g)
-        return new, rows, jax.tree_util.tree_map(lambda a: a[E:], stats)
+        return new, rows, xst
 
     def abstract_states(self):
         """States of the right shapes and types, for orbax's restore (no simulation)."""
