@@ -140,17 +140,21 @@ class Engine:
         self._tell = jax.jit(self.tell)
         self._init = jax.jit(self.init)
         self._inputs0 = jax.jit(self.inputs0)
-        # episodes of one generation's batch (offspring, and parents with reevaluate)
-        # each lane's member in a generation's batch
-        self._lane_member = np.repeat(np.arange(len(members)), [
+        # each lane's member in a generation's batch of episodes (offspring, and
+        # parents with reevaluate)
+        M = np.arange(len(members))
+        self._lane_member = np.repeat(M, [
             self.pb.episode.trials * (m.cfg.population + _reevaluates(m)) for m in members])
         self._gen_E = len(self._lane_member)
         # walker_in_batch: the walker check's lanes after them in every generation's
-        # batch (padding when no check is due), so one program runs them all
+        # batch (padding when no check is due), one block a member, so one program
+        # runs them all
         cfg = members[0].cfg
         folds = bool(getattr(cfg, "walker_in_batch", False) and cfg.stop_at_walker
                      and checks(cfg, self.pb.episode.perturb))
-        self.extra_E = len(members) * cfg.walker_candidates * cfg.walker_worlds if folds else 0
+        self._check_member = np.repeat(M, cfg.walker_candidates * cfg.walker_worlds
+                                       if folds else 0)
+        self.extra_E = len(self._check_member)
 
     # --------------------------------------------------------------- pieces
     def _batch(self, Xs, kes, horizons):
@@ -304,9 +308,7 @@ class Engine:
             off = np.asarray(stopped, bool)
             live = np.flatnonzero(~off[self._lane_member])
             batch = tuple(None if a is None else a[live] for a in batch)
-            # the check's lanes (one block a member) of the members still searching
-            per = self.extra_E // len(self.members)
-            checked = np.flatnonzero(~np.repeat(off, per))
+            checked = np.flatnonzero(~off[self._check_member])  # their check's lanes
             extra = checked.size
         if plan is not None:
             more = plan.batch if checked is None else tuple(
