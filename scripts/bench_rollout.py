@@ -133,7 +133,7 @@ def main():
     rows = []
     for pop in a.pops:
         rng = np.random.default_rng(0)
-        P = (init_params(pb.policy, pb.n_obs, rng)
+        P = (init_params(pb.policy, pb.n_obs, rng, sizes=pb.param_sizes)
              + 0.01 * rng.normal(size=(pop, pb.n_params))).astype(np.float32)
         ev = make_evaluator(pb, backend=a.backend)
         t = time.perf_counter()

@@ -33,10 +33,11 @@ FREE = EpisodeConfig(duration_s=1.2, fall=FallConfig(max_lag_m=float("inf")))
 
 
 #: The controller of the module's problem has a gait-phase rate output
-#: (``phase_rate``) and the phase-gated velocity inputs (``phase_velocity``), so
+#: (``phase_rate``) and the phase-gated velocity inputs (``phase_velocity``), and is
+#: mirror-symmetric (``symmetric``: its searched weights expanded to the network's), so
 #: each test below holds for them on both backends; the controllers without
 #: them are in tests/test_robust.py.
-RATE = PolicyConfig(phase_rate=0.3, velocity=True, phase_velocity=True)
+RATE = PolicyConfig(phase_rate=0.3, velocity=True, phase_velocity=True, symmetric=True)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +47,7 @@ def problem(robot, ref):
 
 def population(pb, n, sigma, seed=0):
     rng = np.random.default_rng(seed)
-    base = init_params(pb.policy, pb.n_obs, rng)
+    base = init_params(pb.policy, pb.n_obs, rng, sizes=pb.param_sizes)
     P = base + sigma * rng.normal(size=(n, pb.n_params)).astype(np.float32)
     P[0] = base  # the "no correction" controller
     return P.astype(np.float32)
@@ -299,3 +300,50 @@ def test_the_curriculums_stride_scales_the_references_excursions(robot):
         assert len(sent) >= 55  # it stood up and walked out of the stance
         np.testing.assert_allclose(sent, want, atol=1e-5)
     assert np.ptp(want, axis=0).max() > 0.2  # the reference does move its joints
+
+
+#: The default layout's observation mirrored by hand: roll, roll rate, yaw rate, yaw and
+#: the sideways velocity change sign, the feet's touch swap, the phase moves half a cycle
+#: (its sine and cosine change sign)
+MIRROR_OBS = [(0, -1), (1, 1), (2, -1), (3, 1), (4, -1), (6, 1), (5, 1), (7, -1), (8, -1),
+              (9, -1), (10, 1), (11, -1)]
+
+
+@pytest.mark.parametrize("hidden", [(), (6,)])
+def test_a_symmetric_controller_mirrors_its_corrections(robot, ref, hidden):
+    """``controller.symmetric`` on the QRIO: about half the plain network's weights are
+    searched (52 of 104 for twelve inputs and eight joints), and for any weights the
+    corrections of the mirrored observation are the corrections mirrored: each left joint
+    takes its right twin's and the other way round, roll signed (the QRIO's roll axes are
+    mirrored, its pitch axes are not); the phase rate stays."""
+    from gaitevo.policy import BALANCE_JOINTS, apply
+    from gaitevo.rollout.step import weights
+    plain = PolicyConfig(joints=BALANCE_JOINTS, velocity=True, hidden=hidden)
+    sym = dataclasses.replace(plain, symmetric=True, phase_rate=0.2)
+    pp = make_problem(robot, ref, FREE, policy=plain)
+    pb = make_problem(robot, ref, FREE, policy=sym)
+    assert pb.n_obs == 12
+    if not hidden:
+        assert (pp.n_params, pb.n_params) == (104, 52 + 13)  # and the rate's 13
+    rng = np.random.default_rng(0)
+    theta = rng.normal(size=(16, pb.n_params)).astype(np.float32)
+    o = rng.normal(size=(16, 12)).astype(np.float32)
+    mo = np.stack([g * o[:, i] for i, g in MIRROR_OBS], axis=1)
+    w = weights(np, pb, theta)
+    d, dm = apply(np, sym, w, o), apply(np, sym, w, mo)
+    names = list(BALANCE_JOINTS)
+    for j, n in enumerate(names):
+        twin = names.index(("r_" if n.startswith("l_") else "l_") + n[2:])
+        g = -1.0 if "roll" in n else 1.0
+        np.testing.assert_allclose(dm[:, j], g * d[:, twin], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(dm[:, -1], d[:, -1], rtol=0, atol=1e-5)  # the rate
+    assert np.abs(d[:, 0] - d[:, 4]).max() > 0.05  # the legs are not merely equal
+    assert np.array_equal(weights(np, pp, theta[:, :0]), theta[:, :0])  # plain: as searched
+
+
+def test_a_symmetric_controller_needs_every_twin_corrected(robot, ref):
+    from gaitevo.errors import ConfigError
+    pol = PolicyConfig(joints=("l_hip_pitch", "r_hip_pitch", "l_ankle_roll"), symmetric=True)
+    with pytest.raises(ConfigError, match="controller.symmetric: l_ankle_roll is corrected "
+                                          "but not its mirror twin r_ankle_roll"):
+        make_problem(robot, ref, FREE, policy=pol)

@@ -42,6 +42,8 @@ def write_cfg(tmp_path, text):
     ("algorithm:\n  name: pso\n", "algorithm.name: one of nsga2"),
     ("populaton: 8\n", "unknown key 'populaton' (did you mean 'population'?)"),
     ("reference:\n  files: [nope.asf, nope.amc]\n", "nope.asf: file not found"),
+    ("controller:\n  symmetric: true\n  joints: [l_hip_pitch, r_hip_pitch, l_ankle_roll]\n",
+     "controller.symmetric: l_ankle_roll is corrected but not its mirror twin r_ankle_roll"),
     ("[1, 2]\n", "a config must be a mapping"),
     ("a: [1, 2\n", "invalid YAML"),
 ])

@@ -101,7 +101,8 @@ def test_player_reproduces_gaitevo_without_gaitevo(tmp_path):
     assert abs((q[-1, on_disk["root_qpos"]] - x0) - e["distance_m"]) < 1e-9
 
 
-@pytest.mark.parametrize("guard", ["fall", "course", "phase_rate", "phase_velocity"])
+@pytest.mark.parametrize("guard", ["fall", "course", "phase_rate", "phase_velocity",
+                                   "symmetric"])
 def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     """A controller that falls (the front's least-modified end, in a shorter
     reference), a walker held to a course it leaves (heading within 5 deg,
@@ -128,13 +129,17 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     if guard == "phase_velocity":
         k = int(np.argmin(files.F[:, 0]))
         files = _with_phase_velocity(files)
+    if guard == "symmetric":
+        k = int(np.argmin(files.F[:, 0]))
+        files = _with_symmetric(files)
     write_controller(tmp_path, files, k)
     c, model = P.load(str(tmp_path / "controller.json"))
     rows = []
     r = P.play(c, model, on_step=lambda t, d, q: rows.append(q.copy()))
     _, res = controller_dict(files, k)
     row = res.row(0)
-    assert r["fell"] == row["fell"] and (r["fell"] or guard.startswith("phase"))
+    assert r["fell"] == row["fell"] and (r["fell"] or guard.startswith("phase")
+                                         or guard == "symmetric")
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
@@ -152,6 +157,11 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
         write_controller(tmp_path / "plain", open_run(RUN), k)
         r0 = P.play(*P.load(str(tmp_path / "plain" / "controller.json")))
         assert r0["walked_s"] != r["walked_s"] or abs(r0["distance_m"] - r["distance_m"]) > 1e-3
+    if guard == "symmetric":  # written out as the plain network it expands to
+        assert c["network"]["symmetric"] and c["network"]["sizes"] == [12, 8]
+        W = np.asarray(c["layers"][0][0])
+        assert np.array_equal(W[:, 4], -W[[0, 1, 2, 3, 4, 6, 5, 7, 8, 9, 10, 11], 0]
+                              * [-1, 1, -1, 1, -1, 1, 1, -1, -1, -1, 1, -1])
     if guard == "course":  # the 20 s walker left the course: turned or sideways
         assert r["walked_s"] < 19.0
         assert abs(r["heading_deg"]) > 5.0 or abs(r["lateral_m"]) > 0.1
@@ -192,3 +202,20 @@ def _with_phase_rate(files, rate: float):
     ref = make_reference(cfg, load_robot_of(cfg))  # the built-in gait, 26 s for the faster gait
     np.testing.assert_array_equal(ref.arrays.q[:1000], files.ref.arrays.q)
     return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg, ref=ref)
+
+
+def _with_symmetric(files):
+    """``files`` with ``controller.symmetric`` on, every solution's searched weights its
+    left leg's (the first four columns of the single-layer network, hip roll and pitch,
+    ankle pitch and roll), which the symmetric controller mirrors onto the right."""
+    import dataclasses
+    cfg = files.cfg
+    n_out = len(cfg.controller.joints)
+    assert cfg.controller.joints[:4] == ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch",
+                                         "l_ankle_roll")
+    n_in = (files.X.shape[1] - n_out) // n_out
+    X = [np.concatenate([x[:n_in * n_out].reshape(n_in, n_out)[:, :4].ravel(),
+                         x[n_in * n_out:][:4]]) for x in np.asarray(files.X, np.float32)]
+    cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,
+                                                                  symmetric=True))
+    return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg)

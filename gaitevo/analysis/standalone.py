@@ -32,6 +32,7 @@ import numpy as np
 
 from gaitevo.policy import observation as O
 from gaitevo.policy.mlp import layer_sizes
+from gaitevo.policy.symmetry import expand
 from gaitevo.rollout import PerturbConfig
 from gaitevo.runner.build import RunFiles, resimulate
 
@@ -107,7 +108,10 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
                     "activation": pb.policy.activation,
                     "max_delta_rad": float(pb.policy.max_delta_rad),
                     "phase_rate": float(pb.policy.phase_rate),
-                    "layers": _layers(pb.policy, pb.n_obs, np.asarray(files.X[k], np.float32))},
+                    "symmetric": bool(pb.policy.symmetric),
+                    "layers": _layers(pb.policy, pb.n_obs,
+                                      expand(np, pb.expansion,
+                                             np.asarray(files.X[k], np.float32)))},
         "fall": {"height_frac": f.height_frac, "tilt_rad": f.tilt_rad,
                  **{k: float(getattr(f, k)) if np.isfinite(getattr(f, k)) else None
                     for k in ("max_lag_m", "max_drift_m", "max_heading_rad")}},

@@ -75,6 +75,10 @@ class PolicyConfig:
     phase_rate: float = param(0.0, "1", "bound of a gait-phase rate output: the reference "
                               "advances 1 +- this many steps a control step (0: no such "
                               "output)")
+    symmetric: bool = param(False, "", "one network for both legs: the right leg's "
+                            "corrections are the left's of the mirrored observation half a "
+                            "cycle on (left-right symmetric by construction, about half the "
+                            "weights; every corrected joint's mirror twin corrected too)")
 
     def check(self):
         require(self.activation in ACTIVATIONS, "activation", f"one of {', '.join(ACTIVATIONS)}")
@@ -94,20 +98,28 @@ def n_outputs(cfg: PolicyConfig) -> int:
 
 
 def layer_sizes(cfg: PolicyConfig, n_obs: int) -> list[int]:
-    return [n_obs, *cfg.hidden, n_outputs(cfg)]
+    """The network :func:`apply` runs (a symmetric one's hidden layers twice as wide:
+    :mod:`gaitevo.policy.symmetry`)."""
+    return [n_obs, *(h * (1 + int(cfg.symmetric)) for h in cfg.hidden), n_outputs(cfg)]
 
 
 def n_params(cfg: PolicyConfig, n_obs: int) -> int:
-    """Length of the flat weight vector."""
+    """Length of the flat weight vector :func:`apply` reads (a symmetric controller
+    searches fewer: :class:`gaitevo.policy.symmetry.Expansion`)."""
     s = layer_sizes(cfg, n_obs)
     return int(sum(a * b + b for a, b in zip(s[:-1], s[1:])))
 
 
 def init_params(cfg: PolicyConfig, n_obs: int, rng: np.random.Generator | None = None,
-                scale: float = 1.0) -> np.ndarray:
-    """Glorot-scaled hidden layers and a zero output layer ("no correction")."""
+                scale: float = 1.0, sizes=None) -> np.ndarray:
+    """Glorot-scaled hidden layers and a zero output layer ("no correction");
+    ``sizes``: the searched network's layer sizes where they are not
+    :func:`layer_sizes`'s (a symmetric controller's, ``Problem.param_sizes``)."""
+    if cfg.symmetric and sizes is None:
+        raise ValueError("a symmetric controller's searched weights: pass sizes "
+                         "(Problem.param_sizes)")
     rng = rng or np.random.default_rng(0)
-    s = layer_sizes(cfg, n_obs)
+    s = list(sizes) if sizes is not None else layer_sizes(cfg, n_obs)
     out = []
     for i, (a, b) in enumerate(zip(s[:-1], s[1:])):
         last = i == len(s) - 2

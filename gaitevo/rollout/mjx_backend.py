@@ -259,6 +259,7 @@ def make_episode(problem: Problem, worlds: int = 1):
 
     def episode(params, key, horizon, scale, member=0):
         member = member if pb.members else None
+        params = S.weights(jnp, pb, params)
         dr = P.draw(key, pcfg, *pb.draw_sizes, scale=scale)
         model = perturbed_model(mx, dr) if pcfg.model_varies else mx
         d = d0.replace(qpos=S.first(T.qpos0, member).at[qj].add(dr.init_dq),

@@ -81,6 +81,8 @@ class NativeRunner:
         control step (recording, rendering)."""
         pb, L, T = self.pb, self.pb.layout, self.tables
         n = params.shape[0]
+        if pb.expansion is not None:  # a symmetric controller's network, in float32
+            params = S.weights(np, pb, np.asarray(params, np.float32))
         params = np.asarray(params, dtype=np.float64)
         horizon = np.minimum(np.asarray(horizon), pb.n_steps)
         b = self.batch

@@ -10,6 +10,7 @@ import numpy as np
 
 from gaitevo.objectives import EpisodeContext
 from gaitevo.policy import PolicyConfig, n_obs, n_params
+from gaitevo.policy.mlp import layer_sizes
 from gaitevo.reference.arrays import Reference
 from gaitevo.robot import PhysicsConfig, RobotSpec, load_model
 from gaitevo.rollout.backends import auto_solver
@@ -67,6 +68,16 @@ class Problem:
     #: a sweep's batch of several references (:func:`stack_problems`): each
     #: member's own problem, this one the first's; ``()``: one reference
     members: tuple = ()
+    #: a symmetric controller's searched weights to the network's
+    #: (:class:`gaitevo.policy.symmetry.Expansion`); None: the network's own
+    expansion: object = None
+
+    @property
+    def param_sizes(self) -> list:
+        """The searched network's layer sizes (``n_params`` weights)."""
+        if self.expansion is not None:
+            return list(self.expansion.sizes)
+        return layer_sizes(self.policy, self.n_obs)
 
     @property
     def dt(self) -> float:
@@ -116,7 +127,7 @@ def stack_problems(problems) -> Problem:
     first = problems[0]
     for i, pb in enumerate(problems[1:], 1):
         for f in dataclasses.fields(Problem):
-            if f.name in PER_REFERENCE + ("model", "layout", "members"):
+            if f.name in PER_REFERENCE + ("model", "layout", "members", "expansion"):
                 continue
             a, b = getattr(first, f.name), getattr(pb, f.name)
             same = np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
@@ -181,14 +192,49 @@ def make_problem(spec: RobotSpec, reference: Reference, episode: EpisodeConfig =
                          gait_target=target if reference.human_cycle is not None or target is None
                          else tuple(t for t in target if t[0] != "joints"),
                          human_joints=reference.human_cycle is not None)
+    qpos0 = initial_qpos(model, layout, reference.arrays.q[0])
+    ex = symmetric_expansion(spec, model, layout, qpos0, corrected, policy, k) \
+        if policy.symmetric else None
     return Problem(spec=spec, model=model, layout=layout, reference=reference, episode=episode,
                    policy=policy, n_steps=n_steps, substeps=substeps, corrected=corrected,
-                   qpos0=initial_qpos(model, layout, reference.arrays.q[0]),
+                   qpos0=qpos0, expansion=ex,
                    ctrl_lo=model.actuator_ctrlrange[:, 0].copy(),
                    ctrl_hi=model.actuator_ctrlrange[:, 1].copy(), n_obs=k,
-                   n_params=n_params(policy, k), context=ctx,
+                   n_params=ex.n_theta if ex is not None else n_params(policy, k),
+                   context=ctx,
                    ref_x=reference.travel_m(n_steps),
                    mjx_impl=physics.impl, human_targets=human_targets,
                    gait_joints=np.array(spec.gait_joints(), int),
                    ramp_steps=min(int(round(float(reference.meta.get("ramp_in_s", 0.0)) / dt)),
                                   reference.n_steps))  # an int32 on a device
+
+
+def symmetric_expansion(spec: RobotSpec, model, layout: ModelLayout, qpos0, corrected,
+                        policy: PolicyConfig, n_obs_: int):
+    """The :class:`~gaitevo.policy.symmetry.Expansion` of ``controller.symmetric`` on this
+    robot: its joints' mirror (from the MJCF's axes) and its IMU, whose axes must be the
+    robot's forward, left and up (a ConfigError naming ``controller.symmetric`` else)."""
+    from gaitevo.errors import ConfigError
+    from gaitevo.policy import symmetry
+    from gaitevo.reference.build import mirror_map
+    partner, sign = mirror_map(spec)
+    try:
+        twin, jsign = symmetry.joint_twins(corrected, partner, sign, spec.joint_names)
+    except ValueError as e:
+        raise ConfigError(f"controller.symmetric: {e} (controller.joints)") from None
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos0
+    mujoco.mj_kinematics(model, data)
+    for name in (spec.imu["quat"], spec.imu["gyro"]):
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        R = data.site_xmat[model.sensor_objid[sid]].reshape(3, 3)
+        P = np.diag([1.0, -1.0, 1.0])
+        if model.sensor_objtype[sid] != mujoco.mjtObj.mjOBJ_SITE or \
+                np.abs(R.T @ P @ R - P).max() > 0.05:
+            raise ConfigError(f"controller.symmetric: the robot's IMU ({name}) is not on a "
+                              "site whose axes are its forward, left and up, so its "
+                              "readings cannot be mirrored")
+    src, osign = symmetry.obs_mirror(len(corrected), twin, jsign, policy.joint_errors,
+                                     policy.heading, policy.velocity, policy.phase_velocity)
+    return symmetry.expansion(tuple(policy.hidden), n_obs_, src, osign, twin, jsign,
+                              policy.phase_rate > 0)

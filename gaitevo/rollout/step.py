@@ -38,6 +38,7 @@ from gaitevo.objectives import EpisodeStats, StepInputs
 from gaitevo.objectives.gait import CONTACT_SHARE, GaitStep
 from gaitevo.policy import apply as policy_apply
 from gaitevo.policy import observe
+from gaitevo.policy.symmetry import expand
 from gaitevo.rollout.logic import fallen, root_pose, stats_update, stats_zero
 from gaitevo.rollout.perturb import Draw, push_force
 from gaitevo.rollout.problem import Problem
@@ -224,6 +225,13 @@ def stride_share(xp, pb: Problem, horizon):
     return s0 + (1.0 - s0) * g
 
 
+def weights(xp, pb: Problem, params):
+    """The network's weights of the searched ``params`` (float32, ``[..., n_params]``):
+    themselves, or a symmetric controller's expanded
+    (:func:`gaitevo.policy.symmetry.expand`); once an episode, before its first step."""
+    return expand(xp, pb.expansion, params)
+
+
 def begin(xp, pb: Problem, T: Tables, read: Reading, sim=None, batch=(),
           horizon=None, member=None) -> Carry:
     """The carry of episodes whose start state was just computed (``read``);
@@ -260,7 +268,7 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
     """One control step of every episode (module docstring).
 
     Args:
-      params: ``[..., n_params]`` the controllers' weights.
+      params: ``[..., n_weights]`` the controllers' network weights (:func:`weights`).
       dr: the episodes' worlds (delay flags, pushes). horizon: ``[...]`` steps.
       noise: ``[..., n_obs]`` this step's scaled sensor noise, or ``None``.
       physics: ``physics(sim, targets, push_xy, active) -> (sim, Reading)``:

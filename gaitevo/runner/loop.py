@@ -76,7 +76,7 @@ def initial_population(cfg, pb: Problem, parents: np.ndarray | None = None) -> n
     a larger population holds every parent and neighbours of each, a smaller one
     the best :math:`N`."""
     rng = np.random.default_rng(cfg.seed)
-    base = init_params(pb.policy, pb.n_obs, rng)
+    base = init_params(pb.policy, pb.n_obs, rng, sizes=pb.param_sizes)
     a = cfg.algorithm
     noise = a.init_sigma * rng.normal(size=(cfg.population, pb.n_params))
     if parents is None:
