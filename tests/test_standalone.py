@@ -124,14 +124,14 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
             files.cfg, episode=dataclasses.replace(e, fall=fall)))
     if guard == "phase_rate":
         k = int(np.argmin(files.F[:, 0]))
-        files = _with_phase_rate(files, 0.3)
+        files = _with_phase_rate(_plain(files), 0.3)
         (tmp_path / "no_rate").mkdir()
     if guard == "phase_velocity":
         k = int(np.argmin(files.F[:, 0]))
-        files = _with_phase_velocity(files)
-    if guard == "symmetric":
+        files = _with_phase_velocity(_plain(files))
+    if guard == "symmetric":  # the committed walker's own controller
         k = int(np.argmin(files.F[:, 0]))
-        files = _with_symmetric(files)
+        assert files.cfg.controller.symmetric and files.X.shape[1] == 52
     write_controller(tmp_path, files, k)
     c, model = P.load(str(tmp_path / "controller.json"))
     rows = []
@@ -140,6 +140,8 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
     row = res.row(0)
     assert r["fell"] == row["fell"] and (r["fell"] or guard.startswith("phase")
                                          or guard == "symmetric")
+    if guard == "symmetric":
+        assert not r["fell"]
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
@@ -204,18 +206,17 @@ def _with_phase_rate(files, rate: float):
     return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg, ref=ref)
 
 
-def _with_symmetric(files):
-    """``files`` with ``controller.symmetric`` on, every solution's searched weights its
-    left leg's (the first four columns of the single-layer network, hip roll and pitch,
-    ankle pitch and roll), which the symmetric controller mirrors onto the right."""
+
+def _plain(files):
+    """``files`` with its symmetric controllers written as the plain networks they expand
+    to (``controller.symmetric`` off, 104 weights each): the same controllers."""
     import dataclasses
+    from gaitevo.policy.symmetry import expand
+    from gaitevo.runner.build import make_problem_from
+    pb = make_problem_from(files.cfg, files.ref, "native")
+    assert pb.expansion is not None
     cfg = files.cfg
-    n_out = len(cfg.controller.joints)
-    assert cfg.controller.joints[:4] == ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch",
-                                         "l_ankle_roll")
-    n_in = (files.X.shape[1] - n_out) // n_out
-    X = [np.concatenate([x[:n_in * n_out].reshape(n_in, n_out)[:, :4].ravel(),
-                         x[n_in * n_out:][:4]]) for x in np.asarray(files.X, np.float32)]
     cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller,
-                                                                  symmetric=True))
-    return dataclasses.replace(files, X=np.asarray(X, np.float32), cfg=cfg)
+                                                                  symmetric=False))
+    X = expand(np, pb.expansion, np.asarray(files.X, np.float32))
+    return dataclasses.replace(files, X=X, cfg=cfg)

@@ -15,3 +15,10 @@ population: 512
 walker_in_batch: true    # the walker check's episodes in the next generation's batch
 physics:
   impl: warp
+# the controller and stride measured on a card: the default's symmetric controller and
+# 1.2-leg-length stride (more human, 3 of 3 seeds robust on 2 CPU cores) are not yet
+# timed on one, so this recipe keeps the plain network and 0.8 leg lengths
+controller:
+  symmetric: false
+reference:
+  stride_legs: 0.8

@@ -34,7 +34,7 @@ class ReferenceOptions:
                             "a capture's limp, lean or constant turn removed)")
     amplitude: str = param("auto", "", "scale of every joint's excursion from the stance pose, "
                            "or auto: a stride of stride_legs leg lengths")
-    stride_legs: float = param(0.8, "", "amplitude auto: the robot's stride length in leg "
+    stride_legs: float = param(1.2, "", "amplitude auto: the robot's stride length in leg "
                                "lengths")
     trim_s: tuple[float, float] | None = param(None, "s", "use only this span of the capture "
                                                "(null: the longest steady walk, found)")

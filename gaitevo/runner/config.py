@@ -66,7 +66,7 @@ class Config:
     name: str = param("default", "", "run name (the run folder under output_dir)")
     robot: str = param("qrio", "", "built-in robot, robot YAML, MJCF path or menagerie:NAME")
     reference: ReferenceOptions = ReferenceOptions()
-    controller: PolicyConfig = PolicyConfig(velocity=True, joints=BALANCE_JOINTS)
+    controller: PolicyConfig = PolicyConfig(velocity=True, joints=BALANCE_JOINTS, symmetric=True)
     # each controller walks 4 worlds a generation (the same 4 for all): the robot's
     # own and 3 randomised ones; its walking time is the lower quartile of the 4
     episode: EpisodeConfig = EpisodeConfig(perturb=ROBUST_WORLDS, trials=4,
@@ -368,7 +368,7 @@ def load_config(path: str | os.PathLike, overrides=(), defaults: dict | None = N
 #: config holds every key of its day, and a key added later had its first
 #: default then). ``NSGA2_RUN_FOLDER_DEFAULTS`` is the same for the keys of an
 #: ``nsga2`` algorithm section.
-RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False},
+RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False, "symmetric": False},
                        "episode": {"trials": 1, "aggregate": "mean", "nominal_trial": False,
                                    "perturb": {k: list(v) if isinstance(v, tuple) else v for k, v
                                                in dataclasses.asdict(PerturbConfig()).items()}},

@@ -30,15 +30,11 @@ def load(path):
 
 
 def arrays(c):
-    """``c`` (controller.json's content) with its tables and weights as float64 arrays."""
-    c = dict(c)
-    for k in ("pace_x", "qpos0", "ctrl_lo", "ctrl_hi"):
-        c[k] = np.asarray(c[k], dtype=np.float64)
-    # gaitevo's reference tables and weights are float32 (written as such): read them so
-    def f32(v):
-        return np.asarray(v, dtype=np.float32).astype(np.float64)
-
-    c["q_ref"], c["phase"] = f32(c["q_ref"]), f32(c["phase"])
+    """``c`` (controller.json's content) with its tables and weights as float64 arrays
+    (the reference's targets and phase, and the weights, are float32 values, as in gaitevo)."""
+    c, f32 = dict(c), lambda v: np.asarray(v, dtype=np.float32).astype(np.float64)
+    for k in ("pace_x", "qpos0", "ctrl_lo", "ctrl_hi", "q_ref", "phase"):
+        c[k] = f32(c[k]) if k in ("q_ref", "phase") else np.asarray(c[k], dtype=np.float64)
     c["layers"] = [(f32(L["W"]), f32(L["b"])) for L in c["network"]["layers"]]
     return c
 
