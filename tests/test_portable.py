@@ -89,13 +89,15 @@ def test_export_marks_points_that_re_simulation_dominates(tmp_path):
     """A front point scored at a shorter horizon can be dominated once re-simulated:
     the export keeps it, marks it on_front false and says so in one line."""
     run = tmp_path / "run"
-    cli("run", "configs/smoke.yaml", "--out", str(run), *TINY)
+    cli("run", "configs/smoke.yaml", "--out", str(run), *TINY,
+        "--set", "reference.stride_legs=0.8")
     with np.load(run / "front.npz") as z:
         data = dict(z)
-    base = data["X"][:1]
+    base = np.zeros_like(data["X"][:1])
     rng = np.random.default_rng(0)
-    # The no-correction controller walks the 1 s episode with zero correction: it
-    # dominates any other 1 s walker, whatever the run claimed of them.
+    # The no-correction controller walks the 1 s episode (of a 0.8-leg-length stride;
+    # of 1.2 it falls at 0.82 s) with zero correction: it dominates any other 1 s walker,
+    # whatever the run claimed of them.
     noisy = base + 0.05 * rng.normal(size=(2, base.shape[1])).astype(np.float32)
     data["X"] = np.concatenate([base, noisy]).astype(np.float32)
     data["F"] = np.array([[-1.0, 0.0], [-1.0, -0.5], [-0.5, -1.0]], np.float32)

@@ -286,7 +286,10 @@ CHECKED = ["--set", "population=8", "--set", "generations=40",
            "--set", "walker_share=0.5", "--set", "checkpoint.every=1", "--set", "export=false",
            "--set", "time_limit_s=null", "--set", "backend=native",
            "--set", "episode.perturb.push_every_s=0.3", "--set", "episode.perturb.push_jitter_s=0.1",
-           "--set", "episode.perturb.push_n=[0,8]"]
+           "--set", "episode.perturb.push_n=[0,8]",
+           # the plain network at 0.8 leg lengths, whose first check in these short
+           # episodes fails before one passes (the symmetric default's first passes)
+           "--set", "controller.symmetric=false", "--set", "reference.stride_legs=0.8"]
 
 
 def _checked(seconds=1.5):

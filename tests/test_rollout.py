@@ -278,8 +278,11 @@ def test_the_curriculums_stride_scales_the_references_excursions(robot):
     horizon sends the robot the stance plus that share of the reference's excursions,
     one of the full episode the reference itself, and so does one without a ramp."""
     from gaitevo.rollout.curriculum import CurriculumConfig, stride_ramp
+    from gaitevo.reference.options import ReferenceOptions
     from gaitevo.rollout.step import stride_share
-    ref = normative_reference(robot)
+    # a stride the uncorrected robot walks out of the stance with (at the default's 1.2
+    # leg lengths it falls within 0.9 s)
+    ref = normative_reference(robot, ReferenceOptions(stride_legs=0.8))
     ep = EpisodeConfig(duration_s=2.0, fall=FallConfig(max_lag_m=float("inf")))
     ramp = stride_ramp(CurriculumConfig(start_s=1.2, stride_start=0.5), 100, 0.02)
     assert ramp == (0.5, 60)
