@@ -1,6 +1,6 @@
 """The one generation loop: sharded over every device on every generation, the same
-front on 4 devices of 2 processes as on 1 device, and a sweep member (noise, randomised
-physics) equal to its solo run."""
+front on 4 devices of 2 processes as on 1 device (a sweep member in randomised worlds
+equal to its solo run: tests/test_sweep.py)."""
 
 import json
 import os
@@ -90,35 +90,6 @@ def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path,
     np.testing.assert_array_equal(F1, F2)
     assert [[r[k] for k in KEYS] for r in rows1] == [[r[k] for k in KEYS] for r in rows2]
     assert len(rows2) == 7
-
-
-@pytest.mark.slow
-def test_noisy_sweep_member_equals_its_solo_run(tmp_path):
-    """Members of one group run in one batch, each in its own worlds: with sensor
-    noise, initial-joint noise, pushes and randomised friction and masses on, K = 2
-    trials, a member's front is its solo run's."""
-    noisy = ["episode.perturb.sensor_noise=0.05", "episode.perturb.init_noise_rad=0.01",
-             "episode.perturb.friction=[0.8,1.2]", "episode.perturb.mass=[0.9,1.1]",
-             "episode.perturb.push_n=[0,5]", "episode.perturb.push_every_s=0.5",
-             "episode.perturb.push_jitter_s=0.0", "episode.trials=2",
-             "episode.nominal_trial=false", "curriculum.perturb_start=1.0"]
-    common = ["generations=3", "episode.duration_s=1.0", "backend=native", "population=8",
-              "checkpoint.every=3"]
-    sweep = tmp_path / "s.yaml"
-    sets = "\n".join(f"  {s.split('=')[0]}: {s.split('=', 1)[1]}" for s in noisy + common)
-    sweep.write_text(f"base: {ROOT / 'configs' / 'smoke.yaml'}\nset:\n{sets}\n"
-                     "zip:\n  seed: [0, 1]\n")
-    r = subprocess.run([sys.executable, "-m", "gaitevo", "sweep", str(sweep), "--out",
-                        str(tmp_path / "sw")], cwd=ROOT, capture_output=True, text=True,
-                       timeout=850)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert "group of 2 run(s)" in r.stdout
-    (Xs, Fs), _ = _run(tmp_path / "solo", *noisy, *common, "seed=1")
-    with np.load(tmp_path / "sw" / "seed=1" / "front.npz") as z:
-        np.testing.assert_array_equal(z["X"], Xs)
-        np.testing.assert_array_equal(z["F"], Fs)
-    with np.load(tmp_path / "sw" / "seed=0" / "front.npz") as z:
-        assert not np.array_equal(z["X"], Xs)  # the other member: its own run
 
 
 def test_best_walker_prefers_the_farther_of_equally_long_walks():

@@ -102,7 +102,8 @@ base: {base}
 set: {{generations: 25, backend: native, checkpoint.every: 3, population: 12,
       episode.trials: 2, episode.duration_s: 2.0, reference.duration_s: 3.0,
       episode.perturb.push_n: [5, 15], episode.perturb.sensor_noise: 0.05,
-      episode.perturb.init_noise_rad: 0.02, stop_at_walker: true, walker_worlds: 6,
+      episode.perturb.init_noise_rad: 0.02, episode.perturb.friction: [0.8, 1.2],
+      episode.perturb.mass: [0.9, 1.1], stop_at_walker: true, walker_worlds: 6,
       walker_share: 0.5, walker_in_batch: true}}
 zip:
   reference.files: [[], ["cmu:35_01"]]
@@ -113,8 +114,9 @@ zip:
 @pytest.mark.slow
 def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(tmp_path):
     """Members of other captures share one group (one batch, each reading its own
-    reference); one stops at its walker while the other goes on, and each ends
-    with its solo run's generation, front and rows, bit for bit."""
+    reference), in worlds of their own (pushes, sensor and start-pose noise, friction
+    and masses randomised, two a controller); one stops at its walker while the other
+    goes on, and each ends with its solo run's generation, front and rows, bit for bit."""
     import json
     sweep = tmp_path / "s.yaml"
     sweep.write_text(CAPTURES.format(base=ROOT / "configs" / "smoke.yaml"))
@@ -130,7 +132,8 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
         args = ["generations=25", "backend=native", "checkpoint.every=3", "population=12",
                 "episode.trials=2", "episode.duration_s=2.0", "reference.duration_s=3.0",
                 "episode.perturb.push_n=[5,15]", "episode.perturb.sensor_noise=0.05",
-                "episode.perturb.init_noise_rad=0.02", "stop_at_walker=true",
+                "episode.perturb.init_noise_rad=0.02", "episode.perturb.friction=[0.8,1.2]",
+                "episode.perturb.mass=[0.9,1.1]", "stop_at_walker=true",
                 "walker_worlds=6", "walker_share=0.5", "walker_in_batch=true",
                 f"seed={seed}", f"reference.files={files}"]
         r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml",
