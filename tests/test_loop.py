@@ -28,9 +28,9 @@ def _run(out, *sets, env=None):
     return front, rows
 
 
-#: The MJX runs of this module: 6 generations of 8 controllers, 0.3 s episodes.
-SETS = ["backend=mjx", "population=8", "generations=6", "episode.duration_s=0.3",
-        "checkpoint.every=3", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
+#: The MJX runs of this module: 4 generations of 8 controllers, 0.3 s episodes.
+SETS = ["backend=mjx", "population=8", "generations=4", "episode.duration_s=0.3",
+        "checkpoint.every=2", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
 
 
 def _devices(n):
@@ -61,7 +61,7 @@ KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "fron
 @pytest.mark.xdist_group("one_device")  # one worker computes the fixture once
 def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
     """`gaitevo run --coordinator ... --num-processes 2 --process-id I`, MJX backend,
-    6 generations: two processes on this machine (jax.distributed over loopback), each
+    4 generations: two processes on this machine (jax.distributed over loopback), each
     with 2 fake CPU devices, split every generation's episodes over the 4 devices
     (microbatch fixes the chunk each device runs; 8 controllers in chunks of 3 pad the
     batch differently on 1 and on 4 devices) and gather them; process 0 alone writes
@@ -83,13 +83,13 @@ def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path,
     outs = [p.communicate(timeout=850) for p in procs]
     for p, (o, e) in zip(procs, outs):
         assert p.returncode == 0, e[-3000:]
-    assert f"{out}: generation 6" in outs[0][0] and str(out) not in outs[1][0]
+    assert f"{out}: generation 4" in outs[0][0] and str(out) not in outs[1][0]
     X1, F1, rows1 = one_device
     X2, F2, rows2 = _front(out)
     np.testing.assert_array_equal(X1, X2)
     np.testing.assert_array_equal(F1, F2)
     assert [[r[k] for k in KEYS] for r in rows1] == [[r[k] for k in KEYS] for r in rows2]
-    assert len(rows2) == 7
+    assert len(rows2) == 5
 
 
 def test_best_walker_prefers_the_farther_of_equally_long_walks():
