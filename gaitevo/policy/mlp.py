@@ -103,11 +103,15 @@ def layer_sizes(cfg: PolicyConfig, n_obs: int) -> list[int]:
     return [n_obs, *(h * (1 + int(cfg.symmetric)) for h in cfg.hidden), n_outputs(cfg)]
 
 
+def n_weights(sizes) -> int:
+    """Length of the flat weight vector of a network of these layer sizes."""
+    return int(sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:])))
+
+
 def n_params(cfg: PolicyConfig, n_obs: int) -> int:
     """Length of the flat weight vector :func:`apply` reads (a symmetric controller
     searches fewer: :class:`gaitevo.policy.symmetry.Expansion`)."""
-    s = layer_sizes(cfg, n_obs)
-    return int(sum(a * b + b for a, b in zip(s[:-1], s[1:])))
+    return n_weights(layer_sizes(cfg, n_obs))
 
 
 def init_params(cfg: PolicyConfig, n_obs: int, rng: np.random.Generator | None = None,

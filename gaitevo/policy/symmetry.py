@@ -29,6 +29,7 @@ import dataclasses
 import numpy as np
 
 from gaitevo.policy import observation as O
+from gaitevo.policy.mlp import n_weights
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -50,8 +51,7 @@ class Expansion:
 
     @property
     def n_theta(self) -> int:
-        s = self.sizes
-        return int(sum(a * b + b for a, b in zip(s[:-1], s[1:])))
+        return n_weights(self.sizes)
 
 
 def obs_mirror(n_corrected: int, joint_twin, joint_sign, joint_errors: bool, heading: bool,
@@ -155,27 +155,24 @@ def expansion(hidden: tuple, n_obs: int, obs_src, obs_sign, joint_twin, joint_si
             return None
         return W(last, i % a, n), g_out
 
+    def parts(j):
+        """Full output ``j``'s searched output and its ``(copy, coefficient)`` terms."""
+        if j == K:  # the rate: the mean of both copies
+            return n_half - 1, [(0, 0.5), (1, 0.5)]
+        if twin[j] == j:
+            return out_of[j], [(0, 0.5), (1, 0.5 * float(joint_sign[j]))]
+        if twin[j] > j:
+            return out_of[j], [(0, 1.0)]
+        return out_of[twin[j]], [(1, float(joint_sign[j]))]
+
     for i in range(full_in):
         for j in range(n_full_out):
-            if j == K:  # the rate: the mean of both copies
-                n, parts = n_half - 1, [(0, 0.5), (1, 0.5)]
-            elif twin[j] == j:
-                n, parts = out_of[j], [(0, 0.5), (1, 0.5 * joint_sign[j])]
-            elif twin[j] > j:
-                n, parts = out_of[j], [(0, 1.0)]
-            else:
-                n, parts = out_of[twin[j]], [(1, float(joint_sign[j]))]
-            ts = [t for t in (term(i, n, g, c) for c, g in parts) if t is not None]
+            n, ps = parts(j)
+            ts = [t for t in (term(i, n, g, c) for c, g in ps) if t is not None]
             rows.append(ts or [(0, 0.0)])
-    for j in range(n_full_out):
-        if j == K:
-            rows.append([(B(last, n_half - 1), 1.0)])
-        elif twin[j] == j:
-            rows.append([(B(last, out_of[j]), 0.5 * (1 + float(joint_sign[j])))])
-        elif twin[j] > j:
-            rows.append([(B(last, out_of[j]), 1.0)])
-        else:
-            rows.append([(B(last, out_of[twin[j]]), float(joint_sign[j]))])
+    for j in range(n_full_out):  # both copies add the same bias
+        n, ps = parts(j)
+        rows.append([(B(last, n), sum(g for _, g in ps))])
     i1 = np.array([r[0][0] for r in rows])
     c1 = np.array([r[0][1] for r in rows], np.float32)
     i2 = np.array([r[1][0] if len(r) > 1 else r[0][0] for r in rows])

@@ -109,7 +109,7 @@ def cycle_from_kinematics(kin: Kinematics, robot: RobotSpec, contact_height_m: f
                      leg_length_m=kin.leg_length_m()), info
 
 
-def mirror_map(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
+def mirror_map(robot: RobotSpec, model=None) -> tuple[np.ndarray, np.ndarray]:
     """Left-right mirror of the robot's joints: ``partner[J]`` (the joint its
     mirrored channel drives, else the ``l_``/``r_`` or ``left_``/``right_`` twin,
     or the joint itself) and ``sign[J]``.
@@ -117,10 +117,12 @@ def mirror_map(robot: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
     Reflecting a pose through the sagittal plane :math:`P = \\mathrm{diag}(1, -1, 1)`
     turns a rotation :math:`\\theta` about axis :math:`a` into :math:`-\\theta`
     about :math:`P a`, so joint ``j`` at :math:`\\theta` becomes its partner
-    ``p`` at :math:`-(P a_j \\cdot a_p)\\,\\theta` (axes from the MJCF).
+    ``p`` at :math:`-(P a_j \\cdot a_p)\\,\\theta` (axes from the MJCF, or from its loaded
+    ``model``).
     """
     import mujoco
-    model = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
+    if model is None:
+        model = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
     names = list(robot.joint_names)
 
     by_channel = {e.channel: j for j, e in robot.joint_map.items() if e.channel}

@@ -217,7 +217,7 @@ def symmetric_expansion(spec: RobotSpec, model, layout: ModelLayout, qpos0, corr
     from gaitevo.errors import ConfigError
     from gaitevo.policy import symmetry
     from gaitevo.reference.build import mirror_map
-    partner, sign = mirror_map(spec)
+    partner, sign = mirror_map(spec, model)
     try:
         twin, jsign = symmetry.joint_twins(corrected, partner, sign, spec.joint_names)
     except ValueError as e:
@@ -225,10 +225,10 @@ def symmetric_expansion(spec: RobotSpec, model, layout: ModelLayout, qpos0, corr
     data = mujoco.MjData(model)
     data.qpos[:] = qpos0
     mujoco.mj_kinematics(model, data)
+    P = np.diag([1.0, -1.0, 1.0])
     for name in (spec.imu["quat"], spec.imu["gyro"]):
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
         R = data.site_xmat[model.sensor_objid[sid]].reshape(3, 3)
-        P = np.diag([1.0, -1.0, 1.0])
         if model.sensor_objtype[sid] != mujoco.mjtObj.mjOBJ_SITE or \
                 np.abs(R.T @ P @ R - P).max() > 0.05:
             raise ConfigError(f"controller.symmetric: the robot's IMU ({name}) is not on a "
