@@ -259,6 +259,31 @@ def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
     assert np.max(np.abs(np.asarray(d["distance_m"]) - out[True])) > 1e-3
 
 
+@pytest.mark.slow
+def test_warp_does_not_print_its_iteration_limits(robot, ref, capfd):
+    """MuJoCo Warp prints a line from its kernels for every world and physics step whose
+    solver stops at its iteration limit; with one iteration (most steps in contact reach
+    it) a short episode prints none of them, and the model still warns of contact
+    overflows."""
+    import importlib.util
+    if importlib.util.find_spec("warp") is None:
+        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
+    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+    from gaitevo.rollout import mjx_backend as MB
+    ep = EpisodeConfig(duration_s=0.2, fall=FallConfig(max_lag_m=float("inf")))
+    pb = make_problem(robot, ref, ep, policy=PolicyConfig(), backend="mjx",
+                      physics=PhysicsConfig(impl="warp", iterations=1, ls_iterations=1))
+    warn = int(MB.put_model(pb)[0].opt._impl.warn_overflow)
+    assert not warn & (OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
+    assert warn & OverflowType.NARROWPHASE and warn & OverflowType.NEFC
+    capfd.readouterr()
+    P = init_params(pb.policy, pb.n_obs, np.random.default_rng(0))[None].astype(np.float32)
+    _, d = make_evaluator(pb, backend="mjx")(P, jax.random.key(1))
+    assert np.all(np.asarray(d["duration_s"]) > 0.1)
+    out = capfd.readouterr()
+    assert "iterations limit reached" not in out.out + out.err
+
+
 def test_warp_step_modules_are_mujoco_warps():
     """The modules put_model compiles at once exist in this MJX (a renamed one would
     silently compile as the first step reaches it again)."""

@@ -163,11 +163,25 @@ def put_model(pb: Problem, device=None, worlds: int = 1):
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     if PRELOAD_WARP:
         preload_warp(device or jax.devices()[0])
-    mx = mjx.put_model(m, impl="warp", device=device)
+    mx = _quiet_iteration_limits(mjx.put_model(m, impl="warp", device=device))
     per_world = mjx.make_data(m, impl="warp", device=device)._impl.naconmax
     njmax = -(-constraint_rows(m) // 16) * 16  # rows a world, a multiple of 16
     return mx, mjx.make_data(m, impl="warp", device=device, naconmax=per_world * worlds,
                              njmax=njmax)
+
+
+def _quiet_iteration_limits(mx):
+    """``mx`` without MuJoCo Warp's printed warnings that a world's solver or line
+    search reached its iteration limit. The limits are a budget the recipe sets
+    (``physics``), reached by design in hard contacts; printed from the kernels for
+    each world and physics step they flooded a run's terminal (300-490 MB of log in
+    a 280 s ``gaitevo run gpu`` on one H100). The other overflows (contacts,
+    constraint rows: a world past them loses its contacts) still print."""
+    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+    opt = mx.opt._impl
+    mask = int(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
+    return mx.replace(opt=mx.opt.replace(_impl=opt.replace(
+        warn_overflow=int(opt.warn_overflow) & ~mask)))
 
 
 #: MuJoCo Warp: a control step's physics steps as one call (:func:`run_substeps`).
