@@ -85,15 +85,15 @@ def test_the_score_formula():
 
 def test_a_walker_that_drifts_or_limps_scores_worse_than_one_that_does_not():
     """Three committed walkers of the built-in gait, re-simulated in the robot's own world:
-    the one that turns 16 degrees and drifts 3 m (``qrio_gpu``) scores well below the one
-    that keeps its line (``qrio_nominal``), and the one that keeps one foot down longer
-    than the other (the captures sweep's built-in gait) is further from the human in that
-    feature."""
+    the one that turns 23 degrees and drifts 3 m (gaitevo 0.3's GPU walker, kept in
+    tests/data/gpu_0_3) scores well below the one that keeps its line (``qrio_gpu``, 0.4's),
+    and the one that keeps one foot down longer than the other (the captures sweep's
+    built-in gait) is further from the human in that feature."""
     from gaitevo.analysis.evaluate import evaluate
     from gaitevo.objectives.gait import deviations
     from gaitevo.runner.build import open_run
     straight, drifting, limping = (evaluate(RESULTS / n, native=True) for n in
-                                   ("qrio_nominal", "qrio_gpu",
+                                   ("qrio_gpu", "../tests/data/gpu_0_3",
                                     "qrio_captures_gpu/reference.files=builtin"))
     for r in (straight, drifting, limping):
         assert not r["fell"] and r["duration_s"] == pytest.approx(20.0)
@@ -108,6 +108,29 @@ def test_a_walker_that_drifts_or_limps_scores_worse_than_one_that_does_not():
                                      if k.startswith("gait_")}, tgt)["asymmetry"])
     assert limping["gait_asymmetry"] > straight["gait_asymmetry"] + 5
     assert z(limping) > z(straight) + 0.5
+
+
+def test_the_heading_is_the_torsos_mean_direction_over_the_last_stride():
+    """The torso of a committed walker (``qrio_default``) yaws to and fro with each step;
+    the heading gaitevo reports is the mean direction of its yaw over the reference's
+    last stride, read here from the recorded motion, and not its yaw at the last step,
+    which is several degrees off it."""
+    from gaitevo.runner.build import open_run, resimulate
+    from gaitevo.rollout.step import stride_steps
+    from gaitevo.analysis.standalone import own_world
+    files = open_run(RESULTS / "qrio_default")
+    res = resimulate(own_world(files.cfg), files.ref, files.X[:1], "native", record=True)
+    _, q = res.recorder.motion(0)
+    root = res.problem.layout.root_qpos
+    w, x, y, z = (q[:, root + 3 + i] for i in range(4))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    k = stride_steps(res.problem)
+    assert 20 <= k <= 40 and len(q) == res.problem.n_steps
+    mean = np.degrees(np.arctan2(np.sin(yaw[-k:]).sum(), np.cos(yaw[-k:]).sum()))
+    row = res.row(0)
+    assert row["heading_deg"] == pytest.approx(mean, abs=1e-6)
+    assert np.ptp(np.degrees(yaw[-k:])) > 10  # the torso's yaw over one stride
+    assert abs(np.degrees(yaw[-1]) - mean) > 3
 
 
 def test_a_run_folder_written_before_the_score_gets_its_target_from_the_capture():

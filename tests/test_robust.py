@@ -461,15 +461,15 @@ def test_the_walker_check_takes_the_most_human_of_its_candidates_that_walk():
     """``walker_pick: human``: of the check's candidates that walk ``walker_share`` of
     its worlds, the one of the highest mean human-likeness there (the default,
     ``first``, the first in the front's order); the same episodes decide both, and
-    both name the candidate's share and likeness. Real episodes: the committed GPU
-    walker's front in fresh worlds."""
+    both name the candidate's share and likeness. Real episodes: gaitevo 0.3's GPU
+    walker's front (tests/data/gpu_0_3) in fresh worlds."""
     import dataclasses
 
     from gaitevo.runner.build import open_run
     from gaitevo.runner.run import make_engine
     from gaitevo.runner.walker_check import WalkerCheck
 
-    files = open_run(ROOT / "results" / "qrio_gpu")
+    files = open_run(ROOT / "tests" / "data" / "gpu_0_3")
     cfg = dataclasses.replace(
         files.cfg, backend="native", population=16, walker_candidates=6, walker_worlds=16,
         walker_share=0.25, walker_in_batch=False, init_from=None,

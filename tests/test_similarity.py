@@ -43,7 +43,7 @@ def test_similarity_of_committed_walkers(tmp_path):
     assert s["strides"]["robot"] >= 30
     # Froude time scaling: the reference keeps the human's dimensionless stride time
     assert s["summary"]["stride_time_ratio"] == pytest.approx(1.0, abs=0.05)
-    assert s["summary"]["heading_deg"] == pytest.approx(-6.25, abs=0.1)
+    assert s["summary"]["heading_deg"] == pytest.approx(-0.82, abs=0.1)  # the last stride's
     assert 0 < s["human_likeness"] < 100 and s["targets"] and s["limits"]
     assert s["gait"]["stride_length"]["z"] < -1  # 0.64 of the human's stride: far short
     # the robot follows its reference more closely than the raw human's curves

@@ -144,6 +144,7 @@ def test_player_stops_at_the_fall_where_gaitevo_does(tmp_path, guard):
         assert not r["fell"]
     assert abs(r["walked_s"] - row["duration_s"]) < 1e-6
     assert abs(r["distance_m"] - row["distance_m"]) < 1e-9
+    assert abs(r["heading_deg"] - row["heading_deg"]) < 1e-6  # the last stride's, or the end's
     np.testing.assert_allclose(np.array(rows), res.recorder.motion(0)[1], rtol=0, atol=1e-9)
     if guard == "phase_rate":  # the rate output changes the walk
         assert c["network"]["sizes"][-1] == len(files.cfg.controller.joints) + 1

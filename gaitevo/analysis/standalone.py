@@ -34,6 +34,7 @@ from gaitevo.policy import observation as O
 from gaitevo.policy.mlp import layer_sizes
 from gaitevo.policy.symmetry import expand
 from gaitevo.rollout import PerturbConfig
+from gaitevo.rollout.step import stride_steps
 from gaitevo.runner.build import RunFiles, resimulate
 
 PLAYER = Path(__file__).with_name("play_controller.py")
@@ -121,6 +122,7 @@ def controller_dict(files: RunFiles, k: int, resim=None) -> tuple[dict, object]:
         "q_ref": float32_list(pb.reference.arrays.q[:pb.ref_steps]),
         "phase": float32_list(pb.reference.arrays.phase[:pb.ref_steps]),
         "pace_x": np.asarray(pb.pace_x, float).tolist(),
+        "heading_from_step": max(pb.n_steps - stride_steps(pb), int(pb.ramp_steps)),
         "expected": {"walked_s": row["duration_s"], "distance_m": row["distance_m"],
                      "lateral_m": row["lateral_m"], "heading_deg": row["heading_deg"],
                      "human_likeness": row.get("human_likeness")},

@@ -3,7 +3,11 @@
 # 85 %, the 32 best parents scored again each generation) on MuJoCo Warp at four
 # times the CPU's population, the check's 64 episodes run in the next generation's
 # batch (a generation with a check 4.4-4.7 s on an H100, against 7.3 s on its own).
-# Robust walkers of the built-in gait in 2.5-5 minutes of one H100, the whole process
+# The default's controller and stride (one symmetric network for both legs, 1.2 leg
+# lengths): robust walkers of the built-in gait in 3 of 4 runs of seeds 0-2 (one H200:
+# seed 0 alone, the walker check passed at 137 s, 169 s the whole process; seeds 1 and 2
+# beside a second run, 322-361 s; seed 0 beside a second run on an H100: none in 280 s),
+# human-likeness 58-63 where the plain network at 0.8 leg lengths gave 32-43
 # (docs/BENCHMARKS.md); about 40 s a generation on 2 CPU cores. MuJoCo Warp's episodes
 # are not the same to the last bit from run to run (its contact order and sums), so two
 # runs of one seed part after a few generations; the CPU backends are bit for bit.
@@ -15,10 +19,3 @@ population: 512
 walker_in_batch: true    # the walker check's episodes in the next generation's batch
 physics:
   impl: warp
-# the controller and stride measured on a card: the default's symmetric controller and
-# 1.2-leg-length stride (more human, 3 of 3 seeds robust on 2 CPU cores) are not yet
-# timed on one, so this recipe keeps the plain network and 0.8 leg lengths
-controller:
-  symmetric: false
-reference:
-  stride_legs: 0.8

@@ -23,8 +23,12 @@ clearance          leg     the swing foot's mean height above the stance foot's
 pitch_sway         deg     torso pitch, :math:`2\sqrt2` standard deviations (the
                            peak-to-peak of a sine)
 roll_sway          deg     torso roll, likewise
-heading            deg     the torso's heading at the end (the reference walks
-                           straight: the human's is 0)
+heading            deg     the torso's heading over the last stride (its mean
+                           direction: the torso yaws to and fro with each step,
+                           up to 10 deg either way on the QRIO, so its heading at
+                           the last step is mostly where in the stride the
+                           episode ends); the reference walks straight: the
+                           human's is 0
 lateral            m       sideways travel at the end (human: 0)
 joints             deg     RMS of the leg joints against the human's angles at the
                            same gait phase (human: 0)
@@ -97,6 +101,7 @@ class GaitStep(NamedTuple):
       feet: ``[..., 2, 3]`` foot points, m. yaw: heading, rad.
       rp: ``[..., 2]`` torso roll and pitch, rad. dx: forward travel this step, m.
       joint_sq: mean squared leg-joint distance to the human's angles, rad², or None.
+      last: 1 in the episode's last stride (its heading's steps), else 0; None: none.
     """
 
     on: object
@@ -106,6 +111,7 @@ class GaitStep(NamedTuple):
     rp: object
     dx: object
     joint_sq: object = None
+    last: object = None
 
 
 def step_sums(xp, g: GaitStep) -> dict:
@@ -123,7 +129,17 @@ def step_sums(xp, g: GaitStep) -> dict:
            "gait_pitch": pitch, "gait_pitch2": pitch * pitch, "gait_roll": roll,
            "gait_roll2": roll * roll,
            "gait_joint_sq": xp.zeros_like(cl) if g.joint_sq is None else g.joint_sq}
+    last = xp.zeros_like(cl) if g.last is None else g.last
+    out["gait_yaw_cos"], out["gait_yaw_sin"] = last * xp.cos(g.yaw), last * xp.sin(g.yaw)
     return {k: g.on * v for k, v in out.items()}
+
+
+def heading(xp, sums: dict, yaw_end):
+    """The torso's heading over the last stride, rad: the mean direction of its yaw
+    there (:func:`step_sums`' ``gait_yaw_cos``, ``gait_yaw_sin``); ``yaw_end`` (its
+    yaw at the last step) where the episode ended before its last stride (a fall)."""
+    c, s = sums["gait_yaw_cos"], sums["gait_yaw_sin"]
+    return xp.where(c * c + s * s > 1e-12, xp.arctan2(s, c), yaw_end)
 
 
 SUM_KEYS = tuple(step_sums(np, GaitStep(np.ones(1), np.ones((1, 2)), np.zeros((1, 2, 3)),

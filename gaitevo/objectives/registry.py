@@ -89,7 +89,8 @@ class EpisodeStats(NamedTuple):
       fell: 1.0 if it fell.
       distance_m: forward (x) root travel until the fall or the end, m.
       lateral_m: sideways (y, to the left) root travel, m.
-      heading_rad: the torso's heading at the end, relative to the start, rad.
+      heading_rad: the torso's heading over the last stride (its mean direction;
+        at the last step where the episode ended sooner), rad.
       sums: ``{name: float[...]}`` the :data:`STEP_STATS` over alive steps.
     """
 

@@ -30,12 +30,14 @@ cannot reach the next observation, the statistics or the final pose.
 
 from __future__ import annotations
 
+import math
+
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
 from gaitevo.objectives import EpisodeStats, StepInputs
-from gaitevo.objectives.gait import CONTACT_SHARE, GaitStep
+from gaitevo.objectives.gait import CONTACT_SHARE, GaitStep, heading
 from gaitevo.policy import apply as policy_apply
 from gaitevo.policy import observe
 from gaitevo.policy.symmetry import expand
@@ -56,6 +58,8 @@ class Tables(NamedTuple):
         (None where the reference does not hold the human's gait cycle).
       qpos0: ``[nq]`` the start state (:attr:`Problem.qpos0`).
       ramp: ``[]`` the reference's ramp-in, control steps (:attr:`Problem.ramp_steps`).
+      stride: ``[]`` the reference's stride, control steps (the heading's window,
+        :func:`gaitevo.objectives.gait.heading`).
 
     A problem of several references (:func:`~gaitevo.rollout.problem.stack_problems`)
     has one of each per member in front (``q_ref[M, R, nu]``, ..., ``ramp[M]``; ``lo``
@@ -70,6 +74,14 @@ class Tables(NamedTuple):
     q_human: Any = None
     qpos0: Any = None
     ramp: Any = None
+    stride: Any = None
+
+
+def stride_steps(pb: Problem) -> int:
+    """The reference's stride, whole control steps (at least 1; the episode's
+    length where the reference has no gait phase)."""
+    s = pb.reference.stride_s / pb.dt
+    return int(min(max(round(s), 1), pb.n_steps)) if math.isfinite(s) else pb.n_steps
 
 
 def tables(xp, pb: Problem, dtype=None) -> Tables:
@@ -87,11 +99,12 @@ def tables(xp, pb: Problem, dtype=None) -> Tables:
         q, ph, pace, human, qpos0 = host(pb)
         return Tables(arr(q), arr(ph), arr(pace), arr(pb.ctrl_lo), arr(pb.ctrl_hi),
                       None if human is None else arr(human), arr(qpos0),
-                      xp.asarray(pb.ramp_steps, xp.int32))
+                      xp.asarray(pb.ramp_steps, xp.int32), xp.asarray(stride_steps(pb), xp.int32))
     cols = list(zip(*(host(p) for p in pb.members)))
     q, ph, pace, human, qpos0 = (None if c[0] is None else arr(np.stack(c)) for c in cols)
     return Tables(q, ph, pace, arr(pb.ctrl_lo), arr(pb.ctrl_hi), human, qpos0,
-                  xp.asarray([p.ramp_steps for p in pb.members], xp.int32))
+                  xp.asarray([p.ramp_steps for p in pb.members], xp.int32),
+                  xp.asarray([stride_steps(p) for p in pb.members], xp.int32))
 
 
 def at(a, member, t):
@@ -311,7 +324,8 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
                         StepInputs(out, q_ref, r.qpos[..., qj], r.actuator_force,
                                    r.qvel[..., vj], pb.dt, q_human,
                                    gait_step(xp, pb, t, r, c.qpos, yaw, q_human,
-                                             first(T.ramp, m))))
+                                             first(T.ramp, m),
+                                             t >= horizon - first(T.stride, m))))
     keep = active & finite
     alive = c.alive & ~(fell & active)
     return c._replace(t=t + 1, sim=_where(xp, keep, sim, c.sim),
@@ -323,10 +337,11 @@ def control_step(xp, pb: Problem, T: Tables, params, c: Carry, dr: Draw, horizon
 
 
 def gait_step(xp, pb: Problem, t, r: Reading, qpos_before, yaw, q_human,
-              ramp=None) -> GaitStep:
+              ramp=None, last=None) -> GaitStep:
     """The gait's inputs of control step ``t`` (:mod:`gaitevo.objectives.gait`):
     feet on the ground where their touch sensors bear ``CONTACT_SHARE`` of the
-    weight; the ramp-in's steps (``ramp``, default the problem's) left out."""
+    weight; the ramp-in's steps (``ramp``, default the problem's) left out;
+    ``last``: where ``t`` is in the episode's last stride."""
     L = pb.layout
     ramp = pb.ramp_steps if ramp is None else ramp
     on = xp.where(t >= ramp, 1.0, 0.0) * xp.ones_like(r.torso_z)
@@ -339,7 +354,8 @@ def gait_step(xp, pb: Problem, t, r: Reading, qpos_before, yaw, q_human,
     if q_human is not None and len(pb.gait_joints):
         g = pb.gait_joints
         jsq = xp.mean((q_human[..., g] - r.qpos[..., L.qpos_joint[g]]) ** 2, axis=-1)
-    return GaitStep(on, contact, r.feet, yaw, rp, dx, jsq)
+    last = None if last is None else xp.where(last, 1.0, 0.0) * xp.ones_like(r.torso_z)
+    return GaitStep(on, contact, r.feet, yaw, rp, dx, jsq, last)
 
 
 def finish(xp, pb: Problem, c: Carry) -> EpisodeStats:
@@ -352,4 +368,5 @@ def finish(xp, pb: Problem, c: Carry) -> EpisodeStats:
     dtype = xp.zeros(()).dtype  # the namespace's default float
     return EpisodeStats(alive_steps=c.alive_steps.astype(dtype),
                         fell=(~c.alive).astype(dtype), distance_m=clean(x - c.x0),
-                        lateral_m=clean(y - c.y0), heading_rad=clean(yaw), sums=c.sums)
+                        lateral_m=clean(y - c.y0),
+                        heading_rad=clean(heading(xp, c.sums, yaw)), sums=c.sums)

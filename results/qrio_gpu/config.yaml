@@ -12,7 +12,7 @@ reference:
   sole_tilt: 0.0
   symmetric: true
   amplitude: auto
-  stride_legs: 0.8
+  stride_legs: 1.2
   trim_s: null
   skeleton_map: null
   bvh_unit: auto
@@ -35,6 +35,7 @@ controller:
   velocity: true
   phase_velocity: false
   phase_rate: 0.0
+  symmetric: true
 episode:
   duration_s: 20.0
   fall:
@@ -47,7 +48,10 @@ episode:
   perturb:
     push_n:
     - 0.0
-    - 15.0
+    - 0.0
+    push_dv_mps:
+    - 0.0
+    - 0.2
     push_s: 0.1
     push_every_s: 2.0
     push_jitter_s: 1.0
@@ -75,6 +79,7 @@ curriculum:
   grow: 1.5
   share: 0.0
   perturb_start: 0.3
+  stride_start: 1.0
   perturb_max: 1.0
 objectives:
 - duration
@@ -102,7 +107,7 @@ algorithm:
 population: 512
 init_from: null
 generations: 400
-time_limit_s: 240.0
+time_limit_s: 380.0
 seed: 0
 backend: mjx
 microbatch: null
@@ -120,6 +125,7 @@ stop_at_walker: true
 walker_worlds: 64
 walker_share: 0.85
 walker_candidates: 1
+walker_pick: first
 walker_apart: true
 walker_rescore: true
 walker_in_batch: true

@@ -6,11 +6,10 @@
 
 Every control step (``control_dt`` s) it reads the torso IMU (orientation, angular velocity,
 velocimeter) and the feet's touch sensors, builds the observation ``o``, adds the network's
-corrections ``0.5 tanh(W o + b)`` (rad) to the reference's joint targets at that step, clips them
-to the actuators' ranges and runs ``substeps`` physics steps. With a phase-rate output the
-reference is read at a running step ``s`` (linearly between steps), which advances ``1 + r``.
-It stops at a fall: torso low or tilted, behind the reference's pace or off its course.
-"""
+corrections ``0.5 tanh(W o + b)`` (rad) to the reference's targets, clips them to the actuators'
+ranges and runs ``substeps`` physics steps; a phase-rate output reads the reference at a running
+step ``s`` advancing ``1 + r``. It stops at a fall: torso low or tilted, behind the pace or off
+course. Its heading is the torso's mean direction over the last stride, as gaitevo's."""
 import argparse
 import json
 import math
@@ -30,15 +29,11 @@ def load(path):
 
 
 def arrays(c):
-    """``c`` (controller.json's content) with its tables and weights as float64 arrays."""
-    c = dict(c)
-    for k in ("pace_x", "qpos0", "ctrl_lo", "ctrl_hi"):
-        c[k] = np.asarray(c[k], dtype=np.float64)
-    # gaitevo's reference tables and weights are float32 (written as such): read them so
-    def f32(v):
-        return np.asarray(v, dtype=np.float32).astype(np.float64)
-
-    c["q_ref"], c["phase"] = f32(c["q_ref"]), f32(c["phase"])
+    """``c`` (controller.json's content) with its tables and weights as float64 arrays
+    (the reference's targets and phase, and the weights, are float32 values, as in gaitevo)."""
+    c, f32 = dict(c), lambda v: np.asarray(v, dtype=np.float32).astype(np.float64)
+    for k in ("pace_x", "qpos0", "ctrl_lo", "ctrl_hi", "q_ref", "phase"):
+        c[k] = f32(c[k]) if k in ("q_ref", "phase") else np.asarray(c[k], dtype=np.float64)
     c["layers"] = [(f32(L["W"]), f32(L["b"])) for L in c["network"]["layers"]]
     return c
 
@@ -71,9 +66,8 @@ def observe(c, sd, qpos, q_ref, phase):
     return np.clip(np.where(np.isfinite(o), o, 0.0), -10.0, 10.0)
 
 
-ACTIVATIONS = {"tanh": np.tanh, "relu": lambda v: np.maximum(v, 0),
-               "elu": lambda v: np.where(v > 0, v, np.exp(np.minimum(v, 0)) - 1),
-               "sigmoid": lambda v: 1 / (1 + np.exp(-v))}
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda v: np.maximum(v, 0), "sigmoid": lambda v: 1 / (
+    1 + np.exp(-v)), "elu": lambda v: np.where(v > 0, v, np.exp(np.minimum(v, 0)) - 1)}
 
 
 def corrections(c, o):
@@ -100,6 +94,7 @@ def play(c, model, seconds=None, on_step=lambda t, data, qpos: None, data=None):
     qpos, sd = data.qpos.copy(), data.sensordata.copy()  # the last accepted state
     n = min(len(c["pace_x"]), math.inf if seconds is None else round(seconds / c["control_dt"]))
     steps, s, nj, rate = 0, 0.0, len(c["corrected"]), c["network"].get("phase_rate", 0.0) > 0
+    hz, last = 0j, c.get("heading_from_step", n)  # the heading: the last stride's mean yaw
     for t in range(n):
         q_ref, phase = reference_at(c, s) if rate else (c["q_ref"][t], c["phase"][t])
         out = corrections(c, observe(c, sd, qpos, q_ref, phase))
@@ -118,13 +113,14 @@ def play(c, model, seconds=None, on_step=lambda t, data, qpos: None, data=None):
                 or not abs(yaw(q, root)) <= lim["max_heading_rad"])  # off course: turned
         if finite:
             qpos, sd = data.qpos.copy(), data.sensordata.copy()
+            hz += np.exp(1j * yaw(q, root)) * (t >= last)
         on_step(t, data, qpos)
         if fell:
             break
         steps += 1
     return {"walked_s": steps * c["control_dt"], "fell": steps < n,
             "distance_m": float(qpos[root] - x0), "lateral_m": float(qpos[root + 1] - y0),
-            "heading_deg": math.degrees(yaw(qpos, root))}
+            "heading_deg": math.degrees(np.angle(hz) if hz else yaw(qpos, root))}
 
 
 def yaw(qpos, root: int) -> float:
