@@ -36,7 +36,7 @@ DEFAULT_JOINTS = ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch",
 #: The robust search's joints (a run's default, ``gaitevo run default``): the
 #: ankles in roll as well, which set the swing foot's roll for its landing and
 #: move the centre of pressure across the sole. With them the default's walkers
-#: took sideways pushes better and came sooner (docs/RESULTS.md, 2026-12-21);
+#: took sideways pushes better and came sooner (docs/ABLATIONS.md, 0.2.0);
 #: the one-world search (``nominal``) keeps the six, where they only slowed it.
 BALANCE_JOINTS = ("l_hip_roll", "l_hip_pitch", "l_ankle_pitch", "l_ankle_roll",
                   "r_hip_roll", "r_hip_pitch", "r_ankle_pitch", "r_ankle_roll")
@@ -55,7 +55,7 @@ class PolicyConfig:
     corrects the ankles' roll as well (:data:`BALANCE_JOINTS`): 12 inputs to 8
     corrections, 104 weights (``phase_velocity``: 16 inputs, 136 weights; the
     ``nominal`` config: 10 inputs to 6, 66). Hidden layers
-    (``hidden: [16]``) are there for controllers that need more (docs/RESULTS.md
+    (``hidden: [16]``) are there for controllers that need more (the git log
     compares them).
     """
 

@@ -36,7 +36,7 @@ centres of mass, motor strength, latency) present apart, with probability
 1/2: its scale is :math:`s\,b_k`, :math:`b_k \sim \mathrm{Bernoulli}(1/2)`; the
 other worlds have all of them. Evolution then also sees worlds with some
 perturbations and not others (a walker of worlds that are all noisy may
-rely on the noise: docs/RESULTS.md).
+rely on the noise: CHANGELOG.md, 0.2.0).
 
 ``scale`` may also be a vector of one scale per kind, in the order of
 :data:`MIX_KINDS`: :func:`apart_scales` makes the walker check's worlds with it:

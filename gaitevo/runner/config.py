@@ -52,7 +52,7 @@ from gaitevo.schema import Invalid, finite, param, require, validate
 #: random directions), sensor noise 0.12,
 #: start pose 0.025 rad, friction x0.6-1.4, link masses x0.85-1.15 and centres of
 #: mass 5 mm, motor strength x0.9-1.1: a little past what a walker is tested
-#: with (:mod:`gaitevo.analysis.robustness`). docs/RESULTS.md has the A/B.
+#: with (:mod:`gaitevo.analysis.robustness`). docs/ABLATIONS.md has the A/Bs.
 ROBUST_WORLDS = PerturbConfig(push_dv_mps=(0.0, 0.2), push_s=0.1, push_every_s=2.0,
                               push_jitter_s=1.0, sensor_noise=0.12, init_noise_rad=0.025,
                               friction=(0.6, 1.4), mass=(0.85, 1.15), com_m=0.005,
