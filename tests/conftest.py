@@ -1,4 +1,5 @@
 import atexit
+import importlib.util
 import os
 import shutil
 import tempfile
@@ -23,6 +24,12 @@ AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
 NEEDED = [ASF, AMC, BVH, SHARED / "mocap" / "more" / "16_15.amc",
           SHARED / "robots" / "robotis_op3" / "scene.xml"]
+
+
+#: A test of MuJoCo Warp (``physics.impl: warp``; warp-lang runs on a CPU too), skipped
+#: with one line where warp-lang is not installed (CI).
+NEEDS_WARP = pytest.mark.skipif(importlib.util.find_spec("warp") is None,
+                                reason="warp-lang is not installed (pip install 'gaitevo[gpu]')")
 
 
 #: What in a test module's source says it reads ../shared (captures by path or

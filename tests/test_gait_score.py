@@ -118,12 +118,11 @@ def test_the_heading_is_the_torsos_mean_direction_over_the_last_stride():
     from gaitevo.runner.build import open_run, resimulate
     from gaitevo.rollout.step import stride_steps
     from gaitevo.analysis.standalone import own_world
+    from gaitevo.rollout.logic import root_pose
     files = open_run(RESULTS / "qrio_default")
     res = resimulate(own_world(files.cfg), files.ref, files.X[:1], "native", record=True)
     _, q = res.recorder.motion(0)
-    root = res.problem.layout.root_qpos
-    w, x, y, z = (q[:, root + 3 + i] for i in range(4))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    _, _, yaw = root_pose(np, q, res.problem.layout.root_qpos)
     k = stride_steps(res.problem)
     assert 20 <= k <= 40 and len(q) == res.problem.n_steps
     mean = np.degrees(np.arctan2(np.sin(yaw[-k:]).sum(), np.cos(yaw[-k:]).sum()))

@@ -7,7 +7,7 @@ import dataclasses
 import jax
 import numpy as np
 import pytest
-from conftest import AMC, ASF, SHARED
+from conftest import AMC, ASF, NEEDS_WARP, SHARED
 
 from gaitevo.errors import ConfigError
 from gaitevo.policy import PolicyConfig, init_params
@@ -111,13 +111,11 @@ def test_mjx_and_native_agree_on_the_robot(name):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", MODELS)
+@NEEDS_WARP
 def test_mujoco_warp_and_native_agree_on_the_robot(name):
     """The same on MuJoCo Warp (``physics.impl: warp``; warp-lang runs on a CPU too),
     whose constraint rows a world are sized by :func:`constraint_rows` (on its own
     default, 64, the standing OP3's 84 rows do not fit)."""
-    import importlib.util
-    if importlib.util.find_spec("warp") is None:
-        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
     from mujoco import mjx
     from gaitevo.rollout.mjx_backend import put_model
     spec = load_robot(MODELS[name])

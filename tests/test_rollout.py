@@ -11,6 +11,7 @@ from gaitevo.reference.normative import normative_reference
 from gaitevo.robot import PhysicsConfig
 from gaitevo.rollout import EpisodeConfig, FallConfig, PerturbConfig, make_evaluator, make_problem
 from gaitevo.rollout.replay import replay
+from conftest import NEEDS_WARP
 
 # MJX's Newton can freeze in LAPACK on a CPU: fail, not hang; one xdist worker runs the
 # module, so its MJX program (the module's evaluator) compiles once
@@ -201,14 +202,12 @@ def test_phase_rate_reads_the_reference_ahead_and_counts_as_modification(problem
 
 
 @pytest.mark.slow
+@NEEDS_WARP
 def test_warp_and_mjx_jax_agree_on_a_short_episode(robot, ref):
     """MuJoCo Warp (``physics.impl: warp``; warp-lang also runs on a CPU) and MJX-JAX step
     the same episodes alike: four controllers near the no-correction one, 0.6 s with a
     push of 0.3 m/s every 0.2 s, the same falls to the control step and distances within
     1 mm (measured on the dev box's CPU: 3e-6 m apart without the pushes)."""
-    import importlib.util
-    if importlib.util.find_spec("warp") is None:
-        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
     ep = EpisodeConfig(duration_s=0.6, fall=FallConfig(max_lag_m=float("inf")),
                        perturb=PerturbConfig(push_dv_mps=(0.3, 0.3), push_every_s=0.2))
     pol = PolicyConfig()
@@ -229,13 +228,11 @@ def test_warp_and_mjx_jax_agree_on_a_short_episode(robot, ref):
 
 
 @pytest.mark.slow
+@NEEDS_WARP
 def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
     """A control step's physics steps as one MuJoCo Warp call (the default) give what one
     call a physics step gives: the same episodes to the last bit (measured on the dev
     box's CPU), and not what twice the steps give (the fused call does step)."""
-    import importlib.util
-    if importlib.util.find_spec("warp") is None:
-        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
     from gaitevo.rollout import mjx_backend as MB
     ep = EpisodeConfig(duration_s=0.4, fall=FallConfig(max_lag_m=float("inf")),
                        perturb=PerturbConfig(push_dv_mps=(0.3, 0.3), push_every_s=0.2))
@@ -260,15 +257,13 @@ def test_warp_control_step_as_one_call_steps_as_its_physics_steps(robot, ref):
 
 
 @pytest.mark.slow
+@NEEDS_WARP
 def test_warp_does_not_print_its_iteration_limits(robot, ref, capfd):
     """MuJoCo Warp prints a line from its kernels for every world and physics step whose
     solver stops at its iteration limit; with one iteration (most steps in contact reach
     it) a short episode prints none of them, and the model still warns of contact
     overflows."""
-    import importlib.util
-    if importlib.util.find_spec("warp") is None:
-        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
-    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
     from gaitevo.rollout import mjx_backend as MB
     ep = EpisodeConfig(duration_s=0.2, fall=FallConfig(max_lag_m=float("inf")))
     pb = make_problem(robot, ref, ep, policy=PolicyConfig(), backend="mjx",
@@ -284,13 +279,11 @@ def test_warp_does_not_print_its_iteration_limits(robot, ref, capfd):
     assert "iterations limit reached" not in out.out + out.err
 
 
+@NEEDS_WARP
 def test_warp_step_modules_are_mujoco_warps():
     """The modules put_model compiles at once exist in this MJX (a renamed one would
     silently compile as the first step reaches it again)."""
     import importlib
-    import importlib.util
-    if importlib.util.find_spec("warp") is None:
-        pytest.skip("warp-lang is not installed (pip install 'gaitevo[gpu]')")
     import warp as wp
     from gaitevo.rollout.mjx_backend import WARP_STEP_MODULES
     for name in WARP_STEP_MODULES:

@@ -177,7 +177,7 @@ def _quiet_iteration_limits(mx):
     each world and physics step they flooded a run's terminal (300-490 MB of log in
     a 280 s ``gaitevo run gpu`` on one H100). The other overflows (contacts,
     constraint rows: a world past them loses its contacts) still print."""
-    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
     opt = mx.opt._impl
     mask = int(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
     return mx.replace(opt=mx.opt.replace(_impl=opt.replace(
