@@ -45,7 +45,9 @@ LONGEST = ("test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit",
            "test_a_copied_run_folder_gives_the_same_numbers",
            "test_the_walker_check_is_deterministic_and_resumes_bit_for_bit",
            "test_the_walker_check_in_the_next_generations_batch",
-           "test_mjx_and_native_implement_every_perturbation_alike")
+           "test_mjx_and_native_implement_every_perturbation_alike",
+           "test_flagship_robustness_table_re_simulates_row_by_row",
+           "test_a_newcomers_path_from_the_wheel")
 
 
 def pytest_collection_modifyitems(config, items):
