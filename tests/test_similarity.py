@@ -52,7 +52,13 @@ def test_similarity_of_committed_walkers(tmp_path):
     j, png = write(tmp_path, s)
     assert json.loads(j.read_text())["solution"] == 0 and png.stat().st_size > 20_000
 
+    # the QRIO's feet have no contact with each other: its walker's pass through
+    # each other, measured on its feet's geoms (an independent distance below)
+    lap = [x for x in s["limits"] if x["limit"] == "feet overlap"]
+    assert len(lap) == 1 and 0.05 < lap[0]["value"] < 0.5 and 0.002 < lap[0]["depth_m"] < 0.03
+
     o = similarity(RESULTS / "op3_cmu35", 0)  # the OP3 on CMU 35_01: the capture's own figures
+    assert not [x for x in o["limits"] if x["limit"] == "feet overlap"]  # its feet collide
     assert o["human_source"] == "cmu:35_01" and o["strides"]["human"] >= 1  # as the run names it
     assert 90 <= o["metrics"]["cadence_spm"]["human"] <= 130
     assert np.isfinite(o["metrics"]["step_width"]["human"])
@@ -87,3 +93,65 @@ def test_human_objective_is_the_rms_distance_to_the_human(tmp_path):
     assert 0.02 < got < 1.0
     # it differs from the tracking error: the human is not the robot's reference
     assert not np.allclose(human, ref.arrays.q[:n], atol=1e-3)
+
+
+def test_feet_overlap_is_their_geoms_distance():
+    """The measured overlap of ``qrio_default``'s feet equals the deepest interpenetration
+    of their boxes, computed here from the boxes' corners against each other's faces
+    in the standalone player's poses (no MuJoCo distance query)."""
+    import importlib.util
+    import mujoco
+    from gaitevo.analysis.similarity import similarity
+    ex = RESULTS / "qrio_default" / "export"
+    spec = importlib.util.spec_from_file_location("player", ex / "play_controller.py")
+    P = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(P)
+    c, m = P.load(ex / "controller.json")
+    boxes = [m.geom(n).id for n in ("l_foot", "r_foot")]
+    depth = []
+
+    def corners_inside(d, a, b):  # deepest corner of box a inside box b, m (0: none)
+        pa, Ra, sa = d.geom_xpos[a], d.geom_xmat[a].reshape(3, 3), m.geom_size[a]
+        pb, Rb, sb = d.geom_xpos[b], d.geom_xmat[b].reshape(3, 3), m.geom_size[b]
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        local = (pa + (signs * sa) @ Ra.T - pb) @ Rb  # a's corners in b's frame
+        inside = np.min(sb - np.abs(local), axis=1)  # > 0: inside b, by that much
+        return max(0.0, inside.max())
+
+    def on_step(t, d, qpos):
+        if t >= c["heading_from_step"] - 1:
+            return
+        depth.append(max(corners_inside(d, *boxes), corners_inside(d, *boxes[::-1])))
+    P.play(c, m, on_step=on_step)
+    s = similarity(RESULTS / "qrio_default", 0)
+    lap = [x for x in s["limits"] if x["limit"] == "feet overlap"][0]
+    # a corner's depth is at most the boxes' overlap, which the sphere contacts add to
+    assert 0 < max(depth) <= lap["depth_m"] + 1e-6
+    assert max(depth) > 0.3 * lap["depth_m"]
+
+
+
+def test_sway_objective_is_the_torsos_pitch_sway():
+    """The ``sway`` objective of a committed walker's episode equals 2 sqrt 2 standard
+    deviations of its torso's pitch over the steps past the ramp-in, computed here from
+    the recorded motion; it is 90 where no such step was walked."""
+    import dataclasses
+    import mujoco
+    from gaitevo.analysis.standalone import own_world
+    from gaitevo.runner.build import open_run, resimulate
+    files = open_run(RESULTS / "qrio_default")
+    cfg = dataclasses.replace(own_world(files.cfg), objectives=("duration", "sway"))
+    res = resimulate(cfg, files.ref, files.X[:1], "native", record=True)
+    _, qpos = res.recorder.motion(0)
+    pb = res.problem
+    m, d = pb.model, mujoco.MjData(pb.model)
+    pitch = []
+    for q in qpos[pb.ramp_steps:]:
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        pitch.append(-np.arcsin(d.xmat[pb.layout.torso_body].reshape(3, 3)[2, 0]))
+    want = 2 * np.sqrt(2) * np.degrees(np.std(pitch))
+    assert float(res.F[0, 1]) == pytest.approx(want, rel=1e-3)
+    assert 8 < want < 15  # 3.65 times the human's 3.2 deg (docs/RESULTS.md)
+    short = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, duration_s=0.5))
+    assert float(resimulate(short, files.ref, files.X[:1], "native").F[0, 1]) == 90.0

@@ -15,7 +15,10 @@ crouch and time scaling) and with the reference the robot was asked to follow:
   (degrees) of the robot's mean stride against the human's mean stride
   (``vs_human``, no robot changes) and against the reference (``vs_reference``,
   with them), and the human's between-stride band (one standard deviation);
-- heading and sideways drift: the robot's, and the human path's own.
+- heading and sideways drift: the robot's, and the human path's own;
+- where the feet pass through each other (a model without foot-to-foot contacts
+  lets them): the share of the steps walked and the deepest overlap, under
+  ``limits``.
 
 ``gaitevo evaluate RUN --solution K --similarity`` prints it and writes
 ``similarity_K.json`` and ``similarity_K.png``; every export writes
@@ -41,6 +44,7 @@ from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import load_robot_of, open_run, resimulate
 
 CONTACT_M = 0.004  # a robot foot is on the floor when its lowest point is this low
+FEET_GAP_M = 0.05  # the feet's distance is measured up to this (m); further reads as this
 
 #: The walker's targets: (feature, what is compared, the bound, how it reads).
 #: ``ratio``: robot / human within [lo, hi]; ``diff``: |robot - human| <= bound;
@@ -114,7 +118,15 @@ def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list
                     "note": f"the feet's own width: their edges meet at a step of {w:.3f} leg "
                             f"lengths ({w / hw:.2f}x the human's {hw:.3f})"})
     rw = (robot or {}).get("step_width")
-    if rw is not None and rw < w:
+    share, depth = (robot or {}).get("feet_overlap_share"), (robot or {}).get("feet_overlap_m")
+    if share:  # measured: the feet's geoms pass through each other
+        out.append({"feature": "step_width", "limit": "feet overlap", "value": share,
+                    "depth_m": depth,
+                    "note": f"the feet pass through each other in {100 * share:.0f} % of the "
+                            f"steps walked, by up to {100 * depth:.1f} cm: the model has no "
+                            "foot-to-foot contact, so this step width is narrower than the "
+                            "robot could walk"})
+    elif share is None and rw is not None and rw < w:
         out.append({"feature": "step_width", "limit": "feet overlap", "value": rw,
                     "note": f"the walker's mean step ({rw:.3f} leg lengths) is narrower than "
                             f"its feet allow ({w:.3f}): they overlap, which only a model "
@@ -141,19 +153,24 @@ def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
     d = mujoco.MjData(m)
     feet_b = [m.body(n).id for n in spec.feet]
     geoms = [[g for g in L.foot_geoms if m.geom_bodyid[g] == b] for b in feet_b]
+    solid = [[g for g in range(m.ngeom) if m.geom_bodyid[g] == b] for b in feet_b]
     T = len(qpos)
     feet, low, rp = np.zeros((T, 2, 3)), np.zeros((T, 2)), np.zeros((T, 2))
+    gap, fromto = np.zeros(T), np.zeros(6)
     for t in range(T):
         d.qpos[:] = qpos[t]
         mujoco.mj_kinematics(m, d)
         for f in range(2):
             feet[t, f] = d.xpos[feet_b[f]]
             low[t, f] = min(lowest_point(m, d, g) for g in geoms[f])
+        gap[t] = min(mujoco.mj_geomDistance(m, d, a, b, FEET_GAP_M, fromto)
+                     for a in solid[0] for b in solid[1])
         R = d.xmat[L.torso_body].reshape(3, 3)
         rp[t] = [np.arcsin(np.clip(R[2, 1], -1, 1)), -np.arcsin(np.clip(R[2, 0], -1, 1))]
     contact = np.stack([debounce(low[:, f] < CONTACT_M, 3) for f in range(2)], axis=1)
     return {"q": qpos[:, L.qpos_joint], "contact": contact, "feet": feet,
-            "root": qpos[:, L.root_qpos:L.root_qpos + 3], "torso_rp": rp, "fs": 1.0 / pb.dt}
+            "root": qpos[:, L.root_qpos:L.root_qpos + 3], "torso_rp": rp, "fs": 1.0 / pb.dt,
+            "feet_gap_m": gap}
 
 
 def _curve_joints(spec) -> list[tuple[int, str]]:
@@ -254,8 +271,11 @@ def similarity(run_dir, solution: int, files=None) -> dict:
     z = G.deviations(np, {k: np.float64(np.nan if v is None else v) for k, v in gait.items()},
                      pb.context.gait_target or ())
     summary["human_likeness"] = row.get("human_likeness")
+    walked = rob["feet_gap_m"][pb.ramp_steps:]  # the steps the gait features count
+    overlap = {"feet_overlap_share": float(np.mean(walked < 0)) if len(walked) else 0.0,
+               "feet_overlap_m": float(max(0.0, -walked.min())) if len(walked) else 0.0}
     lims = limits(pb, spec, {**files.ref.meta, "stride_legs": cfg.reference.stride_legs},
-                  h_feats, gait)
+                  h_feats, {**gait, **overlap})
     # the capture as the run's config names it (portable: cmu:35_01, data:...), not
     # where it was found on this machine
     source = " + ".join(cfg.reference.files) or human.source

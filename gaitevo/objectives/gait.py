@@ -146,6 +146,14 @@ SUM_KEYS = tuple(step_sums(np, GaitStep(np.ones(1), np.ones((1, 2)), np.zeros((1
                                         np.zeros(1), np.zeros((1, 2)), np.zeros(1))))
 
 
+def sway(xp, sums: dict, axis: str):
+    """The torso's ``axis`` (``pitch`` or ``roll``) sway, deg: :math:`2\\sqrt2`
+    standard deviations of its angle over the steps walked (0 where none were)."""
+    n = xp.maximum(sums["gait_steps"], 1.0)
+    var = xp.maximum(sums[f"gait_{axis}2"] / n - (sums[f"gait_{axis}"] / n) ** 2, 0.0)
+    return 2 * math.sqrt(2) * xp.sqrt(var) * (180 / math.pi)
+
+
 def features(xp, sums: dict, lateral_m, heading_rad, dt: float, stride_s: float,
              leg_m: float) -> dict:
     """The module docstring's features from summed :func:`step_sums` (``[...]``
@@ -153,11 +161,6 @@ def features(xp, sums: dict, lateral_m, heading_rad, dt: float, stride_s: float,
     n = xp.maximum(sums["gait_steps"], 1.0)
     sl, sr = sums["gait_contact_l"] / n, sums["gait_contact_r"] / n
     strides = n * dt / stride_s
-
-    def sway(a, a2):
-        var = xp.maximum(sums[a2] / n - (sums[a] / n) ** 2, 0.0)
-        return 2 * math.sqrt(2) * xp.sqrt(var) * (180 / math.pi)
-
     return {
         "stride_length": sums["gait_dx"] / strides / leg_m,
         "step_width": sums["gait_width"] / n / leg_m,
@@ -165,8 +168,8 @@ def features(xp, sums: dict, lateral_m, heading_rad, dt: float, stride_s: float,
         "stance": 0.5 * (sl + sr),
         "asymmetry": 100 * xp.abs(sl - sr) / xp.maximum(0.5 * (sl + sr), 1e-6),
         "clearance": sums["gait_swing_h"] / xp.maximum(sums["gait_single"], 1.0) / leg_m,
-        "pitch_sway": sway("gait_pitch", "gait_pitch2"),
-        "roll_sway": sway("gait_roll", "gait_roll2"),
+        "pitch_sway": sway(xp, sums, "pitch"),
+        "roll_sway": sway(xp, sums, "roll"),
         "heading": heading_rad * (180 / math.pi),
         "lateral": lateral_m,
         "joints": xp.sqrt(sums["gait_joint_sq"] / n) * (180 / math.pi),

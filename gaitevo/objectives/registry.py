@@ -19,6 +19,9 @@ tracking      minimise   rad     RMS of (target - measured) over alive steps, al
 human         minimise   rad     RMS of (human - measured) over alive steps, all joints:
                                  the human's angle at the same gait phase, without the
                                  robot's stance, amplitude and crouch changes
+sway          minimise   deg     the torso's pitch sway over the steps walked past the
+                                 ramp-in (:func:`gaitevo.objectives.gait.sway`; 90 where
+                                 the episode walked none of them)
 gait          maximise   1       human-likeness H / 100 of the episode's gait
                                  (:mod:`gaitevo.objectives.gait`: stride, step width,
                                  double support, stance, symmetry, clearance, torso
@@ -158,6 +161,11 @@ def _alive(xp, s):
     return xp.maximum(s.alive_steps + s.fell, 1)
 
 
+def _sway(xp, s):
+    from gaitevo.objectives.gait import sway
+    return xp.where(s.sums["gait_steps"] >= 1, sway(xp, s.sums, "pitch"), 90.0)
+
+
 REGISTRY: dict[str, Objective] = {}
 
 
@@ -187,6 +195,9 @@ for _o in [
               lambda xp, s, c: xp.sqrt(s.sums["sq_human_sum"] / _alive(xp, s)), 1e3,
               "RMS distance of the joints to the human's at the same gait phase",
               lambda c: 1.0),
+    Objective("sway", -1, "deg", lambda xp, s, c: _sway(xp, s), 1e3,
+              "torso pitch sway (2 sqrt 2 standard deviations of its pitch)",
+              lambda c: 45.0),
     Objective("gait", +1, "1", lambda xp, s, c: c.human_likeness(xp, s) / 100.0, 0.0,
               "human-likeness of the gait (H / 100: 1 is the human's own)",
               lambda c: 0.0),

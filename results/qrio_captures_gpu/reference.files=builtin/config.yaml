@@ -12,7 +12,7 @@ reference:
   sole_tilt: 0.0
   symmetric: true
   amplitude: auto
-  stride_legs: 0.8
+  stride_legs: 1.2
   trim_s: null
   skeleton_map: null
   bvh_unit: auto
@@ -35,6 +35,7 @@ controller:
   velocity: true
   phase_velocity: false
   phase_rate: 0.0
+  symmetric: true
 episode:
   duration_s: 20.0
   fall:
@@ -106,7 +107,7 @@ algorithm:
 population: 512
 init_from: null
 generations: 400
-time_limit_s: 480.0
+time_limit_s: 430.0
 seed: 0
 backend: mjx
 microbatch: null

@@ -1,4 +1,4 @@
-name: default
+name: gpu
 robot: qrio
 reference:
   files: []
@@ -104,19 +104,19 @@ algorithm:
   es_weights: []
   reevaluate: true
   reevaluate_top: 32
-population: 128
+population: 512
 init_from: null
 generations: 400
-time_limit_s: 1200.0
-seed: 0
-backend: auto
+time_limit_s: 470.0
+seed: 1
+backend: mjx
 microbatch: null
 physics:
   solver: newton
   iterations: 4
   ls_iterations: 8
   timestep_s: null
-  impl: jax
+  impl: warp
 checkpoint:
   every: 5
   max_to_keep: 2
@@ -128,5 +128,5 @@ walker_candidates: 1
 walker_pick: first
 walker_apart: true
 walker_rescore: true
-walker_in_batch: false
+walker_in_batch: true
 export: false
