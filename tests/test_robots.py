@@ -222,3 +222,47 @@ def test_a_bad_robot_setting_is_one_line_and_exit_2(tmp_path, edit, key):
     assert len(lines) == 1 and str(bad.name) in lines[0] and re.search(key, lines[0]), lines
     assert not out.exists()
 
+
+
+def test_feet_contact_keeps_the_qrios_feet_apart():
+    """``physics.feet_contact`` adds one pair between the QRIO's foot boxes (its model
+    has none, so a committed walker's feet pass through each other up to 9 mm: the
+    similarity report's limits); the OP3's and the G1's feet already collide and keep
+    their pairs. Re-simulated with the pair, that walker's feet stay apart to within
+    the contact's own softness (a few mm) over the steps it walks before it
+    falls, which it does: it needed feet that pass through each other."""
+    import mujoco
+    from pathlib import Path
+    from gaitevo.analysis.standalone import own_world
+    from gaitevo.runner.build import open_run, resimulate
+    from gaitevo.robot.model import feet_collide
+    qrio = load_robot("qrio")
+    touching = load_model(qrio, PhysicsConfig(feet_contact=True))
+    assert touching.npair == load_model(qrio).npair + 1
+    assert feet_collide(touching, qrio) and not feet_collide(load_model(qrio), qrio)
+    for robot in ("robotis_op3", "unitree_g1"):
+        spec = load_robot(str(SHARED / "robots" / robot / "scene.xml"))
+        assert load_model(spec, PhysicsConfig(feet_contact=True)).npair == \
+            load_model(spec).npair and feet_collide(load_model(spec), spec)
+    files = open_run(Path(__file__).resolve().parents[1] / "results" / "qrio_default")
+    deepest = {}
+    for contact in (False, True):
+        cfg = own_world(files.cfg)
+        cfg = dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics,
+                                                                   feet_contact=contact))
+        res = resimulate(cfg, files.ref, files.X[:1], "native", record=True)
+        _, qpos = res.recorder.motion(0)
+        m = res.problem.model
+        d, fromto = mujoco.MjData(m), np.zeros(6)
+        boxes = [m.geom(n).id for n in ("l_foot", "r_foot")]
+        gaps = []
+        for q in qpos:
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            gaps.append(mujoco.mj_geomDistance(m, d, *boxes, 0.05, fromto))
+        gaps = np.array(gaps)
+        deepest[contact] = (-gaps.min(), np.mean(gaps < -0.002))
+        if contact:
+            assert res.row(0)["duration_s"] < 10.0
+    assert deepest[False][0] > 0.007 and deepest[True][0] < 0.005
+    assert deepest[False][1] > 0.05 and deepest[True][1] < 0.02

@@ -39,6 +39,7 @@ from gaitevo.reference import gait_metrics as GM
 from gaitevo.reference.gait import debounce
 from gaitevo.reference.capture import human_walk
 from gaitevo.robot.spec import GAIT_CHANNELS as CURVE_CHANNELS
+from gaitevo.robot.model import feet_collide
 from gaitevo.rollout.layout import lowest_point
 from gaitevo.runner.files import atomic_text
 from gaitevo.runner.build import load_robot_of, open_run, resimulate
@@ -126,7 +127,7 @@ def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list
                             f"steps walked, by up to {100 * depth:.1f} cm: the model has no "
                             "foot-to-foot contact, so this step width is narrower than the "
                             "robot could walk"})
-    elif share is None and rw is not None and rw < w:
+    elif share is None and not (robot or {}).get("feet_collide") and rw is not None and rw < w:
         out.append({"feature": "step_width", "limit": "feet overlap", "value": rw,
                     "note": f"the walker's mean step ({rw:.3f} leg lengths) is narrower than "
                             f"its feet allow ({w:.3f}): they overlap, which only a model "
@@ -272,8 +273,11 @@ def similarity(run_dir, solution: int, files=None) -> dict:
                      pb.context.gait_target or ())
     summary["human_likeness"] = row.get("human_likeness")
     walked = rob["feet_gap_m"][pb.ramp_steps:]  # the steps the gait features count
-    overlap = {"feet_overlap_share": float(np.mean(walked < 0)) if len(walked) else 0.0,
-               "feet_overlap_m": float(max(0.0, -walked.min())) if len(walked) else 0.0}
+    # where the feet collide in the model, what they sink into each other is the
+    # contact's softness, not a step no robot could take
+    overlap = {"feet_collide": True} if feet_collide(pb.model, spec) else {
+        "feet_overlap_share": float(np.mean(walked < 0)) if len(walked) else 0.0,
+        "feet_overlap_m": float(max(0.0, -walked.min())) if len(walked) else 0.0}
     lims = limits(pb, spec, {**files.ref.meta, "stride_legs": cfg.reference.stride_legs},
                   h_feats, {**gait, **overlap})
     # the capture as the run's config names it (portable: cmu:35_01, data:...), not

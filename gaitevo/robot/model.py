@@ -5,6 +5,7 @@ never changed): the solver and its iterations from :class:`PhysicsConfig`;
 auto-reset off (a blow-up must show as NaN, and so as a fall); actuator control
 ranges set to the joint ranges where those come from the robot YAML; touch
 sensors on boxes fitted to each foot's contact geoms (``foot_touch: auto``);
+with ``physics.feet_contact``, a contact pair between the feet where none is;
 and, with ``visual_proxies``, thin capsules from each body to its children so
 that a model without visual geometry shows in videos (no mass, no contacts).
 """
@@ -42,6 +43,9 @@ class PhysicsConfig:
     impl: str = param("jax", "", "MJX implementation: jax (MJX-JAX, any device) or warp "
                       "(MuJoCo Warp, NVIDIA GPUs, about 2x faster a step there; needs warp-lang: "
                       "pip install 'gaitevo[gpu]')")
+    feet_contact: bool = param(False, "", "the two feet collide (one contact pair of each "
+                               "foot's largest geom) where the robot's model lets them pass "
+                               "through each other, as the QRIO's does")
 
     def check(self):
         require(self.solver in SOLVERS, "solver", "auto, newton or cg")
@@ -117,6 +121,57 @@ def _add_velocimeter(mspec, spec: RobotSpec):
                      objname=gyro.objname, name=VELOCIMETER)
 
 
+def _geom_volume(g) -> float:
+    import mujoco
+    T, a = mujoco.mjtGeom, np.asarray(g.size, dtype=float)
+    if g.type == T.mjGEOM_BOX:
+        return float(8 * a[0] * a[1] * a[2])
+    if g.type == T.mjGEOM_SPHERE:
+        return float(4 / 3 * np.pi * a[0] ** 3)
+    if g.type in (T.mjGEOM_CAPSULE, T.mjGEOM_CYLINDER, T.mjGEOM_ELLIPSOID):
+        return float(np.pi * a[0] ** 2 * 2 * a[1])
+    return 0.0  # meshes and planes: not a foot's sole here
+
+
+def _add_feet_contact(mspec, spec: RobotSpec):
+    """One contact pair between the feet's largest geoms (box, sphere, capsule,
+    cylinder or ellipsoid), unless they already collide: by an explicit pair or by
+    their contype and conaffinity."""
+    feet = []
+    for name in spec.feet:
+        body = mspec.body(name)
+        geoms = [g for g in body.geoms if _geom_volume(g) > 0]
+        if not geoms:
+            raise ValueError(f"foot body {name!r} has no primitive geom to collide")
+        feet.append(max(geoms, key=_geom_volume))
+    a, b = feet
+    for i, g in enumerate(feet):
+        if not g.name:
+            g.name = f"gaitevo_foot_{'lr'[i]}"
+    paired = any({p.geomname1, p.geomname2} == {a.name, b.name} for p in mspec.pairs)
+    if paired or (a.contype & b.conaffinity) or (b.contype & a.conaffinity):
+        return
+    mspec.add_pair(geomname1=a.name, geomname2=b.name, condim=3, friction=[0.5, 0.5, 0.005,
+                                                                            0.0001, 0.0001])
+
+
+def feet_collide(model, spec: RobotSpec) -> bool:
+    """Whether a geom of the left foot can touch one of the right in ``model``: by a
+    contact pair or by their contype and conaffinity."""
+    import mujoco
+    feet = [model.body(n).id for n in spec.feet]
+    side = {g: feet.index(b) for g, b in enumerate(model.geom_bodyid) if b in feet}
+    for i in range(model.npair):
+        a, b = model.pair_geom1[i], model.pair_geom2[i]
+        if a in side and b in side and side[a] != side[b]:
+            return True
+    left = [g for g, f in side.items() if f == 0]
+    right = [g for g, f in side.items() if f == 1]
+    ct, ca = model.geom_contype, model.geom_conaffinity
+    return any(ct[a] & ca[b] or ct[b] & ca[a] for a in left for b in right) and \
+        not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+
 def _add_proxies(mspec):
     import mujoco
 
@@ -154,6 +209,8 @@ def load_model(spec: RobotSpec, physics: PhysicsConfig = PhysicsConfig(),
     _add_velocimeter(mspec, spec)
     if spec.visual_proxies:
         _add_proxies(mspec)
+    if physics.feet_contact:
+        _add_feet_contact(mspec, spec)
     model = mspec.compile()
     model.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON,
                         "cg": mujoco.mjtSolver.mjSOL_CG}[resolve_solver(physics.solver, auto_solver)]
