@@ -106,10 +106,11 @@ def targets(gait: dict, human: dict, dtw: float | None, reach: dict | None = Non
 
 def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list[dict]:
     """Where the robot or its reference cannot reach the human's gait, measured:
-    the narrowest step its feet allow against the human's step width (and
-    whether the walker's feet overlap, which a model without foot-to-foot
-    contacts lets them), the stride the reference asks for (its amplitude) and
-    the joints its range clips for more than 5 % of the gait."""
+    the narrowest step its feet allow against the human's step width (and how
+    often and how deep the walker's feet pass through each other, which a model
+    without foot-to-foot contacts lets them: ``robot``'s ``feet_overlap_share``
+    and ``feet_overlap_m``), the stride the reference asks for (its amplitude)
+    and the joints its range clips for more than 5 % of the gait."""
     out = []
     w = narrowest_step(pb) / spec.leg_length_m
     hw = human.get("step_width")
@@ -118,7 +119,6 @@ def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list
                     "value": w, "human": hw, "reachable_ratio": w / hw,
                     "note": f"the feet's own width: their edges meet at a step of {w:.3f} leg "
                             f"lengths ({w / hw:.2f}x the human's {hw:.3f})"})
-    rw = (robot or {}).get("step_width")
     share, depth = (robot or {}).get("feet_overlap_share"), (robot or {}).get("feet_overlap_m")
     if share:  # measured: the feet's geoms pass through each other
         out.append({"feature": "step_width", "limit": "feet overlap", "value": share,
@@ -127,11 +127,6 @@ def limits(pb, spec, meta: dict, human: dict, robot: dict | None = None) -> list
                             f"steps walked, by up to {100 * depth:.1f} cm: the model has no "
                             "foot-to-foot contact, so this step width is narrower than the "
                             "robot could walk"})
-    elif share is None and not (robot or {}).get("feet_collide") and rw is not None and rw < w:
-        out.append({"feature": "step_width", "limit": "feet overlap", "value": rw,
-                    "note": f"the walker's mean step ({rw:.3f} leg lengths) is narrower than "
-                            f"its feet allow ({w:.3f}): they overlap, which only a model "
-                            "without foot-to-foot contacts permits"})
     amp = meta.get("amplitude")
     if amp is not None and amp < 0.999:
         out.append({"feature": "stride_length", "limit": "reference amplitude", "value": amp,
@@ -154,18 +149,22 @@ def robot_walk(pb, spec, qpos: np.ndarray) -> dict:
     d = mujoco.MjData(m)
     feet_b = [m.body(n).id for n in spec.feet]
     geoms = [[g for g in L.foot_geoms if m.geom_bodyid[g] == b] for b in feet_b]
+    # where the feet collide in the model, what they sink into each other is the
+    # contact's softness, not a step no robot could take: no gap is measured
+    apart = not feet_collide(m, spec)
     solid = [[g for g in range(m.ngeom) if m.geom_bodyid[g] == b] for b in feet_b]
     T = len(qpos)
     feet, low, rp = np.zeros((T, 2, 3)), np.zeros((T, 2)), np.zeros((T, 2))
-    gap, fromto = np.zeros(T), np.zeros(6)
+    gap, fromto = (np.zeros(T) if apart else None), np.zeros(6)
     for t in range(T):
         d.qpos[:] = qpos[t]
         mujoco.mj_kinematics(m, d)
         for f in range(2):
             feet[t, f] = d.xpos[feet_b[f]]
             low[t, f] = min(lowest_point(m, d, g) for g in geoms[f])
-        gap[t] = min(mujoco.mj_geomDistance(m, d, a, b, FEET_GAP_M, fromto)
-                     for a in solid[0] for b in solid[1])
+        if apart:
+            gap[t] = min(mujoco.mj_geomDistance(m, d, a, b, FEET_GAP_M, fromto)
+                         for a in solid[0] for b in solid[1])
         R = d.xmat[L.torso_body].reshape(3, 3)
         rp[t] = [np.arcsin(np.clip(R[2, 1], -1, 1)), -np.arcsin(np.clip(R[2, 0], -1, 1))]
     contact = np.stack([debounce(low[:, f] < CONTACT_M, 3) for f in range(2)], axis=1)
@@ -272,12 +271,11 @@ def similarity(run_dir, solution: int, files=None) -> dict:
     z = G.deviations(np, {k: np.float64(np.nan if v is None else v) for k, v in gait.items()},
                      pb.context.gait_target or ())
     summary["human_likeness"] = row.get("human_likeness")
-    walked = rob["feet_gap_m"][pb.ramp_steps:]  # the steps the gait features count
-    # where the feet collide in the model, what they sink into each other is the
-    # contact's softness, not a step no robot could take
-    overlap = {"feet_collide": True} if feet_collide(pb.model, spec) else {
-        "feet_overlap_share": float(np.mean(walked < 0)) if len(walked) else 0.0,
-        "feet_overlap_m": float(max(0.0, -walked.min())) if len(walked) else 0.0}
+    overlap = {}
+    if rob["feet_gap_m"] is not None:  # the feet do not collide in the model
+        walked = rob["feet_gap_m"][pb.ramp_steps:]  # the steps the gait features count
+        overlap = {"feet_overlap_share": float(np.mean(walked < 0)) if len(walked) else 0.0,
+                   "feet_overlap_m": float(max(0.0, -walked.min())) if len(walked) else 0.0}
     lims = limits(pb, spec, {**files.ref.meta, "stride_legs": cfg.reference.stride_legs},
                   h_feats, {**gait, **overlap})
     # the capture as the run's config names it (portable: cmu:35_01, data:...), not

@@ -135,24 +135,19 @@ def _geom_volume(g) -> float:
 
 def _add_feet_contact(mspec, spec: RobotSpec):
     """One contact pair between the feet's largest geoms (box, sphere, capsule,
-    cylinder or ellipsoid), unless they already collide: by an explicit pair or by
-    their contype and conaffinity."""
+    cylinder or ellipsoid), unless they already collide (:func:`feet_collide`)."""
+    if feet_collide(mspec.compile(), spec):
+        return
     feet = []
-    for name in spec.feet:
-        body = mspec.body(name)
-        geoms = [g for g in body.geoms if _geom_volume(g) > 0]
+    for i, name in enumerate(spec.feet):
+        geoms = [g for g in mspec.body(name).geoms if _geom_volume(g) > 0]
         if not geoms:
             raise ValueError(f"foot body {name!r} has no primitive geom to collide")
-        feet.append(max(geoms, key=_geom_volume))
-    a, b = feet
-    for i, g in enumerate(feet):
-        if not g.name:
-            g.name = f"gaitevo_foot_{'lr'[i]}"
-    paired = any({p.geomname1, p.geomname2} == {a.name, b.name} for p in mspec.pairs)
-    if paired or (a.contype & b.conaffinity) or (b.contype & a.conaffinity):
-        return
-    mspec.add_pair(geomname1=a.name, geomname2=b.name, condim=3, friction=[0.5, 0.5, 0.005,
-                                                                            0.0001, 0.0001])
+        g = max(geoms, key=_geom_volume)
+        g.name = g.name or f"gaitevo_foot_{'lr'[i]}"
+        feet.append(g.name)
+    mspec.add_pair(geomname1=feet[0], geomname2=feet[1], condim=3,
+                   friction=[0.5, 0.5, 0.005, 0.0001, 0.0001])
 
 
 def feet_collide(model, spec: RobotSpec) -> bool:
