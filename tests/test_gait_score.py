@@ -86,14 +86,14 @@ def test_the_score_formula():
 def test_a_walker_that_drifts_or_limps_scores_worse_than_one_that_does_not():
     """Three committed walkers of the built-in gait, re-simulated in the robot's own world:
     the one that turns 23 degrees and drifts 3 m (gaitevo 0.3's GPU walker, kept in
-    tests/data/gpu_0_3) scores well below the one that keeps its line (``qrio_gpu``, 0.4's),
+    tests/data/gpu_0_3) scores well below the one that keeps its line (``qrio_default``, 0.4's),
     and the one that keeps one foot down longer than the other (0.3's captures sweep's
     built-in gait, kept in tests/data/limp_0_3) is further from the human in that feature."""
     from gaitevo.analysis.evaluate import evaluate
     from gaitevo.objectives.gait import deviations
     from gaitevo.runner.build import open_run
     straight, drifting, limping = (evaluate(RESULTS / n, native=True) for n in
-                                   ("qrio_gpu", "../tests/data/gpu_0_3",
+                                   ("qrio_default", "../tests/data/gpu_0_3",
                                     "../tests/data/limp_0_3"))
     for r in (straight, drifting, limping):
         assert not r["fell"] and r["duration_s"] == pytest.approx(20.0)

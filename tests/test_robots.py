@@ -225,28 +225,34 @@ def test_a_bad_robot_setting_is_one_line_and_exit_2(tmp_path, edit, key):
 
 
 def test_feet_contact_keeps_the_qrios_feet_apart():
-    """``physics.feet_contact`` adds one pair between the QRIO's foot boxes (its model
-    has none, so a committed walker's feet pass through each other up to 9 mm: the
-    similarity report's limits); the OP3's and the G1's feet already collide and keep
-    their pairs. Re-simulated with the pair, that walker's feet stay apart to within
-    the contact's own softness (a few mm) over the steps it walks before it
-    falls, which it does: it needed feet that pass through each other."""
+    """``physics.feet_contact`` (the default) adds one pair between the QRIO's foot
+    boxes (its model has none, so a walker of gaitevo 0.4's world, without the pair,
+    has feet that pass through each other by up to 1.6 cm: the similarity report's
+    limits); the OP3's and the G1's feet already collide and keep their pairs. A
+    run folder without the key is of that world. Re-simulated with the pair, such a
+    walker falls: it needed feet that pass through each other; the GPU recipe's walker
+    of the default walks its 20 s with the pair and its feet never overlap by more
+    than the contact's softness (it keeps them 8 mm apart)."""
     import mujoco
     from pathlib import Path
     from gaitevo.analysis.standalone import own_world
     from gaitevo.runner.build import open_run, resimulate
     from gaitevo.robot.model import feet_collide
     qrio = load_robot("qrio")
-    touching = load_model(qrio, PhysicsConfig(feet_contact=True))
-    assert touching.npair == load_model(qrio).npair + 1
-    assert feet_collide(touching, qrio) and not feet_collide(load_model(qrio), qrio)
+    apart = load_model(qrio, PhysicsConfig(feet_contact=False))
+    touching = load_model(qrio)
+    assert PhysicsConfig().feet_contact and touching.npair == apart.npair + 1
+    assert feet_collide(touching, qrio) and not feet_collide(apart, qrio)
     for robot in ("robotis_op3", "unitree_g1"):
         spec = load_robot(str(SHARED / "robots" / robot / "scene.xml"))
-        assert load_model(spec, PhysicsConfig(feet_contact=True)).npair == \
-            load_model(spec).npair and feet_collide(load_model(spec), spec)
-    files = open_run(Path(__file__).resolve().parents[1] / "results" / "qrio_default")
-    deepest = {}
-    for contact in (False, True):
+        assert load_model(spec).npair == load_model(
+            spec, PhysicsConfig(feet_contact=False)).npair and feet_collide(load_model(spec), spec)
+    results = Path(__file__).resolve().parents[1] / "results"
+
+    def feet(run, contact):
+        """Re-simulated in its own world: the deepest overlap of the feet (m), the share
+        of frames they overlap by more than 2 mm, and the time walked."""
+        files = open_run(run)
         cfg = own_world(files.cfg)
         cfg = dataclasses.replace(cfg, physics=dataclasses.replace(cfg.physics,
                                                                    feet_contact=contact))
@@ -261,8 +267,13 @@ def test_feet_contact_keeps_the_qrios_feet_apart():
             mujoco.mj_kinematics(m, d)
             gaps.append(mujoco.mj_geomDistance(m, d, *boxes, 0.05, fromto))
         gaps = np.array(gaps)
-        deepest[contact] = (-gaps.min(), np.mean(gaps < -0.002))
-        if contact:
-            assert res.row(0)["duration_s"] < 10.0
-    assert deepest[False][0] > 0.007 and deepest[True][0] < 0.005
-    assert deepest[False][1] > 0.05 and deepest[True][1] < 0.02
+        return -gaps.min(), np.mean(gaps < -0.002), res.row(0)["duration_s"]
+    old = results / "qrio_captures_gpu" / "reference.files=02_01"  # 0.4's world
+    assert not open_run(old).cfg.physics.feet_contact  # its config.yaml has no such key
+    deep, share, walked = feet(old, False)
+    assert deep > 0.01 and share > 0.5 and walked == pytest.approx(20.0)
+    assert feet(old, True)[2] < 10.0  # it needed feet that pass through each other
+    new = results / "qrio_gpu"  # a walker of the default, feet that collide
+    assert open_run(new).cfg.physics.feet_contact
+    deep, share, walked = feet(new, True)
+    assert deep < 0.002 and share == 0 and walked == pytest.approx(20.0)

@@ -298,9 +298,9 @@ def test_the_curriculums_stride_scales_the_references_excursions(robot):
     from gaitevo.rollout.curriculum import CurriculumConfig, stride_ramp
     from gaitevo.reference.options import ReferenceOptions
     from gaitevo.rollout.step import stride_share
-    # a stride the uncorrected robot walks out of the stance with (at the default's 1.2
-    # leg lengths it falls within 0.9 s)
-    ref = normative_reference(robot, ReferenceOptions(stride_legs=0.8))
+    # a stride the uncorrected robot walks out of the stance with for the first horizon
+    # (1.2 s: at 0.5 leg lengths it falls at 1.24 s, at 0.8 at 1.02 s, its feet colliding)
+    ref = normative_reference(robot, ReferenceOptions(stride_legs=0.5))
     ep = EpisodeConfig(duration_s=2.0, fall=FallConfig(max_lag_m=float("inf")))
     ramp = stride_ramp(CurriculumConfig(start_s=1.2, stride_start=0.5), 100, 0.02)
     assert ramp == (0.5, 60)

@@ -43,7 +43,7 @@ def test_similarity_of_committed_walkers(tmp_path):
     assert s["strides"]["robot"] >= 30
     # Froude time scaling: the reference keeps the human's dimensionless stride time
     assert s["summary"]["stride_time_ratio"] == pytest.approx(1.0, abs=0.05)
-    assert s["summary"]["heading_deg"] == pytest.approx(-0.82, abs=0.1)  # the last stride's
+    assert s["summary"]["heading_deg"] == pytest.approx(-1.90, abs=0.1)  # the last stride's
     assert 0 < s["human_likeness"] < 100 and s["targets"] and s["limits"]
     assert s["gait"]["stride_length"]["z"] < -1  # 0.64 of the human's stride: far short
     # the robot follows its reference more closely than the raw human's curves
@@ -52,9 +52,12 @@ def test_similarity_of_committed_walkers(tmp_path):
     j, png = write(tmp_path, s)
     assert json.loads(j.read_text())["solution"] == 0 and png.stat().st_size > 20_000
 
-    # the QRIO's feet have no contact with each other: its walker's pass through
-    # each other, measured on its feet's geoms (an independent distance below)
-    lap = [x for x in s["limits"] if x["limit"] == "feet overlap"]
+    # its feet collide (physics.feet_contact): no overlap to report; a walker of 0.4's
+    # first world, without the pair, has feet that pass through each other, measured on
+    # the feet's geoms (an independent distance in the next test)
+    assert not [x for x in s["limits"] if x["limit"] == "feet overlap"]
+    old = similarity(RESULTS / "qrio_gpu_stride16", 0)
+    lap = [x for x in old["limits"] if x["limit"] == "feet overlap"]
     assert len(lap) == 1 and 0.05 < lap[0]["value"] < 0.5 and 0.002 < lap[0]["depth_m"] < 0.03
 
     o = similarity(RESULTS / "op3_cmu35", 0)  # the OP3 on CMU 35_01: the capture's own figures
@@ -96,13 +99,14 @@ def test_human_objective_is_the_rms_distance_to_the_human(tmp_path):
 
 
 def test_feet_overlap_is_their_geoms_distance():
-    """The measured overlap of ``qrio_default``'s feet equals the deepest interpenetration
+    """The measured overlap of ``qrio_gpu_stride16``'s feet (a walker of gaitevo 0.4's
+    first world, whose feet pass through each other) equals the deepest interpenetration
     of their boxes, computed here from the boxes' corners against each other's faces
     in the standalone player's poses (no MuJoCo distance query)."""
     import importlib.util
     import mujoco
     from gaitevo.analysis.similarity import similarity
-    ex = RESULTS / "qrio_default" / "export"
+    ex = RESULTS / "qrio_gpu_stride16" / "export"
     spec = importlib.util.spec_from_file_location("player", ex / "play_controller.py")
     P = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(P)
@@ -123,7 +127,7 @@ def test_feet_overlap_is_their_geoms_distance():
             return
         depth.append(max(corners_inside(d, *boxes), corners_inside(d, *boxes[::-1])))
     P.play(c, m, on_step=on_step)
-    s = similarity(RESULTS / "qrio_default", 0)
+    s = similarity(RESULTS / "qrio_gpu_stride16", 0)
     lap = [x for x in s["limits"] if x["limit"] == "feet overlap"][0]
     # a corner's depth is at most the boxes' overlap, which the sphere contacts add to
     assert 0 < max(depth) <= lap["depth_m"] + 1e-6

@@ -107,7 +107,7 @@ set: {{generations: 25, backend: native, checkpoint.every: 3, population: 12,
       walker_share: 0.5, walker_in_batch: true}}
 zip:
   reference.files: [[], ["cmu:35_01"]]
-  seed: [0, 1]
+  seed: [1, 0]
 """
 
 
@@ -126,8 +126,8 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
     assert r.returncode == 0, r.stderr[-3000:]
     assert r.stdout.count("group of 2 run(s)") == 1
     gens = {}
-    for files, seed, label in (("[]", 0, "reference.files=builtin,seed=0"),
-                               ("[cmu:35_01]", 1, "reference.files=35_01,seed=1")):
+    for files, seed, label in (("[]", 1, "reference.files=builtin,seed=1"),
+                               ("[cmu:35_01]", 0, "reference.files=35_01,seed=0")):
         member, solo = out / label, tmp_path / f"solo{seed}"
         args = ["generations=25", "backend=native", "checkpoint.every=3", "population=12",
                 "episode.trials=2", "episode.duration_s=2.0", "reference.duration_s=3.0",
@@ -151,9 +151,9 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
         keep = ("hypervolume", "best_duration_s", "walker_check_share", "horizon_s")
         assert [[x.get(k) for k in keep] for x in rows[0]] == \
             [[x.get(k) for k in keep] for x in rows[1]]
-    assert gens[1] < 25 == gens[0]  # the 35_01 member stopped at its walker, the other ran on
+    assert gens[0] < 25 == gens[1]  # the 35_01 member stopped at its walker, the other ran on
     summary = {x["run"]: x for x in csv.DictReader(open(out / "summary.csv"))}
-    assert summary["reference.files=35_01,seed=1"]["status"] == "walker"
+    assert summary["reference.files=35_01,seed=0"]["status"] == "walker"
 
 
 def test_one_batch_of_references_takes_one_robot_episode_and_controller(robot):

@@ -9,15 +9,17 @@
 # lower quartile of the four, observing the IMU's velocity and correcting the
 # hips in roll and pitch and the ankles in pitch and roll with one network for
 # both legs (controller.symmetric), on a reference of 1.2 leg lengths of stride
-# (reference.stride_legs); NSGA-II with half
+# (reference.stride_legs), the feet colliding with each other (physics.feet_contact;
+# the QRIO's model has no such contact of its own); NSGA-II with half
 # of each generation's candidates from SNES on the walking time, its 32 best
 # parents scored again each generation in the offspring's worlds; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
 # stops at a controller that walks all four worlds at full strength and 85 % of
 # each half of 64 fresh ones (half with every kind of perturbation, half with one
 # kind alone, as the robustness table's), and a failed check's candidate keeps
-# the scores of those worlds (docs/RESULTS.md: robust walkers of seeds 0-2 in
-# 6-18 minutes of one CPU core, human-likeness 48-53), or after
+# the scores of those worlds (docs/BENCHMARKS.md: robust walkers of seeds 0 and 2
+# in 12-15 minutes of one CPU core, human-likeness 54 and 57; seed 1 none in its
+# 20 minutes), or after
 # 1200 s, and exports the front, a
 # report, a video, the standalone controller, and its robustness and similarity.
 # `gaitevo run nominal` is the one-world search.

@@ -1,7 +1,7 @@
 # The quick search: gaitevo's defaults in one world, the robot's own (no pushes,
 # no sensor noise, nominal friction, masses and motors), without the velocity
-# input. It finds a controller that walks the whole 20 s in about 25 generations
-# (1-2 minutes on 2 CPU cores with its export), and the export's robustness table
+# input. It finds a controller that walks the whole 20 s in about 100 generations
+# (97 s on 2 CPU cores, 2.5 minutes with its export), and the export's robustness table
 # shows what that buys: such a walker falls to most pushes of 0.14 m/s
 # (docs/RESULTS.md). The default
 # (`gaitevo run default`) is the robust search.

@@ -43,9 +43,10 @@ class PhysicsConfig:
     impl: str = param("jax", "", "MJX implementation: jax (MJX-JAX, any device) or warp "
                       "(MuJoCo Warp, NVIDIA GPUs, about 2x faster a step there; needs warp-lang: "
                       "pip install 'gaitevo[gpu]')")
-    feet_contact: bool = param(False, "", "the two feet collide (one contact pair of each "
+    feet_contact: bool = param(True, "", "the two feet collide (one contact pair of each "
                                "foot's largest geom) where the robot's model lets them pass "
-                               "through each other, as the QRIO's does")
+                               "through each other, as the QRIO's does (false: gaitevo 0.4's "
+                               "world, where they may)")
 
     def check(self):
         require(self.solver in SOLVERS, "solver", "auto, newton or cg")

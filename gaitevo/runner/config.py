@@ -374,7 +374,8 @@ RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False, "symm
                                                in dataclasses.asdict(PerturbConfig()).items()}},
                        "curriculum": {"start_s": None, "perturb_start": 1.0},
                        "stop_at_walker": False, "export": False, "walker_worlds": 0,
-                       "walker_candidates": 4, "walker_apart": False}
+                       "walker_candidates": 4, "walker_apart": False,
+                       "physics": {"feet_contact": False}}
 NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none", "reevaluate": False, "reevaluate_top": 0}
 
 

@@ -12,7 +12,7 @@ reference:
   sole_tilt: 0.0
   symmetric: true
   amplitude: auto
-  stride_legs: 0.8
+  stride_legs: 1.2
   trim_s: null
   skeleton_map: null
   bvh_unit: auto
@@ -33,6 +33,7 @@ controller:
   velocity: false
   phase_velocity: false
   phase_rate: 0.0
+  symmetric: true
 episode:
   duration_s: 20.0
   fall:
@@ -44,6 +45,9 @@ episode:
     max_heading_rad: .inf
   perturb:
     push_n:
+    - 0.0
+    - 0.0
+    push_dv_mps:
     - 0.0
     - 0.0
     push_s: 0.1
@@ -73,6 +77,7 @@ curriculum:
   grow: 1.5
   share: 0.0
   perturb_start: 1.0
+  stride_start: 1.0
   perturb_max: 1.0
 objectives:
 - duration
@@ -110,6 +115,7 @@ physics:
   ls_iterations: 8
   timestep_s: null
   impl: jax
+  feet_contact: true
 checkpoint:
   every: 5
   max_to_keep: 2
@@ -118,6 +124,7 @@ stop_at_walker: true
 walker_worlds: 64
 walker_share: 0.85
 walker_candidates: 1
+walker_pick: first
 walker_apart: true
 walker_rescore: true
 walker_in_batch: false
