@@ -359,7 +359,7 @@ def test_the_walker_check_in_the_next_generations_batch(tmp_path):
     checkpoint written again (every generation is checkpointed here); a run stopped
     with a check due and resumed checks what the uninterrupted one did, bit for bit."""
     import gaitevo
-    sets = _checked(1.0)
+    sets = _checked(1.1)
     fold = ["--set", "walker_in_batch=true"]
     plain, full, part = tmp_path / "plain", tmp_path / "full", tmp_path / "part"
 
