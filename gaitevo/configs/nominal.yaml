@@ -1,7 +1,7 @@
 # The quick search: gaitevo's defaults in one world, the robot's own (no pushes,
 # no sensor noise, nominal friction, masses and motors), without the velocity
-# input. It finds a controller that walks the whole 20 s in about 100 generations
-# (97 s on 2 CPU cores, 2.5 minutes with its export), and the export's robustness table
+# input. It finds a controller that walks the whole 20 s in about 35 generations
+# (about a minute on 2 CPU cores, two with its export), and the export's robustness table
 # shows what that buys: such a walker falls to most pushes of 0.14 m/s
 # (docs/RESULTS.md). The default
 # (`gaitevo run default`) is the robust search.
@@ -9,9 +9,9 @@
 name: nominal
 controller:
   velocity: false
-  # hips in roll and pitch, ankles in pitch (the default adds the ankles' roll,
-  # which slowed this one-world search: generations 55 and 82 against 41 and 48)
-  joints: [l_hip_roll, l_hip_pitch, l_ankle_pitch, r_hip_roll, r_hip_pitch, r_ankle_pitch]
+  # the default's joints, the ankles' roll included: with feet that collide it found
+  # walkers of seeds 0-2 at generations 33, 33, 42 (1.0-1.5 M physics steps) where
+  # without the ankles' roll it took 103, 88, 34 (1.3-3.7 M; docs/ABLATIONS.md)
 episode:
   trials: 1
   aggregate: mean

@@ -25,9 +25,11 @@ controller:
   - l_hip_roll
   - l_hip_pitch
   - l_ankle_pitch
+  - l_ankle_roll
   - r_hip_roll
   - r_hip_pitch
   - r_ankle_pitch
+  - r_ankle_roll
   joint_errors: false
   heading: true
   velocity: false
