@@ -156,6 +156,6 @@ def test_sway_objective_is_the_torsos_pitch_sway():
         pitch.append(-np.arcsin(d.xmat[pb.layout.torso_body].reshape(3, 3)[2, 0]))
     want = 2 * np.sqrt(2) * np.degrees(np.std(pitch))
     assert float(res.F[0, 1]) == pytest.approx(want, rel=1e-3)
-    assert 8 < want < 15  # 3.65 times the human's 3.2 deg (docs/RESULTS.md)
+    assert 8 < want < 15  # 3.34 times the human's 3.2 deg (docs/RESULTS.md)
     short = dataclasses.replace(cfg, episode=dataclasses.replace(cfg.episode, duration_s=0.5))
     assert float(resimulate(short, files.ref, files.X[:1], "native").F[0, 1]) == 90.0
