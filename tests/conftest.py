@@ -76,12 +76,15 @@ def _raw():
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 # What the tests compile runs for seconds, not hours: XLA's CPU backend without
-# LLVM's costly passes compiles MJX's programs in about two thirds of the time
-# (tests/test_results.py re-simulates the committed runs under it
-# to their committed numbers). Set before JAX loads; the CLI processes the tests
+# LLVM's costly passes compiles MJX's programs in about two thirds of the time,
+# and without its fusion emitters, in one piece of code (no parallel codegen
+# split, which on 2 cores only adds work), about a quarter less again (the OP3's
+# episode: 27 s against 37-42 s; tests/test_results.py re-simulates the committed
+# runs under them to their committed numbers). Set before JAX loads; the CLI processes the tests
 # start inherit it. Then most programs compile in under the 1 s below which JAX's
 # persistent cache keeps nothing: it keeps all of them here (suite: 604 -> 440 s).
-FAST_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+FAST_COMPILE = ("--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true "
+                "--xla_cpu_use_fusion_emitters=false --xla_cpu_parallel_codegen_split_count=1")
 if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE}".strip()
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")

@@ -227,7 +227,7 @@ def test_a_bad_robot_setting_is_one_line_and_exit_2(tmp_path, edit, key):
 def test_feet_contact_keeps_the_qrios_feet_apart():
     """``physics.feet_contact`` (the default) adds one pair between the QRIO's foot
     boxes (its model has none, so a walker of gaitevo 0.4's world, without the pair,
-    has feet that pass through each other by up to 1.6 cm: the similarity report's
+    has feet that pass through each other by up to 1.8 cm: the similarity report's
     limits); the OP3's and the G1's feet already collide and keep their pairs. A
     run folder without the key is of that world. Re-simulated with the pair, such a
     walker falls: it needed feet that pass through each other; the GPU recipe's walker
@@ -268,10 +268,10 @@ def test_feet_contact_keeps_the_qrios_feet_apart():
             gaps.append(mujoco.mj_geomDistance(m, d, *boxes, 0.05, fromto))
         gaps = np.array(gaps)
         return -gaps.min(), np.mean(gaps < -0.002), res.row(0)["duration_s"]
-    old = results / "qrio_captures_gpu" / "reference.files=02_01"  # 0.4's world
+    old = results / "qrio_gpu_stride16"  # 0.4's world (measured: 1.8 cm, 14 %; 1.28 s)
     assert not open_run(old).cfg.physics.feet_contact  # its config.yaml has no such key
     deep, share, walked = feet(old, False)
-    assert deep > 0.01 and share > 0.5 and walked == pytest.approx(20.0)
+    assert deep > 0.01 and share > 0.1 and walked == pytest.approx(20.0)
     assert feet(old, True)[2] < 10.0  # it needed feet that pass through each other
     new = results / "qrio_gpu"  # a walker of the default, feet that collide
     assert open_run(new).cfg.physics.feet_contact

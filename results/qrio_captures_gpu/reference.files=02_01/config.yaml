@@ -108,7 +108,7 @@ algorithm:
 population: 512
 init_from: null
 generations: 400
-time_limit_s: 430.0
+time_limit_s: 480.0
 seed: 0
 backend: mjx
 microbatch: null
@@ -118,6 +118,7 @@ physics:
   ls_iterations: 8
   timestep_s: null
   impl: warp
+  feet_contact: true
 checkpoint:
   every: 5
   max_to_keep: 2
