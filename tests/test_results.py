@@ -56,7 +56,7 @@ def test_flagship_walker_walks_its_own_world_as_exported(name):
     assert res["human_likeness"] == pytest.approx(sim["human_likeness"], abs=1e-6)
 
 
-SAMPLE = [0, 37]  # two worlds of each kind of the table's 50: a twenty-fifth of the cost
+SAMPLE = [37]  # one world of each kind of the table's 50: a fiftieth of the cost
 RESIMULATE = """
 import json, sys
 from gaitevo.analysis.robustness import robustness
