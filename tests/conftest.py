@@ -40,7 +40,7 @@ READS_SHARED = ("ASF", "AMC", "BVH", "CMU", "SHARED", "cmu:", "data:", "ref35", 
 
 #: The longest tests (1-5 minutes each on 2 cores), started first: with ``-n 2`` the
 #: suite then ends when the short ones run out, not on one of these started last.
-LONGEST = ("test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit",
+LONGEST = ("test_run_on_two_processes_equals_1_device_bit_for_bit",
            "test_readme_api_example_runs", "test_default_run_starts_its_curriculum_and_exports",
            "test_a_copied_run_folder_gives_the_same_numbers",
            "test_the_walker_check_is_deterministic_and_resumes_bit_for_bit",

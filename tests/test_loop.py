@@ -1,5 +1,5 @@
 """The one generation loop: sharded over every device on every generation, the same
-front on 4 devices of 2 processes as on 1 device (a sweep member in randomised worlds
+front on 2 devices of 2 processes as on 1 device (a sweep member in randomised worlds
 equal to its solo run: tests/test_sweep.py)."""
 
 import json
@@ -59,19 +59,23 @@ KEYS = ("generation", "hypervolume", "best_duration_s", "best_distance_m", "fron
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("one_device")  # one worker computes the fixture once
-def test_run_on_4_devices_of_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
+def test_run_on_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
     """`gaitevo run --coordinator ... --num-processes 2 --process-id I`, MJX backend,
     4 generations: two processes on this machine (jax.distributed over loopback), each
-    with 2 fake CPU devices, split every generation's episodes over the 4 devices
+    with one CPU device, split every generation's episodes over the 2 devices
     (microbatch fixes the chunk each device runs; 8 controllers in chunks of 3 pad the
-    batch differently on 1 and on 4 devices) and gather them; process 0 alone writes
+    batch to 9 on 1 device and to 12 on 2) and gather them; process 0 alone writes
     the run folder and reports, both exit 0, and the front and metrics equal the
     1-device run's exactly. (A two-process resume, each process reading the checkpoint,
     gave the same front bit for bit when tried by hand; resumes are bit for bit in
     tests/test_robust.py and tests/test_islands.py.)"""
     import socket
     out = tmp_path / "run"
-    env = dict(os.environ, **_devices(2))
+    # One device a process: on a CPU each device compiles the MJX episode for itself
+    # (XLA's cache keys a CPU program by its device), so two a process cost four
+    # compiles on the suite's two cores (215 s against about 60 s). Several devices of
+    # one process (their shares launched in threads) are not tested here.
+    env = dict(os.environ, **_devices(1))
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
