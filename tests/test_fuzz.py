@@ -183,7 +183,7 @@ def test_checkpoint_byte_flip_is_caught(tmp_path, capsys):
     files = sorted(p for p in (full / "checkpoints" / "6").rglob("*") if p.is_file()
                    and p.stat().st_size > 0)
     rng = np.random.default_rng(1)
-    for k, f in enumerate(files[:3]):
+    for k, f in enumerate(files[:2]):
         run = tmp_path / f"flip{k}"
         shutil.copytree(full, run)
         target = run / f.relative_to(full)

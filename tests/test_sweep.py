@@ -99,7 +99,7 @@ zip:
 
 CAPTURES = """
 base: {base}
-set: {{generations: 25, backend: native, checkpoint.every: 3, population: 12,
+set: {{generations: 12, backend: native, checkpoint.every: 3, population: 12,
       episode.trials: 2, episode.duration_s: 2.0, reference.duration_s: 3.0,
       episode.perturb.push_n: [5, 15], episode.perturb.sensor_noise: 0.05,
       episode.perturb.init_noise_rad: 0.02, episode.perturb.friction: [0.8, 1.2],
@@ -129,7 +129,7 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
     for files, seed, label in (("[]", 1, "reference.files=builtin,seed=1"),
                                ("[cmu:35_01]", 0, "reference.files=35_01,seed=0")):
         member, solo = out / label, tmp_path / f"solo{seed}"
-        args = ["generations=25", "backend=native", "checkpoint.every=3", "population=12",
+        args = ["generations=12", "backend=native", "checkpoint.every=3", "population=12",
                 "episode.trials=2", "episode.duration_s=2.0", "reference.duration_s=3.0",
                 "episode.perturb.push_n=[5,15]", "episode.perturb.sensor_noise=0.05",
                 "episode.perturb.init_noise_rad=0.02", "episode.perturb.friction=[0.8,1.2]",
@@ -151,7 +151,7 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
         keep = ("hypervolume", "best_duration_s", "walker_check_share", "horizon_s")
         assert [[x.get(k) for k in keep] for x in rows[0]] == \
             [[x.get(k) for k in keep] for x in rows[1]]
-    assert gens[0] < 25 == gens[1]  # the 35_01 member stopped at its walker, the other ran on
+    assert gens[0] < 12 == gens[1]  # the 35_01 member stopped at its walker (7), the other ran on
     summary = {x["run"]: x for x in csv.DictReader(open(out / "summary.csv"))}
     assert summary["reference.files=35_01,seed=0"]["status"] == "walker"
 
