@@ -80,8 +80,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # and without its fusion emitters, in one piece of code (no parallel codegen
 # split, which on 2 cores only adds work), about a quarter less again (the OP3's
 # episode: 27 s against 37-42 s; tests/test_results.py re-simulates the committed
-# runs under them to their committed numbers). Set before JAX loads; the CLI processes the tests
-# start inherit it. Then most programs compile in under the 1 s below which JAX's
+# runs under them to their committed numbers). Set before JAX loads; the CLI
+# processes the tests start inherit it. Then most programs compile in under the 1 s below which JAX's
 # persistent cache keeps nothing: it keeps all of them here (suite: 604 -> 440 s).
 FAST_COMPILE = ("--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true "
                 "--xla_cpu_use_fusion_emitters=false --xla_cpu_parallel_codegen_split_count=1")

@@ -97,18 +97,22 @@ zip:
     assert "seed=0/export/report.html" in (out / "report.html").read_text()
 
 
+#: The captures sweep test's settings, the same for its members and their solo runs.
+GENERATIONS = 12
+CAPTURE_SETS = [f"generations={GENERATIONS}", "backend=native", "checkpoint.every=3",
+                "population=12", "episode.trials=2", "episode.duration_s=2.0",
+                "reference.duration_s=3.0", "episode.perturb.push_n=[5,15]",
+                "episode.perturb.sensor_noise=0.05", "episode.perturb.init_noise_rad=0.02",
+                "episode.perturb.friction=[0.8,1.2]", "episode.perturb.mass=[0.9,1.1]",
+                "stop_at_walker=true", "walker_worlds=6", "walker_share=0.5",
+                "walker_in_batch=true"]
 CAPTURES = """
 base: {base}
-set: {{generations: 12, backend: native, checkpoint.every: 3, population: 12,
-      episode.trials: 2, episode.duration_s: 2.0, reference.duration_s: 3.0,
-      episode.perturb.push_n: [5, 15], episode.perturb.sensor_noise: 0.05,
-      episode.perturb.init_noise_rad: 0.02, episode.perturb.friction: [0.8, 1.2],
-      episode.perturb.mass: [0.9, 1.1], stop_at_walker: true, walker_worlds: 6,
-      walker_share: 0.5, walker_in_batch: true}}
+set: {{%s}}
 zip:
   reference.files: [[], ["cmu:35_01"]]
   seed: [1, 0]
-"""
+""" % ", ".join(a.replace("=", ": ", 1) for a in CAPTURE_SETS)
 
 
 @pytest.mark.slow
@@ -129,13 +133,7 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
     for files, seed, label in (("[]", 1, "reference.files=builtin,seed=1"),
                                ("[cmu:35_01]", 0, "reference.files=35_01,seed=0")):
         member, solo = out / label, tmp_path / f"solo{seed}"
-        args = ["generations=12", "backend=native", "checkpoint.every=3", "population=12",
-                "episode.trials=2", "episode.duration_s=2.0", "reference.duration_s=3.0",
-                "episode.perturb.push_n=[5,15]", "episode.perturb.sensor_noise=0.05",
-                "episode.perturb.init_noise_rad=0.02", "episode.perturb.friction=[0.8,1.2]",
-                "episode.perturb.mass=[0.9,1.1]", "stop_at_walker=true",
-                "walker_worlds=6", "walker_share=0.5", "walker_in_batch=true",
-                f"seed={seed}", f"reference.files={files}"]
+        args = [*CAPTURE_SETS, f"seed={seed}", f"reference.files={files}"]
         r2 = subprocess.run([sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml",
                              "--out", str(solo), "--quiet",
                              *[x for a in args for x in ("--set", a)]],
@@ -151,7 +149,7 @@ def test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs(
         keep = ("hypervolume", "best_duration_s", "walker_check_share", "horizon_s")
         assert [[x.get(k) for k in keep] for x in rows[0]] == \
             [[x.get(k) for k in keep] for x in rows[1]]
-    assert gens[0] < 12 == gens[1]  # the 35_01 member stopped at its walker (7), the other ran on
+    assert gens[0] < GENERATIONS == gens[1]  # 35_01 stopped at its walker (7), the other ran on
     summary = {x["run"]: x for x in csv.DictReader(open(out / "summary.csv"))}
     assert summary["reference.files=35_01,seed=0"]["status"] == "walker"
 
