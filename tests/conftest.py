@@ -38,23 +38,32 @@ READS_SHARED = ("ASF", "AMC", "BVH", "CMU", "SHARED", "cmu:", "data:", "ref35", 
                 "robotis_op3", "results/", "MORE")
 
 
-#: The longest tests (1-5 minutes each on 2 cores), started first: with ``-n 2`` the
-#: suite then ends when the short ones run out, not on one of these started last.
+#: The longest tests, longest first (20-150 s each on 2 cores, a module fixture
+#: included), started first: with ``-n 2`` the suite then ends when the short ones run
+#: out, not on one of these started last (one started last cost 60-90 s of the suite).
 LONGEST = ("test_run_on_two_processes_equals_1_device_bit_for_bit",
-           "test_readme_api_example_runs", "test_default_run_starts_its_curriculum_and_exports",
-           "test_a_copied_run_folder_gives_the_same_numbers",
-           "test_the_walker_check_is_deterministic_and_resumes_bit_for_bit",
-           "test_the_walker_check_in_the_next_generations_batch",
+           "test_a_newcomers_path_from_the_wheel",
+           "test_mjx_and_native_agree_on_the_robot",
            "test_mjx_and_native_implement_every_perturbation_alike",
            "test_flagship_robustness_table_re_simulates_row_by_row",
-           "test_a_newcomers_path_from_the_wheel")
+           "test_the_walker_check_is_deterministic_and_resumes_bit_for_bit",
+           "test_default_run_starts_its_curriculum_and_exports",
+           "test_adversarial_weights_give_finite_objectives",
+           "test_the_walker_check_in_the_next_generations_batch",
+           "test_a_copied_run_folder_gives_the_same_numbers",
+           "test_a_sweep_of_captures_is_one_batch_whose_members_stop_as_their_solo_runs",
+           "test_readme_api_example_runs",
+           "test_a_run_folder_written_by_an_earlier_version_evaluates_and_exports",
+           "test_sweep_groups_resume_and_summary",
+           "test_run_with_islands_resumes_exactly")
 
 
 def pytest_collection_modifyitems(config, items):
     """The longest tests first (:data:`LONGEST`). Without ../shared, the tests that
     read real captures or the OP3 skip, each saying in one line what it needs and
     where; the rest (the built-in gait and robot, the search, the configs) run."""
-    items.sort(key=lambda item: item.originalname not in LONGEST)  # stable: the rest in order
+    rank = {name: i for i, name in enumerate(LONGEST)}
+    items.sort(key=lambda item: rank.get(item.originalname, len(LONGEST)))  # the rest in order
     missing = [p for p in NEEDED if not p.is_file()]
     if not missing:
         return

@@ -56,33 +56,61 @@ def test_flagship_walker_walks_its_own_world_as_exported(name):
     assert res["human_likeness"] == pytest.approx(sim["human_likeness"], abs=1e-6)
 
 
-SAMPLE = [37]  # one world of each kind of the table's 50: a fiftieth of the cost
+SAMPLE = [37]  # one world of each kind's 50: a fiftieth of the cost
+PER_RUN = 3     # kinds a flagship re-simulates, a different three for each (every kind
+#                 is re-simulated in four or more flagships; all 112: 67 s of the suite)
+
+
+def _kinds(name: str) -> list[str]:
+    """The kinds of its table that flagship ``name`` re-simulates: ``PER_RUN`` of them,
+    taken in turn along the flagships so that every kind is in several."""
+    kinds = list(json.loads((RESULTS / name / "export" / "robustness.json").read_text())
+                 ["kinds"])
+    i = FLAGSHIPS.index(name)
+    return [kinds[(PER_RUN * i + j) % len(kinds)] for j in range(PER_RUN)]
+
+
 RESIMULATE = """
 import json, sys
 from gaitevo.analysis.robustness import robustness
 out = {}
-for name in sys.argv[1:]:
+for arg in sys.argv[1:]:
+    name, *kinds = arg.split("|")
     t = json.load(open(f"results/{name}/export/robustness.json"))
     out[name] = robustness(f"results/{name}", t["solution"], t["trials"], worlds=%r,
-                           kinds={k: r["perturb"] for k, r in t["kinds"].items()})["kinds"]
+                           kinds={k: t["kinds"][k]["perturb"] for k in kinds})["kinds"]
 print(json.dumps(out))
 """ % SAMPLE
 
 
 @pytest.fixture(scope="module")
 def again():
-    """Every flagship's robustness table, in the sample of its worlds (each world the
-    same as in the whole table), computed anew in one process of the XLA settings a
+    """Every flagship's robustness table in a sample of its worlds and kinds (each world
+    the same as in the whole table), computed anew in one process of the XLA settings a
     user's run has: the suite's fast-compile flags (conftest.py) draw the worlds'
     random perturbations in other last bits, and a walk of 20 s carries them on."""
     import os
     import subprocess
     import sys
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    r = subprocess.run([sys.executable, "-c", RESIMULATE, *FLAGSHIPS], cwd=RESULTS.parent,
+    args = ["|".join([name, *_kinds(name)]) for name in FLAGSHIPS]
+    r = subprocess.run([sys.executable, "-c", RESIMULATE, *args], cwd=RESULTS.parent,
                        capture_output=True, text=True, timeout=900, env=env)
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_the_sample_covers_every_kind_and_some_falls():
+    """The re-simulated sample: every kind of the tables in at least four flagships, and
+    falls among the sampled worlds to compare (not only walks that last the 20 s)."""
+    seen, falls, every = {}, 0, set()
+    for name in FLAGSHIPS:
+        table = json.loads((RESULTS / name / "export" / "robustness.json").read_text())
+        every |= set(table["kinds"])
+        for kind in _kinds(name):
+            seen[kind] = seen.get(kind, 0) + 1
+            falls += sum(f["world"] in SAMPLE for f in table["kinds"][kind]["falls"])
+    assert set(seen) == every and min(seen.values()) >= 4 and falls >= 4, (seen, falls)
 
 
 @pytest.mark.slow
@@ -90,11 +118,12 @@ def again():
 @pytest.mark.timeout(1000)
 @pytest.mark.parametrize("name", FLAGSHIPS)
 def test_flagship_robustness_table_re_simulates_row_by_row(name, again):
-    """Every kind of the committed table, in a sample of its worlds: the same worlds
-    walked and the same falls (``_close``)."""
+    """The sampled kinds of the committed table (:func:`_kinds`), in a sample of its
+    worlds: the same worlds walked and the same falls (``_close``)."""
     table = json.loads((RESULTS / name / "export" / "robustness.json").read_text())
-    assert again[name].keys() == table["kinds"].keys()
-    for kind, row in table["kinds"].items():
+    assert list(again[name]) == _kinds(name)
+    for kind in _kinds(name):
+        row = table["kinds"][kind]
         falls = [f for f in row["falls"] if f["world"] in SAMPLE]
         assert _close(again[name][kind]["falls"], falls), (name, kind)
 
