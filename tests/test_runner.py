@@ -377,6 +377,26 @@ def test_every_shipped_config_validates(path):
         load_config(path)
 
 
+def test_a_sweep_in_a_users_folder_starts_from_a_shipped_config_by_name(tmp_path, capsys):
+    """``base: gpu`` in a sweep file far from the package: the shipped GPU recipe, its
+    seeds one group (one batch); a base that is neither a file nor a shipped name is
+    one line naming it, exit 2."""
+    from gaitevo.cli import main
+    from gaitevo.runner.sweep import expand, groups
+    f = tmp_path / "seeds.yaml"
+    f.write_text("base: gpu\nset: {time_limit_s: 300}\nzip: {seed: [0, 1, 2]}\n")
+    name, runs = expand(f)
+    assert name == "seeds" and [cfg.seed for _, cfg in runs] == [0, 1, 2]
+    assert all(cfg.population == 512 and cfg.physics.impl == "warp" and cfg.walker_in_batch
+               and cfg.time_limit_s == 300 for _, cfg in runs)
+    assert len(list(groups(runs))) == 1
+    f.write_text("base: gpu_typo\nzip: {seed: [0, 1]}\n")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "gpu_typo" in err, err
+    assert not (tmp_path / "out").exists()
+
+
 def test_headless_gl_backend_only_if_its_library_loads(monkeypatch):
     """MUJOCO_GL=egl on a box without libEGL breaks `import mujoco` itself (the
     GPU machine has none), so ensure_gl sets only a backend whose library loads."""

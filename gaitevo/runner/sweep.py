@@ -2,7 +2,8 @@
 
 Sweep file::
 
-    base: default.yaml           # config to start from (relative to the sweep file)
+    base: default.yaml           # config to start from (relative to the sweep file,
+                                 # or a shipped config's name: ``base: gpu``)
     set: {generations: 10}       # overrides for every run
     grid: {algorithm.sigma: [0.02, 0.05]}   # every combination ...
     zip: {seed: [0, 1]}          # ... with these lists taken side by side
@@ -57,6 +58,20 @@ def _set(d, dotted, value):
     d[parts[-1]] = value
 
 
+def _base_path(path: Path, base) -> Path:
+    """A sweep's ``base``: the file beside the sweep file, else the shipped config of
+    that name (``gpu`` or ``gpu.yaml``)."""
+    from gaitevo.runner.shipped import shipped
+    p = path.parent / str(base)
+    name = str(base).removesuffix(".yaml").removesuffix(".yml")
+    if p.exists():
+        return p
+    if "/" not in str(base) and name in shipped():
+        return shipped()[name]
+    raise ConfigError(f"base: {str(base)!r} is neither a file beside the sweep file nor a "
+                      f"shipped config ({', '.join(shipped())})", path)
+
+
 def _member(base: dict, values: dict) -> dict:
     raw = json.loads(json.dumps(base))
     new_algo = values.get("algorithm.name")
@@ -84,7 +99,7 @@ def expand(path) -> tuple[str, list[tuple[str, object]]]:
     if extra:
         raise ConfigError(f"unknown sweep key {sorted(extra)[0]!r} (base, set, grid, zip, name)",
                           path)
-    base_path = (path.parent / raw["base"]) if raw.get("base") else None
+    base_path = _base_path(path, raw["base"]) if raw.get("base") else None
     base = read_yaml_mapping(base_path, ConfigError, "config") if base_path else {}
     for k, v in (raw.get("set") or {}).items():
         _set(base, k, v)
