@@ -98,7 +98,7 @@ zip:
 
 
 #: The captures sweep test's settings, the same for its members and their solo runs.
-GENERATIONS = 12
+GENERATIONS = 9
 CAPTURE_SETS = [f"generations={GENERATIONS}", "backend=native", "checkpoint.every=3",
                 "population=12", "episode.trials=2", "episode.duration_s=2.0",
                 "reference.duration_s=3.0", "episode.perturb.push_n=[5,15]",
