@@ -1,8 +1,10 @@
 """The committed flagship runs (``results/``, docs/RESULTS.md says what each is) re-simulate
 to what their exports report, natively, with no GPU: each walker walks its own world as
-``export/front.json`` and ``similarity.json`` say, and every row of its committed robustness
-table (50 worlds of each kind of perturbation) comes out the same."""
+``export/front.json`` and ``similarity.json`` say, and a sample of its committed robustness
+table (one of the 50 worlds, in three of the kinds of perturbation, other kinds for each
+flagship) comes out the same."""
 
+import functools
 import json
 from pathlib import Path
 
@@ -61,6 +63,7 @@ PER_RUN = 3     # kinds a flagship re-simulates, a different three for each (eve
 #                 is re-simulated in four or more flagships; all 112: 67 s of the suite)
 
 
+@functools.cache
 def _kinds(name: str) -> list[str]:
     """The kinds of its table that flagship ``name`` re-simulates: ``PER_RUN`` of them,
     taken in turn along the flagships so that every kind is in several."""
@@ -121,8 +124,9 @@ def test_flagship_robustness_table_re_simulates_row_by_row(name, again):
     """The sampled kinds of the committed table (:func:`_kinds`), in a sample of its
     worlds: the same worlds walked and the same falls (``_close``)."""
     table = json.loads((RESULTS / name / "export" / "robustness.json").read_text())
-    assert list(again[name]) == _kinds(name)
-    for kind in _kinds(name):
+    kinds = _kinds(name)
+    assert list(again[name]) == kinds
+    for kind in kinds:
         row = table["kinds"][kind]
         falls = [f for f in row["falls"] if f["world"] in SAMPLE]
         assert _close(again[name][kind]["falls"], falls), (name, kind)

@@ -63,13 +63,14 @@ def _base_path(path: Path, base) -> Path:
     that name (``gpu`` or ``gpu.yaml``)."""
     from gaitevo.runner.shipped import shipped
     p = path.parent / str(base)
-    name = str(base).removesuffix(".yaml").removesuffix(".yml")
     if p.exists():
         return p
-    if "/" not in str(base) and name in shipped():
-        return shipped()[name]
+    configs = shipped()  # reads every shipped file: once
+    name = str(base).removesuffix(".yaml").removesuffix(".yml")
+    if "/" not in str(base) and name in configs:
+        return configs[name]
     raise ConfigError(f"base: {str(base)!r} is neither a file beside the sweep file nor a "
-                      f"shipped config ({', '.join(shipped())})", path)
+                      f"shipped config ({', '.join(configs)})", path)
 
 
 def _member(base: dict, values: dict) -> dict:
