@@ -9,6 +9,9 @@ import pytest
 from conftest import ROOT
 
 RESULTS = ROOT / "results"
+#: a walker of gaitevo 0.4's first world (its feet pass through each other; 1.6 leg
+#: lengths, once results/qrio_gpu_stride16), with its export for the player's tests
+OLD_WORLD = ROOT / "tests" / "data" / "stride16_0_4"
 
 
 def test_human_figures_of_a_real_capture_are_human():
@@ -56,7 +59,7 @@ def test_similarity_of_committed_walkers(tmp_path):
     # first world, without the pair, has feet that pass through each other, measured on
     # the feet's geoms (an independent distance in the next test)
     assert not [x for x in s["limits"] if x["limit"] == "feet overlap"]
-    old = similarity(RESULTS / "qrio_gpu_stride16", 0)
+    old = similarity(OLD_WORLD, 0)
     lap = [x for x in old["limits"] if x["limit"] == "feet overlap"]
     assert len(lap) == 1 and 0.05 < lap[0]["value"] < 0.5 and 0.002 < lap[0]["depth_m"] < 0.03
 
@@ -99,14 +102,14 @@ def test_human_objective_is_the_rms_distance_to_the_human(tmp_path):
 
 
 def test_feet_overlap_is_their_geoms_distance():
-    """The measured overlap of ``qrio_gpu_stride16``'s feet (a walker of gaitevo 0.4's
+    """The measured overlap of ``tests/data/stride16_0_4``'s feet (a walker of gaitevo 0.4's
     first world, whose feet pass through each other) equals the deepest interpenetration
     of their boxes, computed here from the boxes' corners against each other's faces
     in the standalone player's poses (no MuJoCo distance query)."""
     import importlib.util
     import mujoco
     from gaitevo.analysis.similarity import similarity
-    ex = RESULTS / "qrio_gpu_stride16" / "export"
+    ex = OLD_WORLD / "export"
     spec = importlib.util.spec_from_file_location("player", ex / "play_controller.py")
     P = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(P)
@@ -127,7 +130,7 @@ def test_feet_overlap_is_their_geoms_distance():
             return
         depth.append(max(corners_inside(d, *boxes), corners_inside(d, *boxes[::-1])))
     P.play(c, m, on_step=on_step)
-    s = similarity(RESULTS / "qrio_gpu_stride16", 0)
+    s = similarity(OLD_WORLD, 0)
     lap = [x for x in s["limits"] if x["limit"] == "feet overlap"][0]
     # a corner's depth is at most the boxes' overlap, which the sphere contacts add to
     assert 0 < max(depth) <= lap["depth_m"] + 1e-6
