@@ -29,12 +29,23 @@ def shipped(sweeps: bool = False) -> dict[str, Path]:
     return {p.stem: p for p in sorted(CONFIGS.glob("*.yaml")) if is_sweep(p) == sweeps}
 
 
+def shipped_config(name, configs: dict | None = None) -> Path | None:
+    """The shipped run config a bare name means (``gpu`` or ``gpu.yaml``), or None;
+    ``configs``: :func:`shipped`'s answer, where the caller has it already."""
+    configs = shipped() if configs is None else configs
+    name = str(name)
+    stem = name.removesuffix(".yaml").removesuffix(".yml")
+    return configs.get(stem) if "/" not in name and stem else None
+
+
 def config_path(name_or_path) -> Path:
     """A config file from a path, or a shipped config's name (``default``)."""
     p = Path(name_or_path).expanduser()
     if p.exists() or p.suffix in (".yaml", ".yml") or "/" in str(name_or_path):
         return p
-    if str(name_or_path) in shipped():
-        return shipped()[str(name_or_path)]
+    configs = shipped()
+    found = shipped_config(name_or_path, configs)
+    if found is not None:
+        return found
     raise ConfigError(f"no config {str(name_or_path)!r}: not a file, and not one of the shipped "
-                      f"configs ({', '.join(shipped())})")
+                      f"configs ({', '.join(configs)})")

@@ -61,14 +61,14 @@ def _set(d, dotted, value):
 def _base_path(path: Path, base) -> Path:
     """A sweep's ``base``: the file beside the sweep file, else the shipped config of
     that name (``gpu`` or ``gpu.yaml``)."""
-    from gaitevo.runner.shipped import shipped
+    from gaitevo.runner.shipped import shipped, shipped_config
     p = path.parent / str(base)
     if p.exists():
         return p
     configs = shipped()  # reads every shipped file: once
-    name = str(base).removesuffix(".yaml").removesuffix(".yml")
-    if "/" not in str(base) and name in configs:
-        return configs[name]
+    found = shipped_config(base, configs)
+    if found is not None:
+        return found
     raise ConfigError(f"base: {str(base)!r} is neither a file beside the sweep file nor a "
                       f"shipped config ({', '.join(configs)})", path)
 
