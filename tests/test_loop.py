@@ -96,6 +96,36 @@ def test_run_on_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
     assert len(rows2) == 5
 
 
+AGREE = """
+import sys
+import jax
+jax.config.update("jax_cpu_collectives_implementation", "gloo")
+jax.distributed.initialize(coordinator_address=sys.argv[1], num_processes=2,
+                           process_id=int(sys.argv[2]))
+from gaitevo.runner.run import agreed
+print("agreed", agreed(sys.argv[2] == "0"), agreed(sys.argv[2] == "1"), flush=True)
+jax.distributed.shutdown()
+"""
+
+
+def test_a_stop_one_process_calls_for_is_every_processs():
+    """Two processes (jax.distributed over loopback) whose clocks disagree on the
+    time limit: each takes process 0's answer (``run.agreed``), so neither goes on
+    to a generation whose collectives the other never joins."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = dict(os.environ, **_devices(1))
+    procs = [subprocess.Popen([sys.executable, "-c", AGREE, f"127.0.0.1:{port}", str(i)],
+                              cwd=ROOT, env=env, text=True, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE) for i in (0, 1)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    for p, (o, e) in zip(procs, outs):
+        assert p.returncode == 0, e[-3000:]
+        assert "agreed True False" in o, o
+
+
 def test_best_walker_prefers_the_farther_of_equally_long_walks():
     """The progress line's best walker: longest, then farthest, even where both
     differ by less than float32 can add to 20 s (5.24 m against 6.47 m)."""

@@ -202,7 +202,8 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     generation ``g + 1`` still holds them. What is due next follows from the
     states and rows alone, so a resumed run checks what the uninterrupted one did. A
     resumed run's ``wall_s`` goes on from its last row (the search's time over its
-    processes, start-up left out); ``time_limit_s`` counts from this process's start.
+    processes, start-up left out); ``time_limit_s`` counts from process 0's start, and
+    every process stops where it does (:func:`agreed`).
 
     Members of a group stop one by one: a member whose walker passed keeps its
     state, rows and checkpoint of that generation (its lanes leave the batch:
@@ -215,7 +216,7 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
     check = WalkerCheck(engine, cfg)
     M = len(hist)
     # the rows' clock goes on from a resumed run's last row (the search's time over
-    # every process); time_limit_s counts this process's
+    # every process); time_limit_s counts process 0's, every process stopping with it
     clock0 = t_start - (max(h[-1].get("wall_s", 0.0) for h in hist) if g > 0 else 0.0)
     done = [False] * M  # stopped at its walker
 
@@ -318,11 +319,22 @@ def drive(engine: Engine, dirs, ckpts, states, g: int, hist, total: int, t_start
             for i in range(M):
                 if not done[i]:
                     save(i, g, states[i])
-            if limit and time.perf_counter() - t_start >= limit and g < total \
-                    and not all(done):
+            if limit and g < total and not all(done) and \
+                    agreed(time.perf_counter() - t_start >= limit):
                 log(f"gaitevo: {dirs[0]}: time_limit_s {limit:g} reached at generation {g}")
                 break
     return max(gens), states
+
+
+def agreed(flag: bool) -> bool:
+    """Process 0's ``flag``, on every process of a run over several
+    (``jax.distributed``): a stop one process's clock calls for is every process's,
+    where each deciding by its own would leave the others waiting in the next
+    generation's collectives until the distributed service's time-outs."""
+    if jax.process_count() == 1:
+        return bool(flag)
+    from jax.experimental import multihost_utils
+    return bool(multihost_utils.broadcast_one_to_all(np.int32(bool(flag))))
 
 
 def walked_row(row: dict, episode_s: float) -> bool:
