@@ -22,6 +22,9 @@ CMU = SHARED / "mocap" / "cmu"
 ASF = CMU / "35.asf"
 AMC = CMU / "35_01.amc"
 BVH = CMU / "02_01.bvh"
+#: a walker of gaitevo 0.4's first world (its feet pass through each other; 1.6 leg
+#: lengths, once results/qrio_gpu_stride16), with its export for the player's tests
+OLD_WORLD = ROOT / "tests" / "data" / "stride16_0_4"
 NEEDED = [ASF, AMC, BVH, SHARED / "mocap" / "more" / "16_15.amc",
           SHARED / "robots" / "robotis_op3" / "scene.xml"]
 

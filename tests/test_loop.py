@@ -33,6 +33,23 @@ SETS = ["backend=mjx", "population=8", "generations=4", "episode.duration_s=0.3"
         "checkpoint.every=2", "microbatch=3", "episode.perturb.sensor_noise=0.05"]
 
 
+def _on_two_processes(argv, timeout):
+    """Processes 0 and 1 of one jax.distributed run over loopback, one CPU device each
+    (``argv(coordinator_address, i)``: process i's command line), both to exit 0:
+    their (stdout, stderr)."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = dict(os.environ, **_devices(1))
+    procs = [subprocess.Popen(argv(f"127.0.0.1:{port}", i), cwd=ROOT, env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for i in (0, 1)]
+    outs = [p.communicate(timeout=timeout) for p in procs]
+    for p, (o, e) in zip(procs, outs):
+        assert p.returncode == 0, e[-3000:]
+    return outs
+
+
 def _devices(n):
     flags = os.environ.get("XLA_FLAGS", "")  # conftest's (FAST_COMPILE) kept
     return {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n} {flags}".strip(),
@@ -69,24 +86,15 @@ def test_run_on_two_processes_equals_1_device_bit_for_bit(tmp_path, one_device):
     1-device run's exactly. (A two-process resume, each process reading the checkpoint,
     gave the same front bit for bit when tried by hand; resumes are bit for bit in
     tests/test_robust.py and tests/test_islands.py.)"""
-    import socket
     out = tmp_path / "run"
     # One device a process: on a CPU each device compiles the MJX episode for itself
     # (XLA's cache keys a CPU program by its device), so two a process cost four
     # compiles on the suite's two cores (215 s against about 60 s). Several devices of
     # one process (their shares launched in threads) are not tested here.
-    env = dict(os.environ, **_devices(1))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
     args = [sys.executable, "-m", "gaitevo", "run", "configs/smoke.yaml", "--out", str(out),
-            *[a for s in SETS for a in ("--set", s)], "--quiet",
-            "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2"]
-    procs = [subprocess.Popen(args + ["--process-id", str(i)], cwd=ROOT, env=env, text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for i in (0, 1)]
-    outs = [p.communicate(timeout=850) for p in procs]
-    for p, (o, e) in zip(procs, outs):
-        assert p.returncode == 0, e[-3000:]
+            *[a for s in SETS for a in ("--set", s)], "--quiet", "--num-processes", "2"]
+    outs = _on_two_processes(
+        lambda address, i: args + ["--coordinator", address, "--process-id", str(i)], 850)
     assert f"{out}: generation 4" in outs[0][0] and str(out) not in outs[1][0]
     X1, F1, rows1 = one_device
     X2, F2, rows2 = _front(out)
@@ -112,17 +120,9 @@ def test_a_stop_one_process_calls_for_is_every_processs():
     """Two processes (jax.distributed over loopback) whose clocks disagree on the
     time limit: each takes process 0's answer (``run.agreed``), so neither goes on
     to a generation whose collectives the other never joins."""
-    import socket
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = dict(os.environ, **_devices(1))
-    procs = [subprocess.Popen([sys.executable, "-c", AGREE, f"127.0.0.1:{port}", str(i)],
-                              cwd=ROOT, env=env, text=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE) for i in (0, 1)]
-    outs = [p.communicate(timeout=300) for p in procs]
-    for p, (o, e) in zip(procs, outs):
-        assert p.returncode == 0, e[-3000:]
+    outs = _on_two_processes(
+        lambda address, i: [sys.executable, "-c", AGREE, address, str(i)], 300)
+    for o, _ in outs:
         assert "agreed True False" in o, o
 
 

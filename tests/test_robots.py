@@ -7,7 +7,7 @@ import dataclasses
 import jax
 import numpy as np
 import pytest
-from conftest import AMC, ASF, NEEDS_WARP, SHARED
+from conftest import AMC, ASF, NEEDS_WARP, OLD_WORLD, SHARED
 
 from gaitevo.errors import ConfigError
 from gaitevo.policy import PolicyConfig, init_params
@@ -268,7 +268,7 @@ def test_feet_contact_keeps_the_qrios_feet_apart():
             gaps.append(mujoco.mj_geomDistance(m, d, *boxes, 0.05, fromto))
         gaps = np.array(gaps)
         return -gaps.min(), np.mean(gaps < -0.002), res.row(0)["duration_s"]
-    old = results.parent / "tests" / "data" / "stride16_0_4"  # 0.4's world (measured: 1.8 cm, 14 %; 1.28 s)
+    old = OLD_WORLD  # 0.4's world (measured: 1.8 cm, 14 %; 1.28 s)
     assert not open_run(old).cfg.physics.feet_contact  # its config.yaml has no such key
     deep, share, walked = feet(old, False)
     assert deep > 0.01 and share > 0.1 and walked == pytest.approx(20.0)

@@ -6,12 +6,9 @@ import json
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import OLD_WORLD, ROOT
 
 RESULTS = ROOT / "results"
-#: a walker of gaitevo 0.4's first world (its feet pass through each other; 1.6 leg
-#: lengths, once results/qrio_gpu_stride16), with its export for the player's tests
-OLD_WORLD = ROOT / "tests" / "data" / "stride16_0_4"
 
 
 def test_human_figures_of_a_real_capture_are_human():
