@@ -210,6 +210,54 @@ def test_apart_scales_draw_the_tables_worlds():
         k_obs=None)), scalar._replace(k_obs=None))
 
 
+def test_the_walker_checks_table_worlds_are_the_robustness_tables(robot):
+    """``walker_strength: table``: each kind's scale of the default episodes' ranges
+    draws the robustness table's worlds (its "all at once" text, parsed as the table
+    parses it, is :data:`perturb.TABLE_WORLD`): noise 0.10, start pose 0.02 rad,
+    friction x0.7-1.3, masses x0.9-1.1, motors x0.9-1.1 (pushes the episodes' own,
+    up to 0.2 m/s: no scale of a range from 0 draws the table's 0.14 m/s every push),
+    each kind alone in the odd worlds; a run folder without the key checks at full
+    strength, as it was made."""
+    import dataclasses
+
+    from gaitevo.analysis.evaluate import parse_perturb
+    from gaitevo.analysis.robustness import KINDS
+    from gaitevo.rollout import perturb as Pt
+    from gaitevo.rollout.problem import robot_mass
+    from gaitevo.runner.config import RUN_FOLDER_DEFAULTS, Config
+    assert Pt.TABLE_WORLD == PerturbConfig(**parse_perturb(KINDS["all at once"]))
+    assert Config().walker_strength == "table" and \
+        RUN_FOLDER_DEFAULTS["walker_strength"] == "full"
+    ref = normative_reference(robot)
+    pb = make_problem(robot, ref, EpisodeConfig(duration_s=1.0, perturb=Config().episode.perturb),
+                      backend="native")
+    p, mass = pb.episode.perturb, robot_mass(pb.model)  # pushes in newtons
+    per = Pt.table_scales(p, mass)
+    assert dict(zip(Pt.MIX_KINDS, np.round(per.astype(float), 4).tolist())) == {
+        "push": 1.0, "noise": 0.8333, "init": 0.8, "friction": 0.75, "mass": 0.6667,
+        "motor": 1.0, "delay": 0.0}
+    n = 256
+    rows = Pt.apart_scales(p, n, per_kind=per)
+    assert np.all(rows[:, Pt.MIX_KINDS.index("delay")] == 0)
+    assert np.all((rows[1::2] > 0).sum(1) == 1) and np.all((rows[0::2] > 0).sum(1) == 6)
+    d = Pt.draws(jax.random.split(jax.random.key(3), n), p, pb.draw_sizes, rows)
+    every = slice(0, None, 2)
+    dv = np.hypot(*np.moveaxis(np.asarray(d.push_f)[every], -1, 0)) * p.push_s / mass
+    assert dv.max() <= 0.2 + 1e-6 and dv.max() > 0.19
+    np.testing.assert_allclose(np.asarray(d.obs_scale)[every], 0.1, rtol=1e-6)
+    for f, (lo, hi) in (("friction", (0.7, 1.3)), ("mass", (0.9, 1.1)), ("kp", (0.9, 1.1))):
+        v = np.asarray(getattr(d, f))[every]
+        assert v.min() >= lo - 1e-6 and v.max() <= hi + 1e-6, f
+        assert v.min() < lo + 0.03 and v.max() > hi - 0.03, f  # the whole range
+    assert 0.018 < np.asarray(d.init_dq)[every].std() < 0.022
+    # a config whose ranges are narrower than the table's is widened to it; a table
+    # of pushes over a range from 0 scales the episodes' to its largest
+    narrow = dataclasses.replace(p, friction=(0.85, 1.15))
+    assert Pt.table_scales(narrow, mass)[Pt.MIX_KINDS.index("friction")] == pytest.approx(2.0)
+    ranged = dataclasses.replace(Pt.TABLE_WORLD, push_dv_mps=(0.0, 0.14))
+    assert Pt.table_scales(p, mass, ranged)[0] == pytest.approx(0.7)
+
+
 @pytest.mark.slow
 def test_mjx_and_native_implement_every_perturbation_alike(robot):
     """Every perturbation on at once (pushes with jittered timing, sensor and initial

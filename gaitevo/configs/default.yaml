@@ -15,12 +15,12 @@
 # parents scored again each generation in the offspring's worlds; a curriculum
 # from 2 s episodes (and 30 % perturbation strength) up to the full 20 s; it
 # stops at a controller that walks all four worlds at full strength and 85 % of
-# each half of 64 fresh ones (half with every kind of perturbation, half with one
-# kind alone, as the robustness table's), and a failed check's candidate keeps
-# the scores of those worlds (docs/BENCHMARKS.md: robust walkers of seeds 0 and 2
-# in 12-15 minutes of one CPU core, human-likeness 54 and 57; seed 1 none in its
-# 20 minutes), or after
-# 1200 s, and exports the front, a
-# report, a video, the standalone controller, and its robustness and similarity.
+# each half of 64 fresh ones at the robustness table's strengths (half with every
+# kind of perturbation, half with one kind alone, as the table's; walker_strength),
+# and a failed check's candidate keeps the scores of those worlds
+# (docs/BENCHMARKS.md: walkers of seeds 0-4 in 7-13 minutes of one CPU core, 4 of
+# them robust by the table, human-likeness 42-56), or after 1200 s, and exports
+# the front, a report, a video, the standalone controller, and its robustness and
+# similarity.
 # `gaitevo run nominal` is the one-world search.
 name: default

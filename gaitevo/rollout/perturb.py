@@ -272,20 +272,72 @@ def present_kinds(cfg: PerturbConfig) -> tuple[str, ...]:
     return tuple(k for k in MIX_KINDS if has[k])
 
 
-def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0):
+def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0, per_kind=None):
     """``float[worlds, len(MIX_KINDS)]``: per-kind scales of ``worlds`` worlds, the
     even ones with all the kinds ``cfg`` has (:func:`present_kinds`) at
     ``scale``, the odd ones with one of them alone, the kinds taking turns
     (world ``2 i + 1`` has kind ``i mod n``): the robustness table's two sorts
     of world, at ``cfg``'s strengths (numpy; :func:`draw` takes a row as its
-    ``scale``)."""
+    ``scale``). ``per_kind`` (``float[len(MIX_KINDS)]``, :func:`table_scales`): each
+    kind at its own scale instead, the kinds at 0 left out."""
     import numpy as np
     kinds = present_kinds(cfg)
+    if per_kind is not None:
+        kinds = tuple(k for k in kinds if per_kind[MIX_KINDS.index(k)] > 0)
     out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
     for w in range(worlds if kinds else 0):  # a neutral config: the robot's own worlds
-        on = kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1]
-        out[w, [MIX_KINDS.index(k) for k in on]] = scale
+        on = [MIX_KINDS.index(k) for k in
+              (kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1])]
+        out[w, on] = scale if per_kind is None else np.asarray(per_kind, np.float32)[on]
     return out
+
+
+#: The robustness table's worlds, all at once (:data:`gaitevo.analysis.robustness.KINDS`
+#: names each kind's text; a test holds the two the same): the strengths a robust
+#: walker is measured at, milder than the default episodes' (noise 0.12, start pose
+#: 0.025 rad, friction x0.6-1.4, masses x0.85-1.15 with 5 mm centre-of-mass offsets;
+#: pushes of up to 0.2 m/s where the table's are all 0.14 m/s).
+TABLE_WORLD = PerturbConfig(push_dv_mps=(0.14, 0.14), push_s=0.1, push_every_s=2.0,
+                            push_jitter_s=1.0, sensor_noise=0.1, init_noise_rad=0.02,
+                            friction=(0.7, 1.3), mass=(0.9, 1.1), motor_strength=(0.9, 1.1))
+
+
+def table_scales(cfg: PerturbConfig, mass_kg: float, table: PerturbConfig = TABLE_WORLD):
+    """``float32[len(MIX_KINDS)]``: each kind's scale of ``cfg``'s ranges (pushes in
+    newtons, as :meth:`PerturbConfig.in_newtons` gives them for a robot of
+    ``mass_kg``) that draws ``table``'s strengths: a push's velocity change, the
+    noise's and start pose's std, the largest departure from 1 of friction, mass and
+    motor ranges (a kind of several numbers takes the largest of their ratios, so
+    the scaled world is at least as hard as ``table``'s in each: the masses' scale
+    also scales ``cfg``'s centre-of-mass offsets, which ``table`` has none of). 0
+    for a kind ``table`` has not or ``cfg`` cannot reach (no such range at all).
+    Pushes: a scale of ``cfg``'s range reaches ``table``'s largest push, but where
+    ``table``'s pushes are all of one size (the table's 0.14 m/s, which no scale of a
+    range from 0 draws) it is at least 1, ``cfg``'s own (measured on a walker of the
+    default episodes: 90 % of the table's all-at-once worlds with those pushes, 92 %
+    with the table's, 96 % with pushes of up to 0.14 m/s); their timing stays
+    ``cfg``'s."""
+    import numpy as np
+
+    def ratio(t, e):
+        return 0.0 if e <= 0 or t <= 0 else float(t) / float(e)
+
+    def dev(lo_hi):
+        return max(abs(float(lo_hi[0]) - 1), abs(float(lo_hi[1]) - 1))
+    table = table.in_newtons(mass_kg)
+    impulse = float(cfg.push_n[1]) * float(cfg.push_s)  # N s: the velocity change's
+    push = ratio(float(table.push_n[1]) * float(table.push_s), impulse)
+    if push and table.push_n[0] >= table.push_n[1]:  # pushes of one size
+        push = max(push, 1.0)
+    out = {"push": push,
+           "noise": ratio(table.sensor_noise, cfg.sensor_noise),
+           "init": ratio(table.init_noise_rad, cfg.init_noise_rad),
+           "friction": ratio(dev(table.friction), dev(cfg.friction)),
+           "mass": 0.0 if dev(cfg.mass) <= 0 else max(
+               ratio(dev(table.mass), dev(cfg.mass)), ratio(table.com_m, cfg.com_m)),
+           "motor": ratio(dev(table.motor_strength), dev(cfg.motor_strength)),
+           "delay": ratio(table.delay_p, cfg.delay_p)}
+    return np.array([out[k] for k in MIX_KINDS], np.float32)
 
 
 @functools.lru_cache(maxsize=8)

@@ -3,5 +3,5 @@
 #: What ``gaitevo resume --set`` may change: settings of the loop, not of what it
 #: simulates or of the algorithm's state (so every checkpoint still restores).
 RESUME_KEYS = ("time_limit_s", "generations", "export", "stop_at_walker", "walker_share",
-               "walker_worlds", "walker_candidates", "checkpoint.every",
+               "walker_worlds", "walker_candidates", "walker_strength", "checkpoint.every",
                "checkpoint.max_to_keep")

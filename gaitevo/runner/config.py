@@ -41,7 +41,7 @@ from gaitevo.rollout.backends import BACKEND_CHOICES
 from gaitevo.rollout.logic import EpisodeConfig
 from gaitevo.rollout.perturb import PerturbConfig
 from gaitevo.runner.checkpoint import CheckpointConfig
-from gaitevo.runner.walker_check import WALKER_PICKS
+from gaitevo.runner.walker_check import WALKER_PICKS, WALKER_STRENGTHS
 from gaitevo.yamlio import read_yaml_mapping
 from gaitevo.schema import Invalid, finite, param, require, validate
 
@@ -104,6 +104,13 @@ class Config:
     walker_share: float = param(0.85, "", "share of the walker_worlds fresh worlds (with "
                                 "walker_apart: of each half), at full perturbation strength, "
                                 "that a walker must walk")
+    walker_strength: str = param("table", "", "the walker check's worlds: table (the "
+                                 "robustness table's strengths, what a robust walker is "
+                                 "measured at, each kind a scale of the episodes' ranges: "
+                                 "noise 0.10, start pose 0.02 rad, friction x0.7-1.3, masses "
+                                 "x0.9-1.1, motors x0.9-1.1, pushes the episodes' own) or "
+                                 "full (the episodes' own ranges at full strength, harder; "
+                                 "run folders of before)")
     walker_candidates: int = param(1, "", "first-front controllers the walker check "
                                    "tries (longest walk, then least modification, first); "
                                    "the best share of them counts", max_value=64)
@@ -147,6 +154,8 @@ class Config:
                 "must be >= 1 (or null)")
         require(0 <= self.walker_worlds <= 4096, "walker_worlds", "must be in [0, 4096]")
         require(1 <= self.walker_candidates <= 64, "walker_candidates", "must be in [1, 64]")
+        require(self.walker_strength in WALKER_STRENGTHS, "walker_strength",
+                f"must be one of {', '.join(WALKER_STRENGTHS)}")
         require(self.walker_pick in WALKER_PICKS, "walker_pick",
                 f"must be one of {', '.join(WALKER_PICKS)}")
         require(not self.walker_apart or self.walker_worlds == 0 or self.walker_worlds >= 2,
@@ -374,7 +383,7 @@ RUN_FOLDER_DEFAULTS = {"controller": {"heading": False, "velocity": False, "symm
                                                in dataclasses.asdict(PerturbConfig()).items()}},
                        "curriculum": {"start_s": None, "perturb_start": 1.0},
                        "stop_at_walker": False, "export": False, "walker_worlds": 0,
-                       "walker_candidates": 4, "walker_apart": False,
+                       "walker_candidates": 4, "walker_apart": False, "walker_strength": "full",
                        "physics": {"feet_contact": False}}
 NSGA2_RUN_FOLDER_DEFAULTS = {"es": "none", "reevaluate": False, "reevaluate_top": 0}
 

@@ -3,8 +3,10 @@ must also walk fresh worlds.
 
 One object, one code path: :meth:`WalkerCheck.plan` picks each member's candidates
 (up to ``walker_candidates`` of its first front, longest walk first, then least
-modification) and their ``walker_worlds`` episodes (full length and strength,
-drawn from ``fold_in(key, VALID_TAG)`` and the generation); the episodes run
+modification) and their ``walker_worlds`` episodes (full length, drawn from
+``fold_in(key, VALID_TAG)`` and the generation; with ``walker_strength: table`` at
+the robustness table's strengths, each kind a scale of the episodes' ranges,
+else at the episodes' full strength); the episodes run
 either at once (:meth:`WalkerCheck.run`) or, with ``walker_in_batch``, in the
 next generation's batch (:meth:`gaitevo.runner.loop.Engine.step_with`); and
 :meth:`WalkerCheck.outcome` turns their statistics into the verdict: each
@@ -26,11 +28,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from gaitevo.objectives import longest_first, objective_matrix
-from gaitevo.rollout.perturb import MIX_KINDS, apart_scales, is_neutral
+from gaitevo.rollout.perturb import MIX_KINDS, apart_scales, is_neutral, table_scales
+from gaitevo.rollout.problem import robot_mass
 
 VALID_TAG = 2**31 - 2  # the walker check's worlds (build.EVAL_TAG: the evaluation's)
 #: ``walker_pick``: which candidate walking the share the run takes
 WALKER_PICKS = ("first", "human")
+#: ``walker_strength``: the check's worlds at the robustness table's strengths or at
+#: the episodes' full ones
+WALKER_STRENGTHS = ("table", "full")
 
 
 class CheckPlan(NamedTuple):
@@ -72,6 +78,11 @@ class WalkerCheck:
         self.apart, self.share = cfg.walker_apart, cfg.walker_share
         self.by_human = cfg.walker_pick == "human" and bool(engine.pb.context.gait_target)
         self.rescore_below = cfg.walker_share if cfg.walker_rescore else None
+        #: ``walker_strength: table``: each kind's scale of the episodes' ranges that
+        #: draws the robustness table's worlds (None: every kind at full strength)
+        p = engine.pb.episode.perturb
+        self.kind_scale = table_scales(p, robot_mass(engine.pb.model)) \
+            if cfg.walker_strength == "table" else None
         #: a check is made at all: fresh worlds differ from the robot's own
         self.active = checks(cfg, engine.pb.episode.perturb)
         #: its episodes ride in the next generation's batch (``walker_in_batch``)
@@ -86,7 +97,8 @@ class WalkerCheck:
         eng = self.engine
         pb, cands, Xc, sizes, parts = eng.pb, [], [], [], []
         worlds, most = self.worlds, self.most
-        rows = apart_scales(pb.episode.perturb, worlds) if self.apart else None
+        per = self.kind_scale
+        rows = apart_scales(pb.episode.perturb, worlds, per_kind=per) if self.apart else None
         for i, (m, s) in enumerate(zip(eng.members, states)):
             X, F = np.asarray(s.algo.X), np.asarray(s.algo.F)
             front = np.flatnonzero(np.asarray(s.algo.rank) == 0)
@@ -96,8 +108,12 @@ class WalkerCheck:
             E = (most if fixed else n) * worlds
             keys = jax.random.split(key, worlds)[jnp.arange(E) % worlds]
             pad = np.concatenate([cand, np.full(E // worlds - n, cand[-1])])
-            scale = jnp.asarray(np.tile(rows, (E // worlds, 1))) if self.apart else \
-                jnp.ones((E, len(MIX_KINDS)) if eng.extra_E else E, jnp.float32)
+            if self.apart:
+                scale = jnp.asarray(np.tile(rows, (E // worlds, 1)))
+            elif per is not None:  # every kind in every world, each at the table's
+                scale = jnp.asarray(np.tile(per, (E, 1)))
+            else:
+                scale = jnp.ones((E, len(MIX_KINDS)) if eng.extra_E else E, jnp.float32)
             parts.append((jnp.repeat(jnp.asarray(X[pad]), worlds, axis=0), keys,
                           jnp.full(E, pb.n_steps if due is None or due[i] else 1,
                                    jnp.int32), scale,
