@@ -84,7 +84,7 @@ class WalkerCheck:
         self.kind_scale = table_scales(p, robot_mass(engine.pb.model)) \
             if cfg.walker_strength == "table" else None
         #: a check is made at all: fresh worlds differ from the robot's own
-        self.active = checks(cfg, engine.pb.episode.perturb)
+        self.active = checks(cfg, p)
         #: its episodes ride in the next generation's batch (``walker_in_batch``)
         self.in_batch = engine.extra_E > 0
 
