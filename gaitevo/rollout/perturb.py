@@ -284,11 +284,13 @@ def apart_scales(cfg: PerturbConfig, worlds: int, scale: float = 1.0, per_kind=N
     kinds = present_kinds(cfg)
     if per_kind is not None:
         kinds = tuple(k for k in kinds if per_kind[MIX_KINDS.index(k)] > 0)
+    level = np.full(len(MIX_KINDS), scale, np.float32) if per_kind is None else \
+        np.asarray(per_kind, np.float32)
     out = np.zeros((worlds, len(MIX_KINDS)), np.float32)
     for w in range(worlds if kinds else 0):  # a neutral config: the robot's own worlds
         on = [MIX_KINDS.index(k) for k in
               (kinds if w % 2 == 0 else kinds[(w // 2) % len(kinds):][:1])]
-        out[w, on] = scale if per_kind is None else np.asarray(per_kind, np.float32)[on]
+        out[w, on] = level[on]
     return out
 
 

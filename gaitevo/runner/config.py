@@ -102,8 +102,8 @@ class Config:
                                "walker_share of this many fresh worlds to stop the run (0: "
                                "no such check)", max_value=4096)
     walker_share: float = param(0.85, "", "share of the walker_worlds fresh worlds (with "
-                                "walker_apart: of each half), at full perturbation strength, "
-                                "that a walker must walk")
+                                "walker_apart: of each half), at walker_strength's "
+                                "strengths, that a walker must walk")
     walker_strength: str = param("table", "", "the walker check's worlds: table (the "
                                  "robustness table's strengths, what a robust walker is "
                                  "measured at, each kind a scale of the episodes' ranges: "
@@ -119,8 +119,9 @@ class Config:
                              "least modification) or human (the highest mean human-likeness "
                              "in the check's worlds)")
     walker_apart: bool = param(True, "", "half of the walker check's worlds have every kind "
-                               "of perturbation at full strength, half one kind alone (pushes, "
-                               "sensor noise, start pose, ...), as the robustness table's; a "
+                               "of perturbation (at walker_strength's strengths), half one "
+                               "kind alone (pushes, sensor noise, start pose, ...), as the "
+                               "robustness table's; a "
                                "controller's share is the lesser of the halves' (false: every "
                                "kind in every world, as evolution's)")
     walker_rescore: bool = param(True, "", "after a failed walker check, its candidates are "
